@@ -201,5 +201,4 @@ class Solver:
 
     def mean_strain(self, which="committed"):
         """Area-averaged FE strain (εxx, εyy, γxy) of the committed state."""
-        st = self.material.committed if which == "committed" else self.material.trial
-        return self.asm.average(st["strain"])
+        return self.asm.average(self.material.fields(which)["strain"])

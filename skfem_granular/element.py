@@ -415,15 +415,34 @@ class ArrayElementMaterial:
             dTdNB = np.where(anyopen, 0.0, dTdNB)
         return T, sA, sB, gs, dTdg, dTdNA, dTdNB
 
-    # -------------------------------------------------------- diagnostics
-    def state_fields(self, which="committed"):
-        """Per-point arrays of a state (n_el, n_qp): element-axis stresses
-        (compression positive), contact normal forces, slip and open flags."""
+    # -------------------------------------------------------- accessor
+    def fields(self, which="committed"):
+        """The one accessor of the element state: per-point arrays of the
+        committed (or ``which="trial"``) state, every one shaped
+        (n_el, n_qp) unless stated.
+
+        strain (3, n_el, n_qp): FE strain [εxx, εyy, γxy] (tension positive);
+        stress (3, n_el, n_qp): global FE stress [σxx, σyy, σxy] (kgf/cm²,
+        tension positive); sigma11, sigma22: element-axis normal stresses,
+        compression positive; sigma12: element-axis shear in the law's sign
+        (T/4R²); N_A, N_B, T: contact forces (kgf); slip (gross slip of the
+        weak contact), open_A, open_B: flags."""
         st = self.committed if which == "committed" else self.trial
+        if st is None:
+            raise RuntimeError(f"no {which} state (set_isotropic / integrate first)")
         sh = (self.n_el, self.n_qp)
+        sax = st["stress_axes"]
+        sfe = np.stack([-sax[0], -sax[1], sax[2]], axis=1)
+        sg = np.einsum("nji,nj->ni", self.Tr.reshape(-1, 3, 3), sfe)
         return dict(
-            sigma11=st["stress_axes"][0].reshape(sh), sigma22=st["stress_axes"][1].reshape(sh),
-            sigma12=st["stress_axes"][2].reshape(sh),
-            N_A=(st["stress_axes"][0] * self.area).reshape(sh), N_B=(st["stress_axes"][1] * self.area).reshape(sh),
-            slip=st["slip"].reshape(sh), open_A=st["open"][0].reshape(sh), open_B=st["open"][1].reshape(sh),
+            strain=np.array(st["strain"], copy=True),
+            stress=np.moveaxis(sg.reshape(*sh, 3), -1, 0),
+            sigma11=sax[0].reshape(sh).copy(), sigma22=sax[1].reshape(sh).copy(),
+            sigma12=sax[2].reshape(sh).copy(),
+            N_A=(sax[0] * self.area).reshape(sh), N_B=(sax[1] * self.area).reshape(sh),
+            T=(sax[2] * self.area).reshape(sh),
+            slip=st["slip"].reshape(sh).copy(), open_A=st["open"][0].reshape(sh).copy(),
+            open_B=st["open"][1].reshape(sh).copy(),
         )
+
+    state_fields = fields

@@ -82,9 +82,9 @@ def _observe(solver, step, tau, sig_fe, alpha, it, res):
     E = np.array([[em[0], em[2] / 2], [em[2] / 2, em[1]]])
     d1, d2 = directions(alpha)
     S = -np.array([[sig_fe[0], sig_fe[2]], [sig_fe[2], sig_fe[1]]])
-    st = mat.committed
-    slip_el = st["slip"].reshape(mat.n_el, mat.n_qp).any(axis=1)
-    open_el = st["open"].reshape(2, mat.n_el, mat.n_qp).any(axis=(0, 2))
+    st = mat.fields()
+    slip_el = st["slip"].any(axis=1)
+    open_el = (st["open_A"] | st["open_B"]).any(axis=1)
     e1, e2 = -(d1 @ E @ d1), -(d2 @ E @ d2)
     return dict(step=step, tau=tau, sxx=sig_fe[0], syy=sig_fe[1], sxy=sig_fe[2],
                 exx=em[0], eyy=em[1], gxy=em[2], sigma1=d1 @ S @ d1, sigma2=d2 @ S @ d2,
@@ -359,7 +359,7 @@ def small_strain_shear_modulus(solver, sigma0, alpha, probe=1e-4):
 
 
 def _observe_trial(solver, alpha):
-    em = solver.asm.average(solver.material.trial["strain"])
+    em = solver.mean_strain("trial")
     E = np.array([[em[0], em[2] / 2], [em[2] / 2, em[1]]])
     d1, d2 = directions(alpha)
     e1, e2 = -(d1 @ E @ d1), -(d2 @ E @ d2)

@@ -43,23 +43,19 @@ def first_slip_prediction(beta, alpha, f):
 
 
 def _vtu_fields(solver, mm):
-    mat = solver.material
-    st = mat.committed
-    sh = (mat.n_el, mat.n_qp)
-    mean = lambda a: np.asarray(a, dtype=float).reshape(sh).mean(axis=1)
-    sax = st["stress_axes"]
+    st = solver.material.fields()
+    mean = lambda a: np.asarray(a, dtype=float).mean(axis=1)
+    sg = st["stress"]
     strain = st["strain"]
-    # global stresses from the element-axis ones (FE signs)
-    sfe = np.stack([-sax[0], -sax[1], sax[2]], axis=1)
-    sg = np.einsum("nji,nj->ni", mat.Tr.reshape(-1, 3, 3), sfe)
     cd = {
         "beta": mm.beta,
         # element-axis stresses compression positive (σ12 too: minus the FE shear)
-        "sigma11_axes": mean(sax[0]), "sigma22_axes": mean(sax[1]), "sigma12_axes": mean(-sax[2]),
-        "sigma_xx": mean(sg[:, 0]), "sigma_yy": mean(sg[:, 1]), "sigma_xy": mean(sg[:, 2]),
+        "sigma11_axes": mean(st["sigma11"]), "sigma22_axes": mean(st["sigma22"]),
+        "sigma12_axes": mean(-st["sigma12"]),
+        "sigma_xx": mean(sg[0]), "sigma_yy": mean(sg[1]), "sigma_xy": mean(sg[2]),
         "eps_xx": strain[0].mean(axis=1), "eps_yy": strain[1].mean(axis=1), "gamma_xy": strain[2].mean(axis=1),
-        "N_A": mean(sax[0] * mat.area), "N_B": mean(sax[1] * mat.area),
-        "slip": st["slip"].reshape(sh).any(axis=1), "open": st["open"].reshape(2, *sh).any(axis=(0, 2)),
+        "N_A": mean(st["N_A"]), "N_B": mean(st["N_B"]),
+        "slip": st["slip"].any(axis=1), "open": (st["open_A"] | st["open_B"]).any(axis=1),
     }
     b = solver.asm.basis
     u = solver.u
@@ -73,9 +69,9 @@ def _stress_map(solver, mm, row, path):
     axes, at the last converged step (pyvista off-screen if the viz extra is
     installed, else matplotlib)."""
     from .viz import stress_map_png, stress_ratio_fields
-    mat = solver.material
-    sax = mat.committed["stress_axes"].reshape(3, mat.n_el, mat.n_qp).mean(axis=2)
-    sax = np.stack([sax[0], sax[1], -sax[2]])               # compression positive
+    st = solver.material.fields()
+    sax = np.stack([st["sigma11"].mean(axis=1), st["sigma22"].mean(axis=1),
+                    -st["sigma12"].mean(axis=1)])            # compression positive
     applied = (-row["sxx"], -row["syy"], -row["sxy"])       # compression positive
     fields = stress_ratio_fields(mm.beta, sax, applied)
     p, backend = stress_map_png(path, mm.mesh.p.T, mm.mesh.t.T, fields, beta=mm.beta,
