@@ -97,7 +97,7 @@ def test_element_stresses_are_the_resolved_applied_stress(med, alpha):
     sol = Solver(b, mat, mm.L)
     tau = 0.3
     pure_shear(sol, 1.0, alpha, StepControl(), tau_max=tau, to_failure=False)
-    sax = mat.committed["stress_axes"].reshape(3, mat.n_el, mat.n_qp).mean(axis=2)
+    sax = mat.committed.stress_axes.reshape(3, mat.n_el, mat.n_qp).mean(axis=2)
     psi = np.deg2rad(mm.beta - (90.0 - alpha))
     s11 = 1 + tau * np.cos(2 * psi)
     s22 = 1 - tau * np.cos(2 * psi)

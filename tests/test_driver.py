@@ -64,7 +64,7 @@ def test_isotropic_compression_reaches_analytic_strain_and_unloads():
     sol, mm = setup("medium1", shear=False)
     r = isotropic(sol, [3.0, 5.0, 3.0], StepControl(initial_step=0.1))
     assert r.message == ""
-    e = sol.material.committed["strain"]
+    e = sol.material.committed.strain
     N = 3.0 * 4.0
     e_exact = -hertz.approach(N, QUARTZ_1964, 1.0) / 2.0     # every element, both axes
     np.testing.assert_allclose(e[0], e_exact, rtol=1e-9)
@@ -86,7 +86,7 @@ def test_newton_converges_quadratically_while_nothing_slides():
     sol.set_isotropic(1.0)
     rec = sol.solve_step(principal_to_fe(1.15, 0.85, 30.0))
     sol.commit()
-    assert not np.any(sol.material.committed["slip"])
+    assert not np.any(sol.material.committed.slip)
     r = np.array(rec["residuals"])
     r = r[r > 1e-13]
     assert len(r) >= 3
@@ -99,7 +99,7 @@ def test_initial_state_is_exact_equilibrium():
     sol, mm = setup("medium4")
     sol.set_isotropic(2.0)
     eps = sol.asm.strain(sol.u)
-    np.testing.assert_allclose(eps, sol.material.committed["strain"], rtol=1e-12, atol=1e-14 * 7.3e-4)
+    np.testing.assert_allclose(eps, sol.material.committed.strain, rtol=1e-12, atol=1e-14 * 7.3e-4)
     s, _ = sol.material.integrate(eps)
     sol.material.revert()
     r = sol.asm.force(s) - sol.external([-2.0, -2.0, 0.0])

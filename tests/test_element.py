@@ -36,9 +36,9 @@ def test_consistent_tangent_against_central_differences():
     e[1, :, 0] += np.array([-1e-6, 1e-6, -1e-6, -1e-6, -2e-6, -1e-6, 3e-4, -1e-6])
     e[2, :, 0] = np.array([2e-6, 1e-5, 1e-3, 1e-5, 8e-6, 1e-5, -1e-5, 1e-5])
     s, D = mat.integrate(e)
-    slip = mat.trial["slip"]
+    slip = mat.trial.slip
     assert slip[2] and not slip[0]           # gross slip and stick both present
-    assert mat.trial["open"][0, 7]           # contact A open (tension along axis 1)
+    assert mat.trial.open[0, 7]           # contact A open (tension along axis 1)
     Dfd = fd_tangent(mat, e)
     for i in range(len(beta)):
         err = np.max(np.abs(D[:, :, i, 0] - Dfd[:, :, i, 0])) / np.max(np.abs(D[:, :, i, 0]))
@@ -87,7 +87,7 @@ def test_fig47_element_biaxial_then_shear_to_gross_slip():
     ee = e.copy()
     ee[2] = 2 * gam[-1]
     s, D = mat.integrate(ee)
-    assert mat.trial["slip"][0]
+    assert mat.trial.slip[0]
     assert s[2, 0, 0] == pytest.approx(0.5 * 1.61, rel=1e-12)
     assert s[0, 0, 0] == pytest.approx(-1.61, rel=1e-12) and s[1, 0, 0] == pytest.approx(-2.0, rel=1e-12)
     assert abs(D[2, 2, 0, 0]) < 1e-9 * D[0, 0, 0, 0]
@@ -113,7 +113,7 @@ def test_tension_opens_a_contact_and_no_shear_is_carried():
     e[0] = 1e-4                          # tension along axis 1: contact A opens
     e[2] = 1e-4
     s, D = mat.integrate(e)
-    assert mat.trial["open"][0, 0]
+    assert mat.trial.open[0, 0]
     assert s[0, 0, 0] == 0.0 and s[2, 0, 0] == 0.0
     assert np.all(np.isfinite(D))
 
@@ -123,7 +123,7 @@ def test_isotropic_scene_carries_no_tangential_history():
     e = mat.set_isotropic(1.0)
     e[:2] *= 1.2
     s, D = mat.integrate(e)
-    assert mat.trial["A"] is None and mat.trial["B"] is None
+    assert mat.trial.A is None and mat.trial.B is None
     assert np.all(D[2, 2] > 0)
 
 
@@ -148,7 +148,7 @@ def test_mdr_element_matches_yield_cone_and_series_closed_form():
     ee = e.copy()
     ee[2] = 3 * g
     s, D = mat.integrate(ee)
-    assert mat.trial["slip"][0] and s[2, 0, 0] == pytest.approx(0.805, rel=1e-9)
+    assert mat.trial.slip[0] and s[2, 0, 0] == pytest.approx(0.805, rel=1e-9)
     # a rotated point where N_B falls while T rises from zero: mdr (exact to
     # its springs) against yield-cone with 100 substeps (its first-order error
     # with N falling during slip is 3e-4 of σ12 with 1 substep, 4e-5 with 10)

@@ -166,13 +166,13 @@ def coulomb_run(medium, alpha, sigma0=1.0, material=QUARTZ_1964, tau_max=None, *
 
     def on_step(row, solver):
         st = solver.material.committed
-        s11, s22, s12 = st["stress_axes"]
+        s11, s22, s12 = st.stress_axes
         smin = np.minimum(s11, s22)
         closed = smin > 0
         ratio = np.where(closed, np.abs(s12) / np.where(closed, f * smin, 1.0), np.where(s12 == 0, 0.0, np.inf))
         worst["coulomb"] = max(worst["coulomb"], float(ratio.max()))
         worst["tensile"] = min(worst["tensile"], float(smin.min()) / sigma0)
-        worst["opened"] = max(worst["opened"], float(st["open"].any(axis=0).mean()))
+        worst["opened"] = max(worst["opened"], float(st.open.any(axis=0).mean()))
 
     c = dict(initial_step=0.02, max_step=0.05, min_step=1e-5, failure_resolution=RES, max_steps=10000)
     c.update(ctl)

@@ -22,6 +22,8 @@ Two drives:
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..materials import Material, QUARTZ_1964, check_radius
@@ -69,10 +71,63 @@ class ContactState:
     def opened(self):
         return np.real(self.N) <= 0.0
 
+    def real_part(self):
+        """A copy with the real part of every array (after complex steps)."""
+        return type(self)(*(np.real(getattr(self, k)).copy() for k in self.__slots__))
+
+
+@dataclass
+class SeriesShear:
+    """Two contacts in series carrying one tangential force (the sc-array
+    element, report §7.2): the result of :meth:`ContactLaw.series_shear`.
+
+    T (n,): the common tangential force (kgf); A, B: the trial states;
+    slip (n,) bool: gross slip of the weak contact; dT_dtarget, dT_dNA,
+    dT_dNB (n,): the consistent derivatives of T with respect to the
+    relative displacement 2Rγ12 (cm) and the two normal forces (kgf);
+    iterations: root-solve iterations (largest over the points, and total)."""
+
+    T: np.ndarray
+    A: object
+    B: object
+    slip: np.ndarray
+    dT_dtarget: np.ndarray
+    dT_dNA: np.ndarray
+    dT_dNB: np.ndarray
+    iterations: int = 0
+    iterations_total: int = 0
+
+
+def _put(dst, idx, src):
+    """dst[idx] = src (all fields), growing group storage as needed."""
+    G = max(getattr(dst, "capacity", 0), getattr(src, "capacity", 0))
+    _pad(dst, G)
+    _pad(src, G)
+    for k in dst.__slots__:
+        getattr(dst, k)[idx] = getattr(src, k)
+
+
+def _merge(dst, src, idx):
+    """A copy of dst with the contacts idx taken from src (same n)."""
+    out = dst.copy()
+    G = max(getattr(out, "capacity", 0), getattr(src, "capacity", 0))
+    _pad(out, G)
+    src = _pad(src.copy(), G)
+    for k in out.__slots__:
+        getattr(out, k)[idx] = getattr(src, k)[idx]
+    return out
+
+
+def _pad(s, G):
+    pad = getattr(s, "pad", None)
+    return pad(G) if pad is not None else s
+
 
 class ContactLaw:
     """Base class.  Subclasses implement ``_force_substep``,
-    ``_displacement_substep``, ``initial_state`` and ``_copy_state``."""
+    ``_displacement_substep`` and ``initial_state``; for the FE element they
+    provide the line interface ``line_leg``, ``line_dN`` and
+    ``line_gross_slip`` used by :meth:`series_shear` (or override it)."""
 
     name = "base"
 
@@ -166,3 +221,169 @@ class ContactLaw:
             w = j / k
             s = self._displacement_substep(s, a0 + w * (a1 - a0), d0 + w * (d1 - d0))
         return s
+
+    # ------------------------------------------- two contacts in series
+    def series_state(self, n, N0):
+        """Initial state of n contacts under N0 for :meth:`series_shear`."""
+        return self.initial_state(n, N0)
+
+    def series_shear(self, A, B, NA, NB, target, root_tol=1e-12):
+        """Two contacts in series carrying one tangential force T along one
+        line (the sc-array element, report §7.2, Eqs. 62–63): from committed
+        states A, B, find T with δ_A(T) + δ_B(T) = target at the normal forces
+        NA, NB (≤ 0: open), by Newton safeguarded on the bracket
+        [−f N_weak, f N_weak] (Illinois), vectorised over points.  Past the
+        bracket the weak contact slides (T = ±f N_weak).  Open contacts carry
+        no shear; the open one takes the kinematics.  Returns
+        :class:`SeriesShear`.  This generic version uses the law's line
+        interface; a law may override it with a compiled one."""
+        f = self.f
+        n = NA.shape[0]
+        openA, openB = NA <= 0, NB <= 0
+        anyopen = openA | openB
+        Nweak = np.minimum(NA, NB)
+        Tmax = f * Nweak * (1.0 - 1e-12)
+        NAs = np.where(openA, 0.0, NA)
+        NBs = np.where(openB, 0.0, NB)
+        act = ~anyopen
+        lo = np.where(act, -Tmax, 0.0)
+        hi = np.where(act, Tmax, 0.0)
+        glo = np.full(n, np.nan)
+        ghi = np.full(n, np.nan)
+        known_lo = np.zeros(n, dtype=bool)
+        known_hi = np.zeros(n, dtype=bool)
+        slip_pos = np.zeros(n, dtype=bool)
+        slip_neg = np.zeros(n, dtype=bool)
+        Tc = np.real(A.T[:, 0]) if np.ndim(A.T) == 2 else np.real(A.T)
+        T = np.where(act, np.clip(Tc, -Tmax * (1 - 1e-9), Tmax * (1 - 1e-9)), 0.0)
+        conv = ~act
+        scale = np.maximum(Tmax, 1e-300)
+        side = np.zeros(n, dtype=int)
+        iters = 0
+        total = 0
+
+        def g_at(Tv):
+            return self.line_leg(A, NAs, Tv)[0] + self.line_leg(B, NBs, Tv)[0] - target
+
+        for it in range(200):
+            if np.all(conv):
+                break
+            total += int(np.sum(~conv))
+            dA, cAa, _ = self.line_leg(A, NAs, T)
+            dB, cBb, _ = self.line_leg(B, NBs, T)
+            g = dA + dB - target
+            c = cAa + cBb
+            live = ~conv
+            left = live & (g < 0)
+            right = live & (g > 0)
+            ghi = np.where(left & (side == -1) & known_hi, 0.5 * ghi, ghi)
+            glo = np.where(right & (side == 1) & known_lo, 0.5 * glo, glo)
+            lo = np.where(left, T, lo)
+            glo = np.where(left, g, glo)
+            known_lo = known_lo | left
+            hi = np.where(right, T, hi)
+            ghi = np.where(right, g, ghi)
+            known_hi = known_hi | right
+            side = np.where(left, -1, np.where(right, 1, side))
+            Tn = T - g / np.where(c > 0, c, 1.0)
+            for end, sgn_end in ((Tmax, 1.0), (-Tmax, -1.0)):
+                known = known_hi if sgn_end > 0 else known_lo
+                want = live & ~known & ((Tn >= end) if sgn_end > 0 else (Tn <= end))
+                if np.any(want):
+                    ge = g_at(np.where(want, end, T))
+                    if sgn_end > 0:
+                        sl = want & (ge <= 0)
+                        slip_pos |= sl
+                        ghi = np.where(want & ~sl, ge, ghi)
+                        known_hi = known_hi | want
+                    else:
+                        sl = want & (ge >= 0)
+                        slip_neg |= sl
+                        glo = np.where(want & ~sl, ge, glo)
+                        known_lo = known_lo | want
+                    conv = conv | sl
+            live = ~conv
+            bad = (Tn <= lo) | (Tn >= hi) | ~(c > 0)
+            both = known_lo & known_hi
+            rf = np.where(both, lo + (hi - lo) * (-glo) / np.where(both & (ghi - glo != 0), ghi - glo, 1.0),
+                          0.5 * (lo + hi))
+            Tn = np.where(bad, rf, Tn)
+            done = (np.abs(Tn - T) <= root_tol * scale) | (g == 0) | (hi - lo <= root_tol * scale)
+            T = np.where(live, Tn, T)
+            conv = conv | (live & done)
+            iters = it + 1
+        act = ~(slip_pos | slip_neg | anyopen)
+        T = np.where(act, T, 0.0)
+        dA, cAa, sA = self.line_leg(A, NAs, T)
+        dB, cBb, sB = self.line_leg(B, NBs, T)
+        dAdN = self.line_dN(A, NAs, T)
+        dBdN = self.line_dN(B, NBs, T)
+        c = cAa + cBb
+        dTdg = np.where(act, 1.0 / np.where(act, c, 1.0), 0.0)
+        dTdNA = np.where(act, -dAdN / np.where(act, c, 1.0), 0.0)
+        dTdNB = np.where(act, -dBdN / np.where(act, c, 1.0), 0.0)
+        gs = (slip_pos | slip_neg) & ~anyopen
+        sgn = np.where(slip_pos, 1.0, -1.0)
+        weakA = NA <= NB
+        if np.any(gs):
+            Tg = np.where(gs, sgn * Tmax, 0.0)
+            T = np.where(gs, sgn * f * Nweak, T)
+            dAg, _, sAg = self.line_leg(A, NAs, Tg)
+            dBg, _, sBg = self.line_leg(B, NBs, Tg)
+            for weak_mask, s_g, d_other in ((gs & weakA, sAg, dBg), (gs & ~weakA, sBg, dAg)):
+                w = np.flatnonzero(weak_mask)
+                if w.size:
+                    N_w = np.where(weakA, NA, NB)[w]
+                    sub = self.line_gross_slip(s_g.take(w), N_w, sgn[w], target[w] - d_other[w])
+                    _put(s_g, w, sub)
+            sA = _merge(sA, sAg, np.flatnonzero(gs))
+            sB = _merge(sB, sBg, np.flatnonzero(gs))
+            dTdg = np.where(gs, 0.0, dTdg)
+            dTdNA = np.where(gs & weakA, sgn * f, np.where(gs, 0.0, dTdNA))
+            dTdNB = np.where(gs & ~weakA, sgn * f, np.where(gs, 0.0, dTdNB))
+        if np.any(anyopen):
+            T = np.where(anyopen, 0.0, T)
+            dAo = self.line_delta(sA)
+            dBo = self.line_delta(sB)
+            self.line_set_delta(sA, np.where(openA, target - dBo, dAo))
+            dAo = self.line_delta(sA)
+            self.line_set_delta(sB, np.where(openB & ~openA, target - dAo, dBo))
+            dTdg = np.where(anyopen, 0.0, dTdg)
+            dTdNA = np.where(anyopen, 0.0, dTdNA)
+            dTdNB = np.where(anyopen, 0.0, dTdNB)
+        return SeriesShear(T, sA, sB, gs, dTdg, dTdNA, dTdNB, iters, total)
+
+    # the line interface used by the generic series_shear (tangential force
+    # along x): a leg from state s to (N1, T1) in ``substeps`` substeps
+    def _line_path(self, s, N1, T1):
+        N0 = s.N
+        T0 = s.T[:, 0]
+        k = self.substeps
+        for j in range(1, k + 1):
+            w = j / k
+            Tj = T0 + w * (T1 - T0)
+            s = self._force_substep(s, N0 + w * (N1 - N0), np.stack([Tj, 0.0 * Tj], axis=1))
+        return s
+
+    def line_leg(self, s, N1, T1):
+        """δ (n,) after a leg to (N1, T1) along x, ∂δ/∂T at fixed N1 and the
+        new state (complex step through the law's force substeps)."""
+        sc = self._line_path(s, N1 + 0j, T1 + 1j * 1e-30)
+        return np.real(sc.delta[:, 0]), np.imag(sc.delta[:, 0]) / 1e-30, sc.real_part()
+
+    def line_dN(self, s, N1, T1):
+        """∂δ/∂N of the leg to (N1, T1) at fixed T1 (complex step)."""
+        sc = self._line_path(s, N1 + 1j * 1e-30, T1 + 0j)
+        return np.imag(sc.delta[:, 0]) / 1e-30
+
+    def line_gross_slip(self, s, N, sign, delta):
+        """The state s of contacts in gross slip at T = sign·fN carrying δ."""
+        raise NotImplementedError
+
+    @staticmethod
+    def line_delta(s):
+        return np.real(s.delta[:, 0]).copy()
+
+    @staticmethod
+    def line_set_delta(s, d):
+        s.delta[:, 0] = d

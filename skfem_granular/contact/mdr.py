@@ -203,3 +203,37 @@ class MDRLaw(ContactLaw):
             raise RuntimeError(f"mdr force drive: Newton for δ did not converge at contact {i}")
         s1.T = np.where(opened[:, None], 0.0, T1)
         return s1
+
+    # ------------------------------------------------ the line interface
+    def series_state(self, n, N0, grid_factor=4.0):
+        """n contacts under N0 with the spring grid covering normal forces up
+        to grid_factor·N0 (the element's ``grid_factor``)."""
+        N0 = np.broadcast_to(np.asarray(N0, dtype=float), (int(n),))
+        return self.initial_state(n, N0, N_max=grid_factor * N0)
+
+    def _dT(self, s0, s1, wrt):
+        """∂T/∂δ or ∂T/∂α of the displacement substep s0 → s1 (complex step)."""
+        a = s1.alpha.astype(complex)
+        d = s1.delta.astype(complex)
+        if wrt == "delta":
+            d[:, 0] += 1j * 1e-30
+        else:
+            a = a + 1j * 1e-30
+        sc = self._displacement_substep(s0, a, d)
+        return np.imag(sc.T[:, 0]) / 1e-30
+
+    def line_leg(self, s, N1, T1):
+        s1 = self._line_path(s, N1, T1)
+        J = self._dT(s, s1, "delta")
+        return s1.delta[:, 0].copy(), 1.0 / np.where(J > 0, J, 1e-300), s1
+
+    def line_dN(self, s, N1, T1):
+        s1 = self._line_path(s, N1, T1)
+        dTdd = self._dT(s, s1, "delta")
+        dTda = self._dT(s, s1, "alpha")
+        k = hertz.stiffness(s1.alpha, self.material, self.radius)
+        return -dTda / np.where(dTdd > 0, dTdd, 1e-300) / np.where(k > 0, k, 1.0)
+
+    def line_gross_slip(self, s, N, sign, delta):
+        d = np.stack([delta, np.zeros(delta.size)], axis=1)
+        return self._displacement_substep(s, s.alpha, d)

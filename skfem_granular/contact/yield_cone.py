@@ -72,10 +72,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import ContactLaw, ContactState, _check_int
+from .base import ContactLaw, ContactState, SeriesShear, COULOMB_TOL, _check_int
 from . import hertz
 
 _TINY = 1e-300
+#: Default per-contact capacity and merge tolerance of the line kernel
+#: (chosen from the error-against-cost table of docs/history.md).
+DEFAULT_CAPACITY = 32
+DEFAULT_MERGE_TOL = 1e-8
 #: Relative size of a force change treated as round-off (no change): far
 #: below any increment a user or the FE asks for (1e-12 fN is still resolved),
 #: far above double-precision noise in sums of a few forces (~1e-15).
@@ -121,6 +125,68 @@ class YieldConeState(ContactState):
     def capacity(self):
         return self.lo.shape[1]
 
+    def pad(self, G):
+        return pad_groups(self, G)
+
+
+class LineState:
+    """Yield-cone history of n contacts whose tangential force stays on one
+    line, in the storage of the compiled kernel (:mod:`.kernel`).
+
+    Q, m, lo, hi (n, W): the groups C(K) = Q − K m on K ∈ [lo, hi] (index 0
+    outermost), ng (n,) their number; sc (n, 4): N, T, δ, gross-slip flag;
+    st (n, 3): merges so far, the sum of their errors (relative, in δ; an
+    upper bound of this state's deviation from the unmerged history) and the
+    largest single merge error."""
+
+    __slots__ = ("Q", "m", "lo", "hi", "ng", "sc", "st")
+
+    def __init__(self, Q, m, lo, hi, ng, sc, st):
+        self.Q, self.m, self.lo, self.hi, self.ng, self.sc, self.st = Q, m, lo, hi, ng, sc, st
+
+    @classmethod
+    def empty(cls, n, W):
+        z = lambda *sh: np.zeros(sh)
+        return cls(z(n, W), z(n, W), z(n, W), z(n, W), np.zeros(n, dtype=np.int64), z(n, 4), z(n, 3))
+
+    @property
+    def n(self):
+        return self.ng.shape[0]
+
+    @property
+    def width(self):
+        return self.Q.shape[1]
+
+    @property
+    def N(self):
+        return self.sc[:, 0]
+
+    @property
+    def T(self):
+        return self.sc[:, 1]
+
+    @property
+    def delta(self):
+        return self.sc[:, 2]
+
+    @property
+    def slip(self):
+        return self.sc[:, 3] > 0.5
+
+    def arrays(self):
+        return (self.Q, self.m, self.lo, self.hi, self.ng, self.sc, self.st)
+
+    def copy(self):
+        return LineState(*(a.copy() for a in self.arrays()))
+
+    def take(self, idx):
+        return LineState(*(a[idx].copy() for a in self.arrays()))
+
+    def history(self):
+        """Groups per contact and the merge record: dict of arrays (n,)."""
+        return dict(groups=self.ng.copy(), merges=self.st[:, 0].astype(np.int64),
+                    merge_error=self.st[:, 1].copy(), merge_error_single=self.st[:, 2].copy())
+
 
 class YieldConeLaw(ContactLaw):
     """Nested yield cones with kinematic hardening (report Eqs. 9–17).
@@ -138,12 +204,20 @@ class YieldConeLaw(ContactLaw):
         RuntimeError instead of truncating history.
     newton_tol : float
         Relative tolerance of the displacement-driven solve for T.
+    capacity, merge_tol :
+        Bounded history of the compiled line kernel (:mod:`.kernel`; the FE
+        element and 1-D force legs): breakpoints of the curve of centres whose
+        merge error (relative, in δ) is ≤ merge_tol are merged as they appear,
+        and a contact never keeps more than ``capacity`` groups (the cheapest
+        breakpoints are merged, counted, their error recorded).  Defaults from
+        the error-against-cost table in docs/history.md.
     """
 
     name = "yield-cone"
 
     def __init__(self, material=None, radius=1.0, substeps=20, max_groups=None,
-                 newton_tol=1e-13, max_newton=60, initial_capacity=8):
+                 newton_tol=1e-13, max_newton=60, initial_capacity=8,
+                 capacity=DEFAULT_CAPACITY, merge_tol=DEFAULT_MERGE_TOL):
         from ..materials import QUARTZ_1964
         super().__init__(QUARTZ_1964 if material is None else material, radius, substeps)
         if max_groups is not None:
@@ -154,6 +228,11 @@ class YieldConeLaw(ContactLaw):
             raise ValueError(f"newton_tol must lie in (0, 1e-3), got {newton_tol!r}")
         self.max_newton = _check_int("max_newton", max_newton, 1, 10000)
         self.initial_capacity = _check_int("initial_capacity", initial_capacity, 2, 10**6)
+        self.capacity = _check_int("capacity", capacity, 2, 10**5)
+        merge_tol = float(merge_tol)
+        if not (0.0 <= merge_tol < 1.0) or not np.isfinite(merge_tol):
+            raise ValueError(f"merge_tol must lie in [0, 1) (relative error in δ), got {merge_tol!r}")
+        self.merge_tol = merge_tol
 
     # ------------------------------------------------------------------ state
     def initial_state(self, n, N0=0.0):
@@ -378,10 +457,6 @@ class YieldConeLaw(ContactLaw):
         return s
 
     # ------------------------------------------------ displacement substep
-    def _delta_of(self, state, N1, T1):
-        """δ after a force substep to (N1, T1) from ``state`` (no checks)."""
-        return self._force_substep(state, N1, T1)
-
     def _displacement_substep(self, state, alpha1, delta1):
         """Given the end displacements, find T1 with δ(T1) = δ1 by Newton's
         method on the force substep (Jacobian dδ/dT by complex step), with
@@ -468,8 +543,111 @@ class YieldConeLaw(ContactLaw):
         return s
 
 
+    # ------------------------------------------- the line kernel (compiled)
+    def _kernel_consts(self):
+        cH = float(1.0 / hertz.tangential_stiffness(1.0, self.material, self.radius))
+        return self.f, cH
+
+    def line_width(self):
+        """Group storage per contact of the line kernel: the capacity plus
+        room for the groups a leg can add before its history is bounded."""
+        return self.capacity + 2 * self.substeps + 2
+
+    def line_state(self, n, N0=0.0):
+        """n contacts under N0 alone (virgin), in the line kernel's storage."""
+        n = _check_int("n", n, 1)
+        N0 = np.broadcast_to(np.asarray(N0, dtype=float), (n,)).copy()
+        if np.any(~np.isfinite(N0)) or np.any(N0 < 0):
+            raise ValueError("initial normal force N0 must be finite and >= 0")
+        s = LineState.empty(n, self.line_width())
+        closed = N0 > 0
+        s.hi[:, 0] = np.where(closed, self.f * N0, 0.0)
+        s.ng[:] = closed
+        s.sc[:, 0] = N0
+        return s
+
+    series_state = line_state
+
+    def line_force_step(self, state, N1, T1, substeps=None):
+        """Force legs of n contacts along one line, compiled: from ``state``
+        (a :class:`LineState`) to (N1, T1) (n,), in ``substeps`` equal
+        substeps.  Returns (new state, D) with D (n, 2) = (∂δ/∂T1, ∂δ/∂N1),
+        the analytic derivatives of the end displacement.  Same checks as
+        :meth:`force_step`."""
+        from . import kernel
+        n = state.n
+        N1 = np.ascontiguousarray(np.asarray(N1, dtype=float).reshape(n))
+        T1 = np.ascontiguousarray(np.asarray(T1, dtype=float).reshape(n))
+        if not np.all(np.isfinite(N1)) or not np.all(np.isfinite(T1)):
+            raise ValueError("force targets must be finite")
+        if np.any(N1 < 0):
+            raise ValueError("normal force N must be >= 0 (compression positive; contacts carry no tension)")
+        bad = np.abs(T1) > self.f * N1 * (1.0 + COULOMB_TOL) + 1e-300
+        if np.any(bad):
+            i = int(np.flatnonzero(bad)[0])
+            raise ValueError(
+                f"tangential force |T| = {abs(T1[i]):.6g} exceeds the Coulomb limit f·N = {self.f * N1[i]:.6g} "
+                f"at contact {i}: a force-driven path cannot pass gross slip (use the displacement drive)")
+        k = self.substeps if substeps is None else _check_int("substeps", substeps, 1, 10**6)
+        if state.width < self.capacity + 2 * k + 2:
+            state = _widen(state, self.capacity + 2 * k + 2)
+        out = LineState.empty(n, state.width)
+        D = np.zeros((n, 2))
+        f, cH = self._kernel_consts()
+        nbad = kernel.force_legs(*state.arrays(), N1, T1, k, f, cH, self.capacity, self.merge_tol,
+                                 *out.arrays(), D)
+        if nbad:
+            raise RuntimeError(f"yield-cone line kernel: group storage overflow at {nbad} contacts "
+                               f"(width {state.width}); this is a bug, please report it")
+        return out, D
+
+    def series_shear(self, A, B, NA, NB, target, root_tol=1e-12):
+        """Compiled :meth:`ContactLaw.series_shear` (per point Newton with a
+        bisection safeguard, analytic derivatives, bounded history): A, B
+        are :class:`LineState`.  The numpy version of the base class, run on
+        :class:`YieldConeState`, is its test reference."""
+        from . import kernel
+        if not isinstance(A, LineState):
+            return super().series_shear(A, B, NA, NB, target, root_tol)
+        n = A.n
+        NA = np.ascontiguousarray(NA, dtype=float)
+        NB = np.ascontiguousarray(NB, dtype=float)
+        target = np.ascontiguousarray(target, dtype=float)
+        tA = LineState.empty(n, A.width)
+        tB = LineState.empty(n, B.width)
+        out = np.zeros((n, 8))
+        f, cH = self._kernel_consts()
+        kernel.series_shear(A.arrays(), B.arrays(), NA, NB, target, self.substeps, f, cH,
+                            self.capacity, self.merge_tol, float(root_tol), tA.arrays(), tB.arrays(), out)
+        if np.any(out[:, 6] > 0):
+            i = int(np.flatnonzero(out[:, 6] > 0)[0])
+            raise RuntimeError(f"yield-cone line kernel: group storage overflow at point {i}; "
+                               "this is a bug, please report it")
+        it = out[:, 5]
+        return SeriesShear(out[:, 0].copy(), tA, tB, out[:, 1] != 0.0, out[:, 2].copy(), out[:, 3].copy(),
+                           out[:, 4].copy(), int(it.max(initial=0)), int(it.sum()))
+
+    def line_gross_slip(self, s, N, sign, delta):
+        """Reference (numpy) state in gross slip at T = sign·fN carrying δ."""
+        e = np.stack([sign, np.zeros(sign.size)], axis=1)
+        s = self._set_gross_slip(s, np.ones(sign.size, dtype=bool), N, self.f * N, e, np.zeros((sign.size, 2)))
+        s.delta[:, 0] = delta
+        s.delta[:, 1] = 0.0
+        return s
+
 def _real_state(s):
     out = s.copy()
     for k in ("N", "alpha", "T", "delta", "Q", "m", "lo", "hi"):
         setattr(out, k, np.real(getattr(out, k)).copy())
+    return out
+
+
+def _widen(s, W):
+    out = LineState.empty(s.n, W)
+    G = s.width
+    for a, b in zip(out.arrays()[:4], s.arrays()[:4]):
+        a[:, :G] = b
+    out.ng[:] = s.ng
+    out.sc[:] = s.sc
+    out.st[:] = s.st
     return out

@@ -1,0 +1,737 @@
+"""Compiled per-contact kernel of the yield-cone law for tangential forces on
+one line (report §4.1, Eqs. 9–17; Appendix C, subroutine CONTACT).
+
+This is the production integration of the yield-cone law wherever the
+tangential force keeps one direction — every contact of the FE element
+(:mod:`skfem_granular.element`: T = 4R²σ12 along the contact plane) and every
+one-dimensional force path.  Paths with T turning in its plane use the
+vectorised numpy law of :mod:`.yield_cone`, which also serves the tests as the
+reference of this kernel (the two agree to round-off on 1-D paths).
+
+One line of tangential force
+----------------------------
+With T = (T, 0) every yield circle is an interval [C − K, C + K] and the
+stack of groups of :mod:`.yield_cone` (C(K) = Q − K m on K ∈ [lo, hi]) has
+scalar Q and m.  The three rules of a step (N0, T0) → (N1, T1) are those of
+:mod:`.yield_cone`:
+
+1. shift: lo, hi += f dN, Q += f dN m; circles of negative radius vanish;
+   with dN > 0 a group [0, f dN], Q = T1, m = (T1 − T0)/(f dN) is born;
+2. drag: the circle K is dragged by T1 iff |T1 − C(K)| > K, i.e. for
+   K < K* = |u| / (1 − s m) with u = T1 − Q, s = sign u (closed form of the
+   2-D quadratic); the dragged circles become one family tangent at T1;
+3. displacement: dδ = ∫ dT / H0 along the leg + Σ_groups [F0] u − [F1] (m' − m),
+   F0, F1 the primitives of the Mindlin compliance density φ(K) and K φ(K),
+   φ = (1/(3 H0 fN)) (1 − K/fN)^(−4/3) (Eq. 12 with Eq. 16 corrected, see
+   docs/conventions.md).
+
+Analytic derivatives
+--------------------
+Every quantity carries its derivatives along ``nd`` directions (forward mode,
+written out by hand): the seeds are d/dT1 and d/dN1 of the end of the leg, so
+one pass gives δ, ∂δ/∂T and ∂δ/∂N through all substeps.  The discrete
+structure (which groups are dragged) is fixed under an infinitesimal change,
+so these are the exact derivatives of the piecewise-smooth update — what
+complex-step differentiation of the numpy law gives (a test checks both, and
+central finite differences).
+
+Bounded history
+---------------
+At constant N the drag erases every group of an inner loop when the loop
+closes (Masing's return-point memory, exact: no merge involved).  Where N
+varies, return points do not coincide and groups accumulate; they are then
+merged.  A merge removes one breakpoint b of the piecewise-linear curve of
+centres C(K) between its neighbours a < b < c (the chord from C(a) to C(c)).
+The drag is a projection and does not expand distances, so no later path
+(at the same N) moves δ by more than
+
+    ∫ φ(K) |e(K)| dK = |e_b| (fN/H0) [W(y_a, y_b)/(b − a) + W(y_c, y_b)/(c − b)],
+    W(y1, y2) = y1 y2^(−1/3) + ½ y2^(2/3) − (3/2) y1^(2/3),   y = 1 − K/fN,
+
+e the chord's distance from the stored curve (triangular, e_b at K = b).
+This bound, divided by the displacement of gross slip from a virgin
+state 3fN/(2H0), is the *merge error* (relative, in δ).  Breakpoints whose
+error is below ``merge_tol`` are merged whenever they appear; when a contact
+holds more than ``capacity`` groups the cheapest breakpoints are merged
+until it fits, whatever their error.  Every merge is counted and each
+contact accumulates the sum of its merge errors (an upper bound of its
+state's deviation), reported per run.
+
+Units: kgf, cm.  Compression positive (law signs).
+"""
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import numba as nb
+from numba import njit, prange
+
+#: Relative size of a force change treated as round-off (as in .yield_cone).
+ROUNDOFF = 1e-13
+_CACHE = os.environ.get("SKFEM_GRANULAR_NO_JIT_CACHE", "") == ""
+
+_jit = dict(cache=_CACHE, nogil=True, fastmath=False, error_model="numpy")
+
+
+@njit(**_jit)
+def _sgn(x):
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
+
+
+@njit(**_jit)
+def _compliance_average(N0, N1, cH):
+    """Mean of 1/H0 over N0 → N1 (1/H0 = cH N^(−1/3)) and its partial
+    derivatives with respect to N0 and N1 (hertz.tangential_compliance_average)."""
+    n0 = N0 if N0 > 0.0 else 0.0
+    dN = N1 - n0
+    if abs(dN) <= 1e-6 * abs(N1):
+        Nm = 0.5 * (n0 + N1)
+        r = dN / (2.0 * Nm)
+        base = cH * Nm ** (-1.0 / 3.0)
+        el = base * (1.0 + (2.0 / 27.0) * r * r)
+        # d/dNm of base, d/dr of (1 + 2/27 r²); Nm, r as functions of N0, N1
+        dbase = -base / (3.0 * Nm)
+        dr1 = 1.0 / (2.0 * Nm) - dN / (4.0 * Nm * Nm)
+        dr0 = -1.0 / (2.0 * Nm) - dN / (4.0 * Nm * Nm)
+        poly = 1.0 + (2.0 / 27.0) * r * r
+        d1 = 0.5 * dbase * poly + base * (4.0 / 27.0) * r * dr1
+        d0 = 0.5 * dbase * poly + base * (4.0 / 27.0) * r * dr0
+        if not N0 > 0.0:
+            d0 = 0.0
+        return el, d0, d1
+    el = cH * 1.5 * (N1 ** (2.0 / 3.0) - n0 ** (2.0 / 3.0)) / dN
+    d1 = (cH * N1 ** (-1.0 / 3.0) - el) / dN
+    d0 = (el - cH * n0 ** (-1.0 / 3.0)) / dN if n0 > 0.0 else 0.0
+    return el, d0, d1
+
+
+@njit(**_jit)
+def _F(K, invH0, fN):
+    """Primitives F0 = (1−x)^(−1/3)/H0 of φ and F1 = fN/H0 ((1−x)^(−1/3) +
+    ½(1−x)^(2/3)) of Kφ, x = K/fN, and their partial derivatives
+    (∂/∂K, ∂/∂invH0, ∂/∂fN)."""
+    y = 1.0 - K / fN
+    clamped = y < 1e-15
+    if clamped:
+        y = 1e-15
+    c = y ** (-1.0 / 3.0)
+    F0 = invH0 * c
+    g = c + 0.5 / (c * c)
+    F1 = fN * invH0 * g
+    if clamped:
+        dy_dK = 0.0
+        dy_dfN = 0.0
+    else:
+        dy_dK = -1.0 / fN
+        dy_dfN = K / (fN * fN)
+    dc_dy = -(1.0 / 3.0) * c / y
+    dg_dc = 1.0 - 1.0 / (c * c * c)
+    F0_K = invH0 * dc_dy * dy_dK
+    F0_i = c
+    F0_f = invH0 * dc_dy * dy_dfN
+    F1_K = fN * invH0 * dg_dc * dc_dy * dy_dK
+    F1_i = fN * g
+    F1_f = invH0 * g + fN * invH0 * dg_dc * dc_dy * dy_dfN
+    return F0, F1, F0_K, F0_i, F0_f, F1_K, F1_i, F1_f
+
+
+@njit(**_jit)
+def _kstar(u, m):
+    """Drag radius K* of the family C(K) = Q − K m for the point Q + u
+    (|u + K m| > K ⇔ K < K*) and its partials (∂/∂u, ∂/∂m)."""
+    A = 1.0 - m * m
+    if A < -1e-12:                     # |m| > 1: a newborn group with u = 0: all dragged
+        return np.inf, 0.0, 0.0
+    if u == 0.0:
+        return 0.0, 0.0, 0.0
+    s = 1.0 if u > 0.0 else -1.0
+    if A > 1e-12:
+        den = 1.0 - s * m
+        au = abs(u)
+        return au / den, s / den, au * s / (den * den)
+    # |m| = 1 (tangent family)
+    if u * m < 0.0:
+        # K* = −u/(2m)
+        return -u / (2.0 * m), -1.0 / (2.0 * m), u / (2.0 * m * m)
+    return np.inf, 0.0, 0.0
+
+
+@njit(**_jit)
+def substep(Q, m, lo, hi, dQ, dm, dlo, dhi, ng, sc, dsc, N1, dN1, T1, dT1, f, cH, nd):
+    """One force substep of one contact to (N1, T1), in place.
+
+    Q, m, lo, hi (W,): the groups (index 0 outermost); dQ, dm, dlo, dhi
+    (W, nd) their derivatives; sc = [N, T, delta, slip] and dsc (3, nd) the
+    derivatives of N, T, delta.  dN1, dT1 (nd,) the derivatives of the
+    targets.  Returns the new number of groups (−1: storage full)."""
+    W = Q.shape[0]
+    N = sc[0]
+    T = sc[1]
+    if not N1 > 0.0:
+        # open: no force, history reset, δ unchanged
+        sc[0] = 0.0
+        sc[1] = 0.0
+        sc[3] = 0.0
+        for d in range(nd):
+            dsc[0, d] = 0.0
+            dsc[1, d] = 0.0
+        return 0
+    fN1 = f * N1
+    # keep T inside the failure circle
+    cap = fN1 * (1.0 - 1e-13)
+    dT1v = np.empty(nd)
+    for d in range(nd):
+        dT1v[d] = dT1[d]
+    if abs(T1) > cap:
+        s = _sgn(T1)
+        T1 = s * cap
+        for d in range(nd):
+            dT1v[d] = s * f * (1.0 - 1e-13) * dN1[d]
+    # a tangential move at round-off level is no move (value only)
+    if abs(T1 - T) <= ROUNDOFF * fN1:
+        T1 = T
+    N0 = N if N > 0.0 else 0.0
+    el, el0, el1 = _compliance_average(N0, N1, cH)
+    dTleg = T1 - T
+    # ---- rule 1: shift
+    dNv = N1 - N0
+    sh = f * dNv
+    if abs(dNv) <= ROUNDOFF * abs(N0):
+        sh = 0.0
+    dsh = np.empty(nd)
+    for d in range(nd):
+        dN0 = dsc[0, d] if N > 0.0 else 0.0
+        dsh[d] = f * (dN1[d] - dN0)
+    for g in range(ng):
+        lo[g] += sh
+        hi[g] += sh
+        Q[g] += sh * m[g]
+        for d in range(nd):
+            dlo[g, d] += dsh[d]
+            dhi[g, d] += dsh[d]
+            dQ[g, d] += dsh[d] * m[g] + sh * dm[g, d]
+        if lo[g] < 0.0:
+            lo[g] = 0.0
+            for d in range(nd):
+                dlo[g, d] = 0.0
+    k = 0
+    for g in range(ng):
+        if hi[g] > 0.0:
+            k += 1
+    ng = k
+    if sh > 0.0:
+        mb = (T1 - T) / sh
+        top = ng - 1
+        scale = max(abs(T1), fN1) + 1e-300
+        same = ng > 0 and abs(Q[top] - T1) <= 1e-13 * scale and abs(m[top] - mb) <= 1e-12
+        if same:
+            lo[top] = 0.0
+            for d in range(nd):
+                dlo[top, d] = 0.0
+        else:
+            if ng >= W:
+                return -1
+            Q[ng] = T1
+            m[ng] = mb
+            lo[ng] = 0.0
+            hi[ng] = sh
+            for d in range(nd):
+                dQ[ng, d] = dT1v[d]
+                dm[ng, d] = (dT1v[d] - dsc[1, d] - mb * dsh[d]) / sh
+                dlo[ng, d] = 0.0
+                dhi[ng, d] = dsh[d]
+            ng += 1
+    # ---- rules 2, 3: drag at N1 and the displacement
+    invH0 = cH * N1 ** (-1.0 / 3.0)
+    dd = 0.0
+    ddd = np.zeros(nd)
+    gross = False
+    if ng > 0:
+        q = -1
+        for g in range(ng - 1, -1, -1):
+            Ks, _, _ = _kstar(T1 - Q[g], m[g])
+            if not Ks >= hi[g]:
+                q = g
+                break
+        partial = False
+        Ksq = 0.0
+        dKsq = np.zeros(nd)
+        if q >= 0:
+            u = T1 - Q[q]
+            Ksq, ku, km = _kstar(u, m[q])
+            partial = Ksq > lo[q]
+            if partial:
+                for d in range(nd):
+                    dKsq[d] = ku * (dT1v[d] - dQ[q, d]) + km * dm[q, d]
+        gross = q < 0
+        dragged = partial or gross or (q + 1 < ng)
+        if dragged:
+            dKact = np.zeros(nd)
+            if partial:
+                j = q
+                Kact = Ksq
+                for d in range(nd):
+                    dKact[d] = dKsq[d]
+            elif gross:
+                j = 0
+                Kact = hi[0]
+                for d in range(nd):
+                    dKact[d] = dhi[0, d]
+            else:
+                j = q + 1
+                Kact = hi[j]
+                for d in range(nd):
+                    dKact[d] = dhi[j, d]
+            v = T1 - (Q[j] - Kact * m[j])
+            fallback = not abs(v) > 1e-300
+            mnew = m[j] if fallback else _sgn(v)
+            dinv = np.empty(nd)
+            dfN = np.empty(nd)
+            for d in range(nd):
+                dinv[d] = -invH0 / (3.0 * N1) * dN1[d]
+                dfN[d] = f * dN1[d]
+            g0 = q if q >= 0 else 0
+            for g in range(g0, ng):
+                if g > q:
+                    up = hi[g]
+                elif partial:
+                    up = Ksq
+                else:
+                    continue
+                a = lo[g]
+                u = T1 - Q[g]
+                dm_g = mnew - m[g]
+                F0a, F1a, F0a_K, F0a_i, F0a_f, F1a_K, F1a_i, F1a_f = _F(a, invH0, fN1)
+                F0b, F1b, F0b_K, F0b_i, F0b_f, F1b_K, F1b_i, F1b_f = _F(up, invH0, fN1)
+                dF0 = F0b - F0a
+                dF1 = F1b - F1a
+                dd += dF0 * u - dF1 * dm_g
+                for d in range(nd):
+                    dup = dhi[g, d] if g > q else dKsq[d]
+                    ddF0 = (F0b_K * dup - F0a_K * dlo[g, d] + (F0b_i - F0a_i) * dinv[d]
+                            + (F0b_f - F0a_f) * dfN[d])
+                    ddF1 = (F1b_K * dup - F1a_K * dlo[g, d] + (F1b_i - F1a_i) * dinv[d]
+                            + (F1b_f - F1a_f) * dfN[d])
+                    dmn = dm[j, d] if fallback else 0.0
+                    ddd[d] += (ddF0 * u + dF0 * (dT1v[d] - dQ[g, d])
+                               - ddF1 * dm_g - dF1 * (dmn - dm[g, d]))
+            # the stack: pop fully dragged groups, trim the partial one, push
+            newng = 0 if gross else q + 1
+            if partial:
+                lo[q] = Ksq
+                for d in range(nd):
+                    dlo[q, d] = dKsq[d]
+            if newng >= W:
+                return -1
+            mj = m[j]
+            dmj = np.empty(nd)
+            for d in range(nd):
+                dmj[d] = dm[j, d]
+            Q[newng] = T1
+            m[newng] = mnew
+            lo[newng] = 0.0
+            hi[newng] = Kact
+            for d in range(nd):
+                dQ[newng, d] = dT1v[d]
+                dm[newng, d] = dmj[d] if fallback else 0.0
+                dlo[newng, d] = 0.0
+                dhi[newng, d] = dKact[d]
+            ng = newng + 1
+            _ = mj
+    # elastic part along the leg (exact for H0 ∝ N^(1/3))
+    sc[2] += dd + el * dTleg
+    for d in range(nd):
+        dN0 = dsc[0, d] if N > 0.0 else 0.0
+        dsc[2, d] += ddd[d] + (el0 * dN0 + el1 * dN1[d]) * dTleg + el * (dT1v[d] - dsc[1, d])
+        dsc[0, d] = dN1[d]
+        dsc[1, d] = dT1v[d]
+    sc[0] = N1
+    sc[1] = T1
+    sc[3] = 1.0 if gross else 0.0
+    return ng
+
+
+@njit(**_jit)
+def _W(y1, y2):
+    return y1 * y2 ** (-1.0 / 3.0) + 0.5 * y2 ** (2.0 / 3.0) - 1.5 * y1 ** (2.0 / 3.0)
+
+
+@njit(**_jit)
+def merge_error(Q, m, lo, hi, g, fN):
+    """Relative merge error (in δ, per 3fN/(2H0)) of removing the breakpoint
+    between group g (outer, [b, c]) and g + 1 (inner, [a, b])."""
+    a = lo[g + 1]
+    b = hi[g + 1]
+    c = hi[g]
+    Ca = Q[g + 1] - a * m[g + 1]
+    Cb = Q[g + 1] - b * m[g + 1]
+    Cc = Q[g] - c * m[g]
+    if c - a <= 0.0:
+        return 0.0
+    chord = Ca + (Cc - Ca) * (b - a) / (c - a)
+    e = abs(Cb - chord)
+    if e == 0.0:
+        return 0.0
+    ya = max(1.0 - a / fN, 0.0)
+    yb = max(1.0 - b / fN, 1e-300)
+    yc = max(1.0 - c / fN, 0.0)
+    s = 0.0
+    if b - a > 0.0:
+        s += max(_W(ya, yb), 0.0) / (b - a)
+    if c - b > 0.0:
+        s += max(_W(yc, yb), 0.0) / (c - b)
+    return (2.0 / 3.0) * e * s
+
+
+@njit(**_jit)
+def _do_merge(Q, m, lo, hi, g, ng):
+    """Replace groups g and g + 1 by the chord over [lo_{g+1}, hi_g]."""
+    a = lo[g + 1]
+    c = hi[g]
+    Ca = Q[g + 1] - a * m[g + 1]
+    Cc = Q[g] - c * m[g]
+    mm = (Ca - Cc) / (c - a) if c - a > 0.0 else m[g]
+    Q[g] = Ca + a * mm
+    m[g] = mm
+    lo[g] = a
+    for k in range(g + 1, ng - 1):
+        Q[k] = Q[k + 1]
+        m[k] = m[k + 1]
+        lo[k] = lo[k + 1]
+        hi[k] = hi[k + 1]
+    return ng - 1
+
+
+@njit(**_jit)
+def bound_history(Q, m, lo, hi, ng, N, f, capacity, tol, stats):
+    """Merge breakpoints with error ≤ tol, then the cheapest ones until
+    ng ≤ capacity.  stats[0] += merges, stats[1] += their errors,
+    stats[2] = max(stats[2], largest single error).  Returns ng."""
+    if ng < 2 or not N > 0.0:
+        return ng
+    fN = f * N
+    while ng >= 2:
+        best = -1
+        berr = np.inf
+        for g in range(ng - 1):
+            e = merge_error(Q, m, lo, hi, g, fN)
+            if e < berr:
+                berr = e
+                best = g
+        if berr <= tol or ng > capacity:
+            ng = _do_merge(Q, m, lo, hi, best, ng)
+            stats[0] += 1.0
+            stats[1] += berr
+            if berr > stats[2]:
+                stats[2] = berr
+        else:
+            break
+    return ng
+
+
+# ----------------------------------------------------------------- legs
+@njit(**_jit)
+def _load(i, cQ, cm, clo, chi, cng, csc, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc, nd):
+    ng = cng[i]
+    for g in range(ng):
+        Q[g] = cQ[i, g]
+        m[g] = cm[i, g]
+        lo[g] = clo[i, g]
+        hi[g] = chi[i, g]
+        for d in range(nd):
+            dQ[g, d] = 0.0
+            dm[g, d] = 0.0
+            dlo[g, d] = 0.0
+            dhi[g, d] = 0.0
+    for k in range(4):
+        sc[k] = csc[i, k]
+    for k in range(3):
+        for d in range(nd):
+            dsc[k, d] = 0.0
+    return ng
+
+
+@njit(**_jit)
+def leg(i, cQ, cm, clo, chi, cng, csc, N1, T1, k, f, cH, nd,
+        Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc):
+    """The leg of contact i from its committed state to (N1, T1) in k equal
+    substeps, into the work arrays.  With nd = 1 the derivatives are d/dT1,
+    with nd = 2 (d/dT1, d/dN1).  Returns ng (−1: storage full)."""
+    ng = _load(i, cQ, cm, clo, chi, cng, csc, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc, nd)
+    N0 = csc[i, 0]
+    T0 = csc[i, 1]
+    dN = np.zeros(nd)
+    dT = np.zeros(nd)
+    for j in range(1, k + 1):
+        w = j / k
+        dT[0] = w
+        if nd > 1:
+            dN[1] = w
+        ng = substep(Q, m, lo, hi, dQ, dm, dlo, dhi, ng, sc, dsc,
+                     N0 + w * (N1 - N0), dN, T0 + w * (T1 - T0), dT, f, cH, nd)
+        if ng < 0:
+            return ng
+    return ng
+
+
+@njit(**_jit)
+def _store(i, Q, m, lo, hi, ng, sc, tQ, tm, tlo, thi, tng, tsc):
+    for g in range(ng):
+        tQ[i, g] = Q[g]
+        tm[i, g] = m[g]
+        tlo[i, g] = lo[g]
+        thi[i, g] = hi[g]
+    for g in range(ng, tQ.shape[1]):
+        tQ[i, g] = 0.0
+        tm[i, g] = 0.0
+        tlo[i, g] = 0.0
+        thi[i, g] = 0.0
+    tng[i] = ng
+    for k in range(4):
+        tsc[i, k] = sc[k]
+
+
+@njit(parallel=True, **_jit)
+def force_legs(cQ, cm, clo, chi, cng, csc, cst, N1, T1, k, f, cH, capacity, tol,
+               tQ, tm, tlo, thi, tng, tsc, tst, derivs):
+    """Force legs of n contacts (committed → trial arrays), with δ's
+    derivatives derivs (n, 2) = (∂δ/∂T1, ∂δ/∂N1) and bounded history.
+    Returns the number of contacts whose storage overflowed (0 on success)."""
+    n = cng.shape[0]
+    W = cQ.shape[1]
+    nchunk = max(1, min(n, 64))
+    bad = np.zeros(nchunk, dtype=np.int64)
+    for c in prange(nchunk):
+        Q = np.empty(W)
+        m = np.empty(W)
+        lo = np.empty(W)
+        hi = np.empty(W)
+        dQ = np.empty((W, 2))
+        dm = np.empty((W, 2))
+        dlo = np.empty((W, 2))
+        dhi = np.empty((W, 2))
+        sc = np.empty(4)
+        dsc = np.empty((3, 2))
+        for i in range(c * n // nchunk, (c + 1) * n // nchunk):
+            ng = leg(i, cQ, cm, clo, chi, cng, csc, N1[i], T1[i], k, f, cH, 2,
+                     Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
+            if ng < 0:
+                bad[c] += 1
+                continue
+            for s in range(3):
+                tst[i, s] = cst[i, s]
+            ng = bound_history(Q, m, lo, hi, ng, sc[0], f, capacity, tol, tst[i])
+            _store(i, Q, m, lo, hi, ng, sc, tQ, tm, tlo, thi, tng, tsc)
+            derivs[i, 0] = dsc[2, 0]
+            derivs[i, 1] = dsc[2, 1]
+    return bad.sum()
+
+
+# ------------------------------------------------ two contacts in series
+@njit(**_jit)
+def _delta_at(i, cQ, cm, clo, chi, cng, csc, N1, T1, k, f, cH,
+              Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc):
+    ng = leg(i, cQ, cm, clo, chi, cng, csc, N1, T1, k, f, cH, 1,
+             Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
+    return sc[2], dsc[2, 0], ng
+
+
+@njit(**_jit)
+def _gross_slip_store(i, N, sgn, delta, f, tQ, tm, tlo, thi, tng, tsc):
+    """Contact i in gross slip at T = sgn·fN carrying δ: every circle tangent
+    at T (one group Q = T, m = sgn, K ∈ [0, fN])."""
+    for g in range(tQ.shape[1]):
+        tQ[i, g] = 0.0
+        tm[i, g] = 0.0
+        tlo[i, g] = 0.0
+        thi[i, g] = 0.0
+    T = sgn * f * N
+    tQ[i, 0] = T
+    tm[i, 0] = sgn
+    thi[i, 0] = f * N
+    tng[i] = 1
+    tsc[i, 0] = N
+    tsc[i, 1] = T
+    tsc[i, 2] = delta
+    tsc[i, 3] = 1.0
+
+
+@njit(parallel=True, **_jit)
+def series_shear(A, B, NA, NB, target, k, f, cH, capacity, tol, root_tol, tA, tB, out):
+    """Two contacts in series carrying one tangential force (the sc-array
+    element, report §7.2): per point solve δ_A(T) + δ_B(T) = target for T in
+    [−f N_weak, f N_weak] by Newton safeguarded by bisection on the bracket
+    (δ_A + δ_B increases with T), each point until it converges.
+
+    A, B, tA, tB: tuples (Q, m, lo, hi, ng, sc, st) of committed and trial
+    arrays.  out (n, 8): T, slip (0/±1), dT/dtarget, dT/dN_A, dT/dN_B,
+    iterations, storage overflow flag, open flag bits (1: A, 2: B)."""
+    cQa, cma, cloa, chia, cnga, csca, csta = A
+    cQb, cmb, clob, chib, cngb, cscb, cstb = B
+    tQa, tma, tloa, thia, tnga, tsca, tsta = tA
+    tQb, tmb, tlob, thib, tngb, tscb, tstb = tB
+    n = NA.shape[0]
+    W = cQa.shape[1]
+    nchunk = max(1, min(n, 64))
+    for c in prange(nchunk):
+        Q = np.empty(W)
+        m = np.empty(W)
+        lo = np.empty(W)
+        hi = np.empty(W)
+        dQ = np.empty((W, 2))
+        dm = np.empty((W, 2))
+        dlo = np.empty((W, 2))
+        dhi = np.empty((W, 2))
+        sc = np.empty(4)
+        dsc = np.empty((3, 2))
+        for i in range(c * n // nchunk, (c + 1) * n // nchunk):
+            for s in range(3):
+                tsta[i, s] = csta[i, s]
+                tstb[i, s] = cstb[i, s]
+            nA = NA[i] if NA[i] > 0.0 else 0.0
+            nB = NB[i] if NB[i] > 0.0 else 0.0
+            openA = not NA[i] > 0.0
+            openB = not NB[i] > 0.0
+            tgt = target[i]
+            for s in range(8):
+                out[i, s] = 0.0
+            out[i, 7] = (1.0 if openA else 0.0) + (2.0 if openB else 0.0)
+            if openA or openB:
+                # no shear; the open contact takes the kinematics
+                ngA = leg(i, cQa, cma, cloa, chia, cnga, csca, nA, 0.0, k, f, cH, 1,
+                          Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
+                if ngA < 0:
+                    out[i, 6] = 1.0
+                    continue
+                ngA = bound_history(Q, m, lo, hi, ngA, sc[0], f, capacity, tol, tsta[i])
+                _store(i, Q, m, lo, hi, ngA, sc, tQa, tma, tloa, thia, tnga, tsca)
+                ngB = leg(i, cQb, cmb, clob, chib, cngb, cscb, nB, 0.0, k, f, cH, 1,
+                          Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
+                if ngB < 0:
+                    out[i, 6] = 1.0
+                    continue
+                ngB = bound_history(Q, m, lo, hi, ngB, sc[0], f, capacity, tol, tstb[i])
+                _store(i, Q, m, lo, hi, ngB, sc, tQb, tmb, tlob, thib, tngb, tscb)
+                if openA:
+                    tsca[i, 2] = tgt - tscb[i, 2]
+                else:
+                    tscb[i, 2] = tgt - tsca[i, 2]
+                continue
+            Nw = min(nA, nB)
+            Tmax = f * Nw * (1.0 - 1e-12)
+            scale = Tmax if Tmax > 1e-300 else 1e-300
+            lo_T = -Tmax
+            hi_T = Tmax
+            known_lo = False
+            known_hi = False
+            slip = 0.0
+            T = csca[i, 1]
+            lim = Tmax * (1.0 - 1e-9)
+            if T > lim:
+                T = lim
+            if T < -lim:
+                T = -lim
+            it = 0
+            overflow = False
+            while it < 200:
+                it += 1
+                dA, cA, ngA = _delta_at(i, cQa, cma, cloa, chia, cnga, csca, nA, T, k, f, cH,
+                                        Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
+                dB, cB, ngB = _delta_at(i, cQb, cmb, clob, chib, cngb, cscb, nB, T, k, f, cH,
+                                        Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
+                if ngA < 0 or ngB < 0:
+                    overflow = True
+                    break
+                g = dA + dB - tgt
+                cc = cA + cB
+                if g == 0.0:
+                    break
+                if g < 0.0:
+                    lo_T = T
+                    known_lo = True
+                else:
+                    hi_T = T
+                    known_hi = True
+                Tn = T - g / cc if cc > 0.0 else np.nan
+                # a bracket end Newton wants to pass and that is not yet known
+                if not known_hi and Tn >= Tmax:
+                    dA, _, _ = _delta_at(i, cQa, cma, cloa, chia, cnga, csca, nA, Tmax, k, f, cH,
+                                         Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
+                    dB, _, _ = _delta_at(i, cQb, cmb, clob, chib, cngb, cscb, nB, Tmax, k, f, cH,
+                                         Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
+                    if dA + dB - tgt <= 0.0:
+                        slip = 1.0
+                        break
+                    known_hi = True
+                if not known_lo and Tn <= -Tmax:
+                    dA, _, _ = _delta_at(i, cQa, cma, cloa, chia, cnga, csca, nA, -Tmax, k, f, cH,
+                                         Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
+                    dB, _, _ = _delta_at(i, cQb, cmb, clob, chib, cngb, cscb, nB, -Tmax, k, f, cH,
+                                         Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
+                    if dA + dB - tgt >= 0.0:
+                        slip = -1.0
+                        break
+                    known_lo = True
+                if not (Tn > lo_T and Tn < hi_T):
+                    Tn = 0.5 * (lo_T + hi_T)
+                done = abs(Tn - T) <= root_tol * scale or hi_T - lo_T <= root_tol * scale
+                T = Tn
+                if done:
+                    break
+            out[i, 5] = it
+            if overflow:
+                out[i, 6] = 1.0
+                continue
+            if slip == 0.0:
+                # final states with (d/dT, d/dN) at the converged T
+                ngA = leg(i, cQa, cma, cloa, chia, cnga, csca, nA, T, k, f, cH, 2,
+                          Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
+                cA = dsc[2, 0]
+                dAdN = dsc[2, 1]
+                if ngA < 0:
+                    out[i, 6] = 1.0
+                    continue
+                ngA = bound_history(Q, m, lo, hi, ngA, sc[0], f, capacity, tol, tsta[i])
+                _store(i, Q, m, lo, hi, ngA, sc, tQa, tma, tloa, thia, tnga, tsca)
+                ngB = leg(i, cQb, cmb, clob, chib, cngb, cscb, nB, T, k, f, cH, 2,
+                          Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
+                cB = dsc[2, 0]
+                dBdN = dsc[2, 1]
+                if ngB < 0:
+                    out[i, 6] = 1.0
+                    continue
+                ngB = bound_history(Q, m, lo, hi, ngB, sc[0], f, capacity, tol, tstb[i])
+                _store(i, Q, m, lo, hi, ngB, sc, tQb, tmb, tlob, thib, tngb, tscb)
+                cc = cA + cB
+                out[i, 0] = T
+                out[i, 2] = 1.0 / cc
+                out[i, 3] = -dAdN / cc
+                out[i, 4] = -dBdN / cc
+            else:
+                # gross slip of the weak contact at T = ±f N_weak; the strong
+                # one sits at that force, the weak one takes the rest of target
+                Tg = slip * Tmax
+                weakA = nA <= nB
+                ngA = leg(i, cQa, cma, cloa, chia, cnga, csca, nA, Tg, k, f, cH, 1,
+                          Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
+                if ngA < 0:
+                    out[i, 6] = 1.0
+                    continue
+                ngA = bound_history(Q, m, lo, hi, ngA, sc[0], f, capacity, tol, tsta[i])
+                _store(i, Q, m, lo, hi, ngA, sc, tQa, tma, tloa, thia, tnga, tsca)
+                ngB = leg(i, cQb, cmb, clob, chib, cngb, cscb, nB, Tg, k, f, cH, 1,
+                          Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
+                if ngB < 0:
+                    out[i, 6] = 1.0
+                    continue
+                ngB = bound_history(Q, m, lo, hi, ngB, sc[0], f, capacity, tol, tstb[i])
+                _store(i, Q, m, lo, hi, ngB, sc, tQb, tmb, tlob, thib, tngb, tscb)
+                if weakA:
+                    _gross_slip_store(i, nA, slip, tgt - tscb[i, 2], f, tQa, tma, tloa, thia, tnga, tsca)
+                    out[i, 3] = slip * f
+                else:
+                    _gross_slip_store(i, nB, slip, tgt - tsca[i, 2], f, tQb, tmb, tlob, thib, tngb, tscb)
+                    out[i, 4] = slip * f
+                out[i, 0] = slip * f * Nw
+                out[i, 1] = slip
