@@ -158,13 +158,14 @@ def _kstar(u, m):
 
 
 @njit(**_jit)
-def substep(Q, m, lo, hi, dQ, dm, dlo, dhi, ng, sc, dsc, N1, dN1, T1, dT1, f, cH, nd):
+def substep(Q, m, lo, hi, dQ, dm, dlo, dhi, ng, sc, dsc, N1, dN1a, dN1b, T1, dT1a, dT1b, f, cH):
     """One force substep of one contact to (N1, T1), in place.
 
     Q, m, lo, hi (W,): the groups (index 0 outermost); dQ, dm, dlo, dhi
-    (W, nd) their derivatives; sc = [N, T, delta, slip] and dsc (3, nd) the
-    derivatives of N, T, delta.  dN1, dT1 (nd,) the derivatives of the
-    targets.  Returns the new number of groups (−1: storage full)."""
+    (W, 2) their derivatives along two directions; sc = [N, T, δ, slip] and
+    dsc (3, 2) the derivatives of N, T, δ.  (dN1a, dT1a), (dN1b, dT1b): the
+    derivatives of the targets along the two directions.  Returns the new
+    number of groups (−1: storage full).  No allocation."""
     W = Q.shape[0]
     N = sc[0]
     T = sc[1]
@@ -173,25 +174,28 @@ def substep(Q, m, lo, hi, dQ, dm, dlo, dhi, ng, sc, dsc, N1, dN1, T1, dT1, f, cH
         sc[0] = 0.0
         sc[1] = 0.0
         sc[3] = 0.0
-        for d in range(nd):
-            dsc[0, d] = 0.0
-            dsc[1, d] = 0.0
+        dsc[0, 0] = 0.0
+        dsc[0, 1] = 0.0
+        dsc[1, 0] = 0.0
+        dsc[1, 1] = 0.0
         return 0
     fN1 = f * N1
     # keep T inside the failure circle
     cap = fN1 * (1.0 - 1e-13)
-    dT1v = np.empty(nd)
-    for d in range(nd):
-        dT1v[d] = dT1[d]
     if abs(T1) > cap:
-        s = _sgn(T1)
-        T1 = s * cap
-        for d in range(nd):
-            dT1v[d] = s * f * (1.0 - 1e-13) * dN1[d]
+        sg = _sgn(T1)
+        T1 = sg * cap
+        dT1a = sg * f * (1.0 - 1e-13) * dN1a
+        dT1b = sg * f * (1.0 - 1e-13) * dN1b
     # a tangential move at round-off level is no move (value only)
     if abs(T1 - T) <= ROUNDOFF * fN1:
         T1 = T
-    N0 = N if N > 0.0 else 0.0
+    closed0 = N > 0.0
+    N0 = N if closed0 else 0.0
+    dN0a = dsc[0, 0] if closed0 else 0.0
+    dN0b = dsc[0, 1] if closed0 else 0.0
+    dTa = dsc[1, 0]
+    dTb = dsc[1, 1]
     el, el0, el1 = _compliance_average(N0, N1, cH)
     dTleg = T1 - T
     # ---- rule 1: shift
@@ -199,22 +203,22 @@ def substep(Q, m, lo, hi, dQ, dm, dlo, dhi, ng, sc, dsc, N1, dN1, T1, dT1, f, cH
     sh = f * dNv
     if abs(dNv) <= ROUNDOFF * abs(N0):
         sh = 0.0
-    dsh = np.empty(nd)
-    for d in range(nd):
-        dN0 = dsc[0, d] if N > 0.0 else 0.0
-        dsh[d] = f * (dN1[d] - dN0)
+    dsha = f * (dN1a - dN0a)
+    dshb = f * (dN1b - dN0b)
     for g in range(ng):
         lo[g] += sh
         hi[g] += sh
         Q[g] += sh * m[g]
-        for d in range(nd):
-            dlo[g, d] += dsh[d]
-            dhi[g, d] += dsh[d]
-            dQ[g, d] += dsh[d] * m[g] + sh * dm[g, d]
+        dlo[g, 0] += dsha
+        dlo[g, 1] += dshb
+        dhi[g, 0] += dsha
+        dhi[g, 1] += dshb
+        dQ[g, 0] += dsha * m[g] + sh * dm[g, 0]
+        dQ[g, 1] += dshb * m[g] + sh * dm[g, 1]
         if lo[g] < 0.0:
             lo[g] = 0.0
-            for d in range(nd):
-                dlo[g, d] = 0.0
+            dlo[g, 0] = 0.0
+            dlo[g, 1] = 0.0
     k = 0
     for g in range(ng):
         if hi[g] > 0.0:
@@ -227,8 +231,8 @@ def substep(Q, m, lo, hi, dQ, dm, dlo, dhi, ng, sc, dsc, N1, dN1, T1, dT1, f, cH
         same = ng > 0 and abs(Q[top] - T1) <= 1e-13 * scale and abs(m[top] - mb) <= 1e-12
         if same:
             lo[top] = 0.0
-            for d in range(nd):
-                dlo[top, d] = 0.0
+            dlo[top, 0] = 0.0
+            dlo[top, 1] = 0.0
         else:
             if ng >= W:
                 return -1
@@ -236,16 +240,20 @@ def substep(Q, m, lo, hi, dQ, dm, dlo, dhi, ng, sc, dsc, N1, dN1, T1, dT1, f, cH
             m[ng] = mb
             lo[ng] = 0.0
             hi[ng] = sh
-            for d in range(nd):
-                dQ[ng, d] = dT1v[d]
-                dm[ng, d] = (dT1v[d] - dsc[1, d] - mb * dsh[d]) / sh
-                dlo[ng, d] = 0.0
-                dhi[ng, d] = dsh[d]
+            dQ[ng, 0] = dT1a
+            dQ[ng, 1] = dT1b
+            dm[ng, 0] = (dT1a - dTa - mb * dsha) / sh
+            dm[ng, 1] = (dT1b - dTb - mb * dshb) / sh
+            dlo[ng, 0] = 0.0
+            dlo[ng, 1] = 0.0
+            dhi[ng, 0] = dsha
+            dhi[ng, 1] = dshb
             ng += 1
     # ---- rules 2, 3: drag at N1 and the displacement
     invH0 = cH * N1 ** (-1.0 / 3.0)
     dd = 0.0
-    ddd = np.zeros(nd)
+    ddda = 0.0
+    dddb = 0.0
     gross = False
     if ng > 0:
         q = -1
@@ -256,47 +264,46 @@ def substep(Q, m, lo, hi, dQ, dm, dlo, dhi, ng, sc, dsc, N1, dN1, T1, dT1, f, cH
                 break
         partial = False
         Ksq = 0.0
-        dKsq = np.zeros(nd)
+        dKsqa = 0.0
+        dKsqb = 0.0
         if q >= 0:
-            u = T1 - Q[q]
-            Ksq, ku, km = _kstar(u, m[q])
+            Ksq, ku, km = _kstar(T1 - Q[q], m[q])
             partial = Ksq > lo[q]
             if partial:
-                for d in range(nd):
-                    dKsq[d] = ku * (dT1v[d] - dQ[q, d]) + km * dm[q, d]
+                dKsqa = ku * (dT1a - dQ[q, 0]) + km * dm[q, 0]
+                dKsqb = ku * (dT1b - dQ[q, 1]) + km * dm[q, 1]
         gross = q < 0
         dragged = partial or gross or (q + 1 < ng)
         if dragged:
-            dKact = np.zeros(nd)
             if partial:
                 j = q
                 Kact = Ksq
-                for d in range(nd):
-                    dKact[d] = dKsq[d]
-            elif gross:
-                j = 0
-                Kact = hi[0]
-                for d in range(nd):
-                    dKact[d] = dhi[0, d]
+                dKa = dKsqa
+                dKb = dKsqb
             else:
-                j = q + 1
+                j = 0 if gross else q + 1
                 Kact = hi[j]
-                for d in range(nd):
-                    dKact[d] = dhi[j, d]
+                dKa = dhi[j, 0]
+                dKb = dhi[j, 1]
             v = T1 - (Q[j] - Kact * m[j])
             fallback = not abs(v) > 1e-300
             mnew = m[j] if fallback else _sgn(v)
-            dinv = np.empty(nd)
-            dfN = np.empty(nd)
-            for d in range(nd):
-                dinv[d] = -invH0 / (3.0 * N1) * dN1[d]
-                dfN[d] = f * dN1[d]
+            dmna = dm[j, 0] if fallback else 0.0
+            dmnb = dm[j, 1] if fallback else 0.0
+            dinva = -invH0 / (3.0 * N1) * dN1a
+            dinvb = -invH0 / (3.0 * N1) * dN1b
+            dfNa = f * dN1a
+            dfNb = f * dN1b
             g0 = q if q >= 0 else 0
             for g in range(g0, ng):
                 if g > q:
                     up = hi[g]
+                    dupa = dhi[g, 0]
+                    dupb = dhi[g, 1]
                 elif partial:
                     up = Ksq
+                    dupa = dKsqa
+                    dupb = dKsqb
                 else:
                     continue
                 a = lo[g]
@@ -307,45 +314,43 @@ def substep(Q, m, lo, hi, dQ, dm, dlo, dhi, ng, sc, dsc, N1, dN1, T1, dT1, f, cH
                 dF0 = F0b - F0a
                 dF1 = F1b - F1a
                 dd += dF0 * u - dF1 * dm_g
-                for d in range(nd):
-                    dup = dhi[g, d] if g > q else dKsq[d]
-                    ddF0 = (F0b_K * dup - F0a_K * dlo[g, d] + (F0b_i - F0a_i) * dinv[d]
-                            + (F0b_f - F0a_f) * dfN[d])
-                    ddF1 = (F1b_K * dup - F1a_K * dlo[g, d] + (F1b_i - F1a_i) * dinv[d]
-                            + (F1b_f - F1a_f) * dfN[d])
-                    dmn = dm[j, d] if fallback else 0.0
-                    ddd[d] += (ddF0 * u + dF0 * (dT1v[d] - dQ[g, d])
-                               - ddF1 * dm_g - dF1 * (dmn - dm[g, d]))
+                # direction a
+                ddF0 = (F0b_K * dupa - F0a_K * dlo[g, 0] + (F0b_i - F0a_i) * dinva + (F0b_f - F0a_f) * dfNa)
+                ddF1 = (F1b_K * dupa - F1a_K * dlo[g, 0] + (F1b_i - F1a_i) * dinva + (F1b_f - F1a_f) * dfNa)
+                ddda += ddF0 * u + dF0 * (dT1a - dQ[g, 0]) - ddF1 * dm_g - dF1 * (dmna - dm[g, 0])
+                # direction b
+                ddF0 = (F0b_K * dupb - F0a_K * dlo[g, 1] + (F0b_i - F0a_i) * dinvb + (F0b_f - F0a_f) * dfNb)
+                ddF1 = (F1b_K * dupb - F1a_K * dlo[g, 1] + (F1b_i - F1a_i) * dinvb + (F1b_f - F1a_f) * dfNb)
+                dddb += ddF0 * u + dF0 * (dT1b - dQ[g, 1]) - ddF1 * dm_g - dF1 * (dmnb - dm[g, 1])
             # the stack: pop fully dragged groups, trim the partial one, push
             newng = 0 if gross else q + 1
             if partial:
                 lo[q] = Ksq
-                for d in range(nd):
-                    dlo[q, d] = dKsq[d]
+                dlo[q, 0] = dKsqa
+                dlo[q, 1] = dKsqb
             if newng >= W:
                 return -1
-            mj = m[j]
-            dmj = np.empty(nd)
-            for d in range(nd):
-                dmj[d] = dm[j, d]
             Q[newng] = T1
             m[newng] = mnew
             lo[newng] = 0.0
             hi[newng] = Kact
-            for d in range(nd):
-                dQ[newng, d] = dT1v[d]
-                dm[newng, d] = dmj[d] if fallback else 0.0
-                dlo[newng, d] = 0.0
-                dhi[newng, d] = dKact[d]
+            dQ[newng, 0] = dT1a
+            dQ[newng, 1] = dT1b
+            dm[newng, 0] = dmna
+            dm[newng, 1] = dmnb
+            dlo[newng, 0] = 0.0
+            dlo[newng, 1] = 0.0
+            dhi[newng, 0] = dKa
+            dhi[newng, 1] = dKb
             ng = newng + 1
-            _ = mj
     # elastic part along the leg (exact for H0 ∝ N^(1/3))
     sc[2] += dd + el * dTleg
-    for d in range(nd):
-        dN0 = dsc[0, d] if N > 0.0 else 0.0
-        dsc[2, d] += ddd[d] + (el0 * dN0 + el1 * dN1[d]) * dTleg + el * (dT1v[d] - dsc[1, d])
-        dsc[0, d] = dN1[d]
-        dsc[1, d] = dT1v[d]
+    dsc[2, 0] += ddda + (el0 * dN0a + el1 * dN1a) * dTleg + el * (dT1a - dTa)
+    dsc[2, 1] += dddb + (el0 * dN0b + el1 * dN1b) * dTleg + el * (dT1b - dTb)
+    dsc[0, 0] = dN1a
+    dsc[0, 1] = dN1b
+    dsc[1, 0] = dT1a
+    dsc[1, 1] = dT1b
     sc[0] = N1
     sc[1] = T1
     sc[3] = 1.0 if gross else 0.0
@@ -456,20 +461,17 @@ def _load(i, cQ, cm, clo, chi, cng, csc, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc
 def leg(i, cQ, cm, clo, chi, cng, csc, N1, T1, k, f, cH, nd,
         Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc):
     """The leg of contact i from its committed state to (N1, T1) in k equal
-    substeps, into the work arrays.  With nd = 1 the derivatives are d/dT1,
-    with nd = 2 (d/dT1, d/dN1).  Returns ng (−1: storage full)."""
-    ng = _load(i, cQ, cm, clo, chi, cng, csc, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc, nd)
+    substeps, into the work arrays, with the derivatives of δ along
+    (d/dT1, d/dN1) in dsc[2] (``nd`` is kept for the callers' clarity: both
+    are always carried, at the cost of a few multiplications).  Returns ng
+    (−1: storage full)."""
+    ng = _load(i, cQ, cm, clo, chi, cng, csc, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc, 2)
     N0 = csc[i, 0]
     T0 = csc[i, 1]
-    dN = np.zeros(nd)
-    dT = np.zeros(nd)
     for j in range(1, k + 1):
         w = j / k
-        dT[0] = w
-        if nd > 1:
-            dN[1] = w
         ng = substep(Q, m, lo, hi, dQ, dm, dlo, dhi, ng, sc, dsc,
-                     N0 + w * (N1 - N0), dN, T0 + w * (T1 - T0), dT, f, cH, nd)
+                     N0 + w * (N1 - N0), 0.0, w, T0 + w * (T1 - T0), w, 0.0, f, cH)
         if ng < 0:
             return ng
     return ng
