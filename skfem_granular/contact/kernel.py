@@ -64,14 +64,42 @@ from __future__ import annotations
 import os
 
 import numpy as np
-import numba as nb
-from numba import njit, prange
+from concurrent.futures import ThreadPoolExecutor
+
+from numba import njit
 
 #: Relative size of a force change treated as round-off (as in .yield_cone).
 ROUNDOFF = 1e-13
 _CACHE = os.environ.get("SKFEM_GRANULAR_NO_JIT_CACHE", "") == ""
 
 _jit = dict(cache=_CACHE, nogil=True, fastmath=False, error_model="numpy")
+
+
+def threads():
+    """Threads of the kernel: SKFEM_GRANULAR_THREADS, else NUMBA_NUM_THREADS,
+    else the CPU count (a sweep worker pins it to 1)."""
+    for var in ("SKFEM_GRANULAR_THREADS", "NUMBA_NUM_THREADS"):
+        v = os.environ.get(var, "")
+        if v.strip().isdigit() and int(v) >= 1:
+            return int(v)
+    return max(1, os.cpu_count() or 1)
+
+
+_POOL = {}
+
+
+def run_chunks(fn, n, *args, min_chunk=2048):
+    """fn(*args, i0, i1) over [0, n) split into contiguous ranges run in
+    threads (the kernels release the GIL); returns the sum of the results."""
+    nt = min(threads(), max(1, n // min_chunk))
+    if nt <= 1:
+        return fn(*args, 0, n)
+    pool = _POOL.get(nt)
+    if pool is None:
+        pool = _POOL[nt] = ThreadPoolExecutor(max_workers=nt, thread_name_prefix="skfem-granular-kernel")
+    cuts = [n * j // nt for j in range(nt + 1)]
+    futs = [pool.submit(fn, *args, cuts[j], cuts[j + 1]) for j in range(nt)]
+    return sum(int(f.result() or 0) for f in futs)
 
 
 @njit(**_jit)
@@ -484,27 +512,21 @@ def _store(i, Q, m, lo, hi, ng, sc, tQ, tm, tlo, thi, tng, tsc):
         tm[i, g] = m[g]
         tlo[i, g] = lo[g]
         thi[i, g] = hi[g]
-    for g in range(ng, tQ.shape[1]):
-        tQ[i, g] = 0.0
-        tm[i, g] = 0.0
-        tlo[i, g] = 0.0
-        thi[i, g] = 0.0
     tng[i] = ng
     for k in range(4):
         tsc[i, k] = sc[k]
 
 
-@njit(parallel=True, **_jit)
+@njit(**_jit)
 def force_legs(cQ, cm, clo, chi, cng, csc, cst, N1, T1, k, f, cH, capacity, tol,
-               tQ, tm, tlo, thi, tng, tsc, tst, derivs):
-    """Force legs of n contacts (committed → trial arrays), with δ's
-    derivatives derivs (n, 2) = (∂δ/∂T1, ∂δ/∂N1) and bounded history.
-    Returns the number of contacts whose storage overflowed (0 on success)."""
-    n = cng.shape[0]
+               tQ, tm, tlo, thi, tng, tsc, tst, derivs, i0, i1):
+    """Force legs of the contacts i0 ≤ i < i1 (committed → trial arrays),
+    with δ's derivatives derivs (n, 2) = (∂δ/∂T1, ∂δ/∂N1) and bounded
+    history.  Returns the number of contacts whose storage overflowed (0 on
+    success).  Releases the GIL: :func:`run_chunks` runs ranges in threads."""
     W = cQ.shape[1]
-    nchunk = max(1, min(n, 64))
-    bad = np.zeros(nchunk, dtype=np.int64)
-    for c in prange(nchunk):
+    bad = 0
+    if True:
         Q = np.empty(W)
         m = np.empty(W)
         lo = np.empty(W)
@@ -515,11 +537,11 @@ def force_legs(cQ, cm, clo, chi, cng, csc, cst, N1, T1, k, f, cH, capacity, tol,
         dhi = np.empty((W, 2))
         sc = np.empty(4)
         dsc = np.empty((3, 2))
-        for i in range(c * n // nchunk, (c + 1) * n // nchunk):
+        for i in range(i0, i1):
             ng = leg(i, cQ, cm, clo, chi, cng, csc, N1[i], T1[i], k, f, cH, 2,
                      Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
             if ng < 0:
-                bad[c] += 1
+                bad += 1
                 continue
             for s in range(3):
                 tst[i, s] = cst[i, s]
@@ -527,7 +549,7 @@ def force_legs(cQ, cm, clo, chi, cng, csc, cst, N1, T1, k, f, cH, capacity, tol,
             _store(i, Q, m, lo, hi, ng, sc, tQ, tm, tlo, thi, tng, tsc)
             derivs[i, 0] = dsc[2, 0]
             derivs[i, 1] = dsc[2, 1]
-    return bad.sum()
+    return bad
 
 
 # ------------------------------------------------ two contacts in series
@@ -543,14 +565,10 @@ def _delta_at(i, cQ, cm, clo, chi, cng, csc, N1, T1, k, f, cH,
 def _gross_slip_store(i, N, sgn, delta, f, tQ, tm, tlo, thi, tng, tsc):
     """Contact i in gross slip at T = sgn·fN carrying δ: every circle tangent
     at T (one group Q = T, m = sgn, K ∈ [0, fN])."""
-    for g in range(tQ.shape[1]):
-        tQ[i, g] = 0.0
-        tm[i, g] = 0.0
-        tlo[i, g] = 0.0
-        thi[i, g] = 0.0
     T = sgn * f * N
     tQ[i, 0] = T
     tm[i, 0] = sgn
+    tlo[i, 0] = 0.0
     thi[i, 0] = f * N
     tng[i] = 1
     tsc[i, 0] = N
@@ -559,8 +577,8 @@ def _gross_slip_store(i, N, sgn, delta, f, tQ, tm, tlo, thi, tng, tsc):
     tsc[i, 3] = 1.0
 
 
-@njit(parallel=True, **_jit)
-def series_shear(A, B, NA, NB, target, k, f, cH, capacity, tol, root_tol, tA, tB, out):
+@njit(**_jit)
+def series_shear(A, B, NA, NB, target, k, f, cH, capacity, tol, root_tol, tA, tB, out, i0, i1):
     """Two contacts in series carrying one tangential force (the sc-array
     element, report §7.2): per point solve δ_A(T) + δ_B(T) = target for T in
     [−f N_weak, f N_weak] by Newton safeguarded by bisection on the bracket
@@ -568,15 +586,14 @@ def series_shear(A, B, NA, NB, target, k, f, cH, capacity, tol, root_tol, tA, tB
 
     A, B, tA, tB: tuples (Q, m, lo, hi, ng, sc, st) of committed and trial
     arrays.  out (n, 8): T, slip (0/±1), dT/dtarget, dT/dN_A, dT/dN_B,
-    iterations, storage overflow flag, open flag bits (1: A, 2: B)."""
+    iterations, storage overflow flag, open flag bits (1: A, 2: B).
+    Points i0 ≤ i < i1; releases the GIL (see :func:`run_chunks`)."""
     cQa, cma, cloa, chia, cnga, csca, csta = A
     cQb, cmb, clob, chib, cngb, cscb, cstb = B
     tQa, tma, tloa, thia, tnga, tsca, tsta = tA
     tQb, tmb, tlob, thib, tngb, tscb, tstb = tB
-    n = NA.shape[0]
     W = cQa.shape[1]
-    nchunk = max(1, min(n, 64))
-    for c in prange(nchunk):
+    if True:
         Q = np.empty(W)
         m = np.empty(W)
         lo = np.empty(W)
@@ -587,7 +604,7 @@ def series_shear(A, B, NA, NB, target, k, f, cH, capacity, tol, root_tol, tA, tB
         dhi = np.empty((W, 2))
         sc = np.empty(4)
         dsc = np.empty((3, 2))
-        for i in range(c * n // nchunk, (c + 1) * n // nchunk):
+        for i in range(i0, i1):
             for s in range(3):
                 tsta[i, s] = csta[i, s]
                 tstb[i, s] = cstb[i, s]

@@ -146,8 +146,11 @@ class LineState:
 
     @classmethod
     def empty(cls, n, W):
-        z = lambda *sh: np.zeros(sh)
-        return cls(z(n, W), z(n, W), z(n, W), z(n, W), np.zeros(n, dtype=np.int64), z(n, 4), z(n, 3))
+        """Storage for n contacts of width W; slots at or past ng are never
+        read (left uninitialised)."""
+        e = lambda *sh: np.empty(sh)
+        return cls(e(n, W), e(n, W), e(n, W), e(n, W), np.zeros(n, dtype=np.int64), np.zeros((n, 4)),
+                   np.zeros((n, 3)))
 
     @property
     def n(self):
@@ -560,6 +563,8 @@ class YieldConeLaw(ContactLaw):
         if np.any(~np.isfinite(N0)) or np.any(N0 < 0):
             raise ValueError("initial normal force N0 must be finite and >= 0")
         s = LineState.empty(n, self.line_width())
+        for a in (s.Q, s.m, s.lo, s.hi):
+            a[:] = 0.0
         closed = N0 > 0
         s.hi[:, 0] = np.where(closed, self.f * N0, 0.0)
         s.ng[:] = closed
@@ -594,8 +599,8 @@ class YieldConeLaw(ContactLaw):
         out = LineState.empty(n, state.width)
         D = np.zeros((n, 2))
         f, cH = self._kernel_consts()
-        nbad = kernel.force_legs(*state.arrays(), N1, T1, k, f, cH, self.capacity, self.merge_tol,
-                                 *out.arrays(), D)
+        nbad = kernel.run_chunks(kernel.force_legs, n, *state.arrays(), N1, T1, k, f, cH, self.capacity,
+                                 self.merge_tol, *out.arrays(), D)
         if nbad:
             raise RuntimeError(f"yield-cone line kernel: group storage overflow at {nbad} contacts "
                                f"(width {state.width}); this is a bug, please report it")
@@ -617,8 +622,8 @@ class YieldConeLaw(ContactLaw):
         tB = LineState.empty(n, B.width)
         out = np.zeros((n, 8))
         f, cH = self._kernel_consts()
-        kernel.series_shear(A.arrays(), B.arrays(), NA, NB, target, self.substeps, f, cH,
-                            self.capacity, self.merge_tol, float(root_tol), tA.arrays(), tB.arrays(), out)
+        kernel.run_chunks(kernel.series_shear, n, A.arrays(), B.arrays(), NA, NB, target, self.substeps, f, cH,
+                          self.capacity, self.merge_tol, float(root_tol), tA.arrays(), tB.arrays(), out)
         if np.any(out[:, 6] > 0):
             i = int(np.flatnonzero(out[:, 6] > 0)[0])
             raise RuntimeError(f"yield-cone line kernel: group storage overflow at point {i}; "
