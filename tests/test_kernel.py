@@ -31,8 +31,10 @@ def _centres(Q, m, lo, hi, ng, K):
     NaN outside the stored groups."""
     n, W = Q.shape
     C = np.full(K.shape, np.nan)
+    valid = np.arange(W)[None, :] < ng[:, None]          # slots past ng are not initialised
+    Q, m, lo, hi = (np.where(valid, a, 0.0) for a in (Q, m, lo, hi))
     for g in range(W):
-        inside = (g < ng)[:, None] & (K >= lo[:, g:g + 1]) & (K <= hi[:, g:g + 1])
+        inside = valid[:, g:g + 1] & (K >= lo[:, g:g + 1]) & (K <= hi[:, g:g + 1])
         C = np.where(inside, Q[:, g:g + 1] - K * m[:, g:g + 1], C)
     return C
 

@@ -70,7 +70,29 @@ from numba import njit
 
 #: Relative size of a force change treated as round-off (as in .yield_cone).
 ROUNDOFF = 1e-13
-_CACHE = os.environ.get("SKFEM_GRANULAR_NO_JIT_CACHE", "") == ""
+
+
+def _cache_possible():
+    """Numba caches compiled kernels beside this file (``__pycache__``), or in
+    NUMBA_CACHE_DIR, or in the user's cache directory; on a read-only install
+    with no writable cache directory it would raise — then compile in memory
+    at every start instead."""
+    if os.environ.get("SKFEM_GRANULAR_NO_JIT_CACHE", ""):
+        return False
+    if os.environ.get("NUMBA_CACHE_DIR", ""):
+        return True
+    here = os.path.dirname(os.path.abspath(__file__))
+    pyc = os.path.join(here, "__pycache__")
+    if os.access(pyc if os.path.isdir(pyc) else here, os.W_OK):
+        return True
+    home = os.path.expanduser("~")
+    for d in (os.environ.get("XDG_CACHE_HOME", ""), os.path.join(home, ".cache"), home):
+        if d and os.path.isdir(d) and os.access(d, os.W_OK):
+            return True
+    return False
+
+
+_CACHE = _cache_possible()
 
 _jit = dict(cache=_CACHE, nogil=True, fastmath=False, error_model="numpy")
 
@@ -554,11 +576,38 @@ def force_legs(cQ, cm, clo, chi, cng, csc, cst, N1, T1, k, f, cH, capacity, tol,
 
 # ------------------------------------------------ two contacts in series
 @njit(**_jit)
-def _delta_at(i, cQ, cm, clo, chi, cng, csc, N1, T1, k, f, cH,
-              Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc):
-    ng = leg(i, cQ, cm, clo, chi, cng, csc, N1, T1, k, f, cH, 1,
-             Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
-    return sc[2], dsc[2, 0], ng
+def _final(i, C, tC, N1, T1, k, f, cH, capacity, tol, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc):
+    """The leg of contact i (committed arrays C) to (N1, T1) with both
+    derivatives, its history bounded, stored in the trial arrays tC.
+    Returns (∂δ/∂T, ∂δ/∂N, ok)."""
+    cQ, cm, clo, chi, cng, csc, cst = C
+    tQ, tm, tlo, thi, tng, tsc, tst = tC
+    for s in range(3):
+        tst[i, s] = cst[i, s]
+    ng = leg(i, cQ, cm, clo, chi, cng, csc, N1, T1, k, f, cH, 2, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
+    if ng < 0:
+        return 0.0, 0.0, False
+    ng = bound_history(Q, m, lo, hi, ng, sc[0], f, capacity, tol, tst[i])
+    _store(i, Q, m, lo, hi, ng, sc, tQ, tm, tlo, thi, tng, tsc)
+    return dsc[2, 0], dsc[2, 1], True
+
+
+@njit(**_jit)
+def _g(i, A, B, NA, NB, T, tgt, k, f, cH, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc):
+    """g(T) = δ_A(T) + δ_B(T) − target and g'(T) (ok False: storage full)."""
+    ok = True
+    gsum = -tgt
+    csum = 0.0
+    for c in range(2):
+        C = A if c == 0 else B
+        N1 = NA if c == 0 else NB
+        cQ, cm, clo, chi, cng, csc, cst = C
+        ng = leg(i, cQ, cm, clo, chi, cng, csc, N1, T, k, f, cH, 1, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
+        if ng < 0:
+            ok = False
+        gsum += sc[2]
+        csum += dsc[2, 0]
+    return gsum, csum, ok
 
 
 @njit(**_jit)
@@ -582,88 +631,58 @@ def series_shear(A, B, NA, NB, target, k, f, cH, capacity, tol, root_tol, tA, tB
     """Two contacts in series carrying one tangential force (the sc-array
     element, report §7.2): per point solve δ_A(T) + δ_B(T) = target for T in
     [−f N_weak, f N_weak] by Newton safeguarded by bisection on the bracket
-    (δ_A + δ_B increases with T), each point until it converges.
+    (δ_A + δ_B increases with T), each point until it converges.  Past the
+    bracket the weak contact slides (T = ±f N_weak), the strong one sits at
+    that force; an open contact carries no shear and takes the kinematics.
 
     A, B, tA, tB: tuples (Q, m, lo, hi, ng, sc, st) of committed and trial
     arrays.  out (n, 8): T, slip (0/±1), dT/dtarget, dT/dN_A, dT/dN_B,
     iterations, storage overflow flag, open flag bits (1: A, 2: B).
     Points i0 ≤ i < i1; releases the GIL (see :func:`run_chunks`)."""
-    cQa, cma, cloa, chia, cnga, csca, csta = A
-    cQb, cmb, clob, chib, cngb, cscb, cstb = B
-    tQa, tma, tloa, thia, tnga, tsca, tsta = tA
-    tQb, tmb, tlob, thib, tngb, tscb, tstb = tB
-    W = cQa.shape[1]
-    if True:
-        Q = np.empty(W)
-        m = np.empty(W)
-        lo = np.empty(W)
-        hi = np.empty(W)
-        dQ = np.empty((W, 2))
-        dm = np.empty((W, 2))
-        dlo = np.empty((W, 2))
-        dhi = np.empty((W, 2))
-        sc = np.empty(4)
-        dsc = np.empty((3, 2))
-        for i in range(i0, i1):
-            for s in range(3):
-                tsta[i, s] = csta[i, s]
-                tstb[i, s] = cstb[i, s]
-            nA = NA[i] if NA[i] > 0.0 else 0.0
-            nB = NB[i] if NB[i] > 0.0 else 0.0
-            openA = not NA[i] > 0.0
-            openB = not NB[i] > 0.0
-            tgt = target[i]
-            for s in range(8):
-                out[i, s] = 0.0
-            out[i, 7] = (1.0 if openA else 0.0) + (2.0 if openB else 0.0)
-            if openA or openB:
-                # no shear; the open contact takes the kinematics
-                ngA = leg(i, cQa, cma, cloa, chia, cnga, csca, nA, 0.0, k, f, cH, 1,
-                          Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
-                if ngA < 0:
-                    out[i, 6] = 1.0
-                    continue
-                ngA = bound_history(Q, m, lo, hi, ngA, sc[0], f, capacity, tol, tsta[i])
-                _store(i, Q, m, lo, hi, ngA, sc, tQa, tma, tloa, thia, tnga, tsca)
-                ngB = leg(i, cQb, cmb, clob, chib, cngb, cscb, nB, 0.0, k, f, cH, 1,
-                          Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
-                if ngB < 0:
-                    out[i, 6] = 1.0
-                    continue
-                ngB = bound_history(Q, m, lo, hi, ngB, sc[0], f, capacity, tol, tstb[i])
-                _store(i, Q, m, lo, hi, ngB, sc, tQb, tmb, tlob, thib, tngb, tscb)
-                if openA:
-                    tsca[i, 2] = tgt - tscb[i, 2]
-                else:
-                    tscb[i, 2] = tgt - tsca[i, 2]
-                continue
-            Nw = min(nA, nB)
-            Tmax = f * Nw * (1.0 - 1e-12)
+    W = A[0].shape[1]
+    Q = np.empty(W)
+    m = np.empty(W)
+    lo = np.empty(W)
+    hi = np.empty(W)
+    dQ = np.empty((W, 2))
+    dm = np.empty((W, 2))
+    dlo = np.empty((W, 2))
+    dhi = np.empty((W, 2))
+    sc = np.empty(4)
+    dsc = np.empty((3, 2))
+    csca = A[5]
+    for i in range(i0, i1):
+        nA = NA[i] if NA[i] > 0.0 else 0.0
+        nB = NB[i] if NB[i] > 0.0 else 0.0
+        openA = not NA[i] > 0.0
+        openB = not NB[i] > 0.0
+        tgt = target[i]
+        for s in range(8):
+            out[i, s] = 0.0
+        out[i, 7] = (1.0 if openA else 0.0) + (2.0 if openB else 0.0)
+        T = 0.0
+        slip = 0.0
+        it = 0
+        Nw = min(nA, nB)
+        Tmax = f * Nw * (1.0 - 1e-12)
+        if not (openA or openB):
             scale = Tmax if Tmax > 1e-300 else 1e-300
             lo_T = -Tmax
             hi_T = Tmax
             known_lo = False
             known_hi = False
-            slip = 0.0
             T = csca[i, 1]
             lim = Tmax * (1.0 - 1e-9)
             if T > lim:
                 T = lim
             if T < -lim:
                 T = -lim
-            it = 0
-            overflow = False
             while it < 200:
                 it += 1
-                dA, cA, ngA = _delta_at(i, cQa, cma, cloa, chia, cnga, csca, nA, T, k, f, cH,
-                                        Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
-                dB, cB, ngB = _delta_at(i, cQb, cmb, clob, chib, cngb, cscb, nB, T, k, f, cH,
-                                        Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
-                if ngA < 0 or ngB < 0:
-                    overflow = True
+                g, cc, ok = _g(i, A, B, nA, nB, T, tgt, k, f, cH, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
+                if not ok:
+                    out[i, 6] = 1.0
                     break
-                g = dA + dB - tgt
-                cc = cA + cB
                 if g == 0.0:
                     break
                 if g < 0.0:
@@ -674,83 +693,56 @@ def series_shear(A, B, NA, NB, target, k, f, cH, capacity, tol, root_tol, tA, tB
                     known_hi = True
                 Tn = T - g / cc if cc > 0.0 else np.nan
                 # a bracket end Newton wants to pass and that is not yet known
-                if not known_hi and Tn >= Tmax:
-                    dA, _, _ = _delta_at(i, cQa, cma, cloa, chia, cnga, csca, nA, Tmax, k, f, cH,
-                                         Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
-                    dB, _, _ = _delta_at(i, cQb, cmb, clob, chib, cngb, cscb, nB, Tmax, k, f, cH,
-                                         Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
-                    if dA + dB - tgt <= 0.0:
-                        slip = 1.0
-                        break
-                    known_hi = True
-                if not known_lo and Tn <= -Tmax:
-                    dA, _, _ = _delta_at(i, cQa, cma, cloa, chia, cnga, csca, nA, -Tmax, k, f, cH,
-                                         Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
-                    dB, _, _ = _delta_at(i, cQb, cmb, clob, chib, cngb, cscb, nB, -Tmax, k, f, cH,
-                                         Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
-                    if dA + dB - tgt >= 0.0:
-                        slip = -1.0
-                        break
-                    known_lo = True
+                for e in range(2):
+                    end = Tmax if e == 0 else -Tmax
+                    want = (not known_hi and Tn >= Tmax) if e == 0 else (not known_lo and Tn <= -Tmax)
+                    if want:
+                        ge, _, _ = _g(i, A, B, nA, nB, end, tgt, k, f, cH, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
+                        if (ge <= 0.0) if e == 0 else (ge >= 0.0):
+                            slip = 1.0 if e == 0 else -1.0
+                        elif e == 0:
+                            known_hi = True
+                        else:
+                            known_lo = True
+                if slip != 0.0:
+                    break
                 if not (Tn > lo_T and Tn < hi_T):
                     Tn = 0.5 * (lo_T + hi_T)
                 done = abs(Tn - T) <= root_tol * scale or hi_T - lo_T <= root_tol * scale
                 T = Tn
                 if done:
                     break
-            out[i, 5] = it
-            if overflow:
-                out[i, 6] = 1.0
-                continue
-            if slip == 0.0:
-                # final states with (d/dT, d/dN) at the converged T
-                ngA = leg(i, cQa, cma, cloa, chia, cnga, csca, nA, T, k, f, cH, 2,
-                          Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
-                cA = dsc[2, 0]
-                dAdN = dsc[2, 1]
-                if ngA < 0:
-                    out[i, 6] = 1.0
-                    continue
-                ngA = bound_history(Q, m, lo, hi, ngA, sc[0], f, capacity, tol, tsta[i])
-                _store(i, Q, m, lo, hi, ngA, sc, tQa, tma, tloa, thia, tnga, tsca)
-                ngB = leg(i, cQb, cmb, clob, chib, cngb, cscb, nB, T, k, f, cH, 2,
-                          Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
-                cB = dsc[2, 0]
-                dBdN = dsc[2, 1]
-                if ngB < 0:
-                    out[i, 6] = 1.0
-                    continue
-                ngB = bound_history(Q, m, lo, hi, ngB, sc[0], f, capacity, tol, tstb[i])
-                _store(i, Q, m, lo, hi, ngB, sc, tQb, tmb, tlob, thib, tngb, tscb)
-                cc = cA + cB
-                out[i, 0] = T
-                out[i, 2] = 1.0 / cc
-                out[i, 3] = -dAdN / cc
-                out[i, 4] = -dBdN / cc
+        out[i, 5] = it
+        if out[i, 6] > 0.0:
+            continue
+        # final states: the force both contacts carry
+        Tc = 0.0 if (openA or openB) else (slip * Tmax if slip != 0.0 else T)
+        cA, dAdN, okA = _final(i, A, tA, nA, Tc, k, f, cH, capacity, tol, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
+        cB, dBdN, okB = _final(i, B, tB, nB, Tc, k, f, cH, capacity, tol, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
+        if not (okA and okB):
+            out[i, 6] = 1.0
+            continue
+        tscA = tA[5]
+        tscB = tB[5]
+        if openA or openB:
+            if openA:
+                tscA[i, 2] = tgt - tscB[i, 2]
             else:
-                # gross slip of the weak contact at T = ±f N_weak; the strong
-                # one sits at that force, the weak one takes the rest of target
-                Tg = slip * Tmax
-                weakA = nA <= nB
-                ngA = leg(i, cQa, cma, cloa, chia, cnga, csca, nA, Tg, k, f, cH, 1,
-                          Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
-                if ngA < 0:
-                    out[i, 6] = 1.0
-                    continue
-                ngA = bound_history(Q, m, lo, hi, ngA, sc[0], f, capacity, tol, tsta[i])
-                _store(i, Q, m, lo, hi, ngA, sc, tQa, tma, tloa, thia, tnga, tsca)
-                ngB = leg(i, cQb, cmb, clob, chib, cngb, cscb, nB, Tg, k, f, cH, 1,
-                          Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
-                if ngB < 0:
-                    out[i, 6] = 1.0
-                    continue
-                ngB = bound_history(Q, m, lo, hi, ngB, sc[0], f, capacity, tol, tstb[i])
-                _store(i, Q, m, lo, hi, ngB, sc, tQb, tmb, tlob, thib, tngb, tscb)
-                if weakA:
-                    _gross_slip_store(i, nA, slip, tgt - tscb[i, 2], f, tQa, tma, tloa, thia, tnga, tsca)
-                    out[i, 3] = slip * f
-                else:
-                    _gross_slip_store(i, nB, slip, tgt - tsca[i, 2], f, tQb, tmb, tlob, thib, tngb, tscb)
-                    out[i, 4] = slip * f
-                out[i, 0] = slip * f * Nw
-                out[i, 1] = slip
+                tscB[i, 2] = tgt - tscA[i, 2]
+        elif slip == 0.0:
+            cc = cA + cB
+            out[i, 0] = T
+            out[i, 2] = 1.0 / cc
+            out[i, 3] = -dAdN / cc
+            out[i, 4] = -dBdN / cc
+        else:
+            # gross slip of the weak contact at T = ±f N_weak; the weak one
+            # takes the rest of the target
+            if nA <= nB:
+                _gross_slip_store(i, nA, slip, tgt - tscB[i, 2], f, tA[0], tA[1], tA[2], tA[3], tA[4], tscA)
+                out[i, 3] = slip * f
+            else:
+                _gross_slip_store(i, nB, slip, tgt - tscA[i, 2], f, tB[0], tB[1], tB[2], tB[3], tB[4], tscB)
+                out[i, 4] = slip * f
+            out[i, 0] = slip * f * Nw
+            out[i, 1] = slip
