@@ -201,7 +201,7 @@ def case_steps():
     from skfem_granular.media import build_mesh, load_medium
 
     out = {}
-    for h in (0.1, 0.02, 0.005):
+    for j, h in enumerate((0.1, 0.1, 0.02, 0.005)):   # run 0 warms up (cache load), not reported
         mm = build_mesh(load_medium("medium2"))
         b = mm.basis(reduced=True)
         mat = _Count(ArrayElementMaterial(mm.beta, b.X.shape[1], material=QUARTZ_1964))
@@ -209,8 +209,9 @@ def case_steps():
         t0 = time.perf_counter()
         pure_shear(sol, 1.0, 0.0, StepControl(initial_step=h, max_step=h, grow=1.0), tau_max=0.4,
                    to_failure=False)
-        out[str(h)] = dict(per_iteration=(time.perf_counter() - t0) / mat.calls, iterations=mat.calls,
-                           groups_max=mat.history()["groups_max"])
+        if j > 0:
+            out[str(h)] = dict(per_iteration=(time.perf_counter() - t0) / mat.calls, iterations=mat.calls,
+                               groups_max=mat.history()["groups_max"])
     return out
 
 
