@@ -6,6 +6,7 @@ run       the FE aggregate on a scene (TOML), or the built-in default scene
 contact   the six §4.1.2 verification paths of the contact laws (PNG + table)
 arrays    figures of the regular arrays (Chapter 5)
 scm       figures of the self-consistent model
+schema    the JSON Schema of scene files (for editors); --text: keys, defaults, ranges
 
 Units: kgf, cm.  Bad argument values exit with status 2 and a message.
 """
@@ -150,6 +151,14 @@ def cmd_run(args, parser):
     return 0
 
 
+def cmd_schema(args, parser):
+    """Print the scene schema: JSON Schema (default) or the plain-text table."""
+    import json
+    from .scene import json_schema, schema_text
+    print(schema_text() if args.text else json.dumps(json_schema(), indent=2, ensure_ascii=False))
+    return 0
+
+
 def build_parser():
     from . import __version__
     p = argparse.ArgumentParser(
@@ -179,7 +188,12 @@ def build_parser():
     s = sub.add_parser("scm", help="figures of the self-consistent model")
     s.add_argument("--out", type=_outdir, default="out", help="output directory (default: out)")
     s.set_defaults(func=lambda args, parser: _figures(args, parser, "write_scm_figures"))
-    return p, {"run": r, "contact": c, "arrays": a, "scm": s}
+    sc = sub.add_parser("schema", help="the JSON Schema of scene files (for editors)",
+                        description="Print the JSON Schema of scene files (TOML), generated from the scene "
+                                    "models; with --text, every key with its default and allowed values.")
+    sc.add_argument("--text", action="store_true", help="plain-text key table instead of JSON Schema")
+    sc.set_defaults(func=cmd_schema)
+    return p, {"run": r, "contact": c, "arrays": a, "scm": s, "schema": sc}
 
 
 def main(argv=None):

@@ -1,7 +1,7 @@
 """Load paths of the aggregate and the stepping that follows them
 (report Chapter 8).
 
-Conventions (SPEC.md): compression positive for principal stresses and
+Conventions: compression positive for principal stresses and
 strains reported here; α = angle between the major principal stress σ1 and
 the vertical (y) axis, degrees, σ1's direction d1 = (sin α, cos α);
 pure shear at constant mean stress: σ1 = σ0 + τ, σ2 = σ0 − τ,
@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .driver import NewtonFailure
+from .keys import Stepping, default_of
 
 HISTORY_COLUMNS = ["step", "tau", "sxx", "syy", "sxy", "exx", "eyy", "gxy", "sigma1", "sigma2",
                    "eps1", "eps2", "gamma", "slid_fraction", "open_fraction", "iterations", "residual"]
@@ -32,6 +33,14 @@ def directions(alpha_deg):
     return d1, d2
 
 
+def first_slip_prediction(beta, alpha, f):
+    """Uniform-stress estimate of the first slip, τ/σ0 = min over elements of
+    f/(|sin θ| + f|cos θ|), θ = 2(β − φ1), φ1 = 90° − α the angle of σ1 from x."""
+    th = np.deg2rad(2.0 * (np.asarray(beta, dtype=float) - (90.0 - alpha)))
+    r = f / (np.abs(np.sin(th)) + f * np.abs(np.cos(th)))
+    return float(np.min(r))
+
+
 def principal_to_fe(sigma1, sigma2, alpha_deg):
     """FE stress (σxx, σyy, σxy), tension positive, of compressive principal
     stresses σ1 (along d1, at α from vertical) and σ2."""
@@ -40,20 +49,39 @@ def principal_to_fe(sigma1, sigma2, alpha_deg):
     return -np.array([S[0, 0], S[1, 1], S[0, 1]])
 
 
+def _default(key):
+    return default_of(Stepping, key)
+
+
 @dataclass
 class StepControl:
-    initial_step: float = 0.02      # fraction of σ0 (shear) or of the target (isotropic)
-    max_step: float = 0.1
-    min_step: float = 1e-7
-    failure_resolution: float = 1e-3
-    max_steps: int = 2000
+    """Adaptive stepping.  The defaults are the scene's ([loading] keys of
+    :class:`skfem_granular.keys.Stepping`, the one place they are set); step
+    sizes are fractions of the leg's load scale (σ0 in shear, the target in
+    isotropic legs).  ``grow`` and ``easy_iterations``: a step converged in
+    at most ``easy_iterations`` Newton iterations makes the next one
+    ``grow`` times larger."""
+    initial_step: float = _default("initial_step")
+    max_step: float = _default("max_step")
+    min_step: float = _default("min_step")
+    failure_resolution: float = _default("failure_resolution")
+    max_steps: int = _default("max_steps")
     grow: float = 1.5
     easy_iterations: int = 4
 
+    @classmethod
+    def of(cls, loading) -> "StepControl":
+        """The stepping of a scene's [loading] table (a Stepping model)."""
+        return cls(initial_step=loading.initial_step, max_step=loading.max_step, min_step=loading.min_step,
+                   failure_resolution=loading.failure_resolution, max_steps=loading.max_steps)
+
 
 @dataclass
-class PathResult:
-    """History of one load path (arrays, one row per converged step)."""
+class LoadHistory:
+    """History of one load path (arrays, one row per converged step).  Not
+    to be confused with :class:`skfem_granular.contact.paths.PathResult`
+    (one contact's force/displacement path).  Paths with results beyond the
+    history return a subclass that declares them."""
     path: str
     rows: list = field(default_factory=list)
     failure: dict | None = None
@@ -67,6 +95,11 @@ class PathResult:
     def array(self, name):
         return np.array([r[name] for r in self.rows])
 
+    def as_(self, cls, **results):
+        """This history as the subclass ``cls`` with its declared results."""
+        base = {f: getattr(self, f) for f in LoadHistory.__dataclass_fields__}
+        return cls(**base, **results)
+
     @property
     def steps(self):
         return len(self.rows)
@@ -74,6 +107,42 @@ class PathResult:
     @property
     def max_residual(self):
         return max((r["residual"] for r in self.rows), default=0.0)
+
+
+@dataclass
+class ShearHistory(LoadHistory):
+    """Pure shear: and G_max (kgf/cm²) of a 1e-4 σ0 probe at the start (None
+    if the probe did not converge)."""
+    G_max: float | None = None
+
+
+@dataclass
+class BiaxialHistory(LoadHistory):
+    """Biaxial: Poisson's ratio ν = −Δε2/Δε1 at every step (None without steps)."""
+    poisson: np.ndarray | None = None
+
+
+@dataclass
+class CyclicIsotropicHistory(LoadHistory):
+    """Cyclic isotropic: |Δε_v| over each full cycle / the ε_v range."""
+    loop_closure: list = field(default_factory=list)
+
+
+@dataclass
+class CyclicShearHistory(LoadHistory):
+    """Cyclic shear: per-cycle loop measures, G_max (kgf/cm²) and the first
+    cycle from which the damping changes by < 1e-3 (None: never)."""
+    cycles: list = field(default_factory=list)
+    G_max: float | None = None
+    stable_from: int | None = None
+
+
+@dataclass
+class ModuliHistory(LoadHistory):
+    """Constrained moduli: one dict per stress ratio K (D11, D22 in kgf/cm²
+    and their ratios to K = 1)."""
+    moduli: list = field(default_factory=list)
+    probe_sign: str = "central"
 
 
 def _observe(solver, step, tau, sig_fe, alpha, it, res):
@@ -95,9 +164,9 @@ def _observe(solver, step, tau, sig_fe, alpha, it, res):
 def follow(solver, stress_of, lam_end, ctl: StepControl, scale, alpha, on_step=None,
            to_failure=False, lam0=0.0, label="", tau_of=None, step0=0):
     """Drive the load parameter λ from lam0 to lam_end (or to failure) with
-    adaptive steps; σ⁰ = stress_of(λ).  Returns a PathResult."""
+    adaptive steps; σ⁰ = stress_of(λ).  Returns a LoadHistory."""
     t0 = time.perf_counter()
-    res = PathResult(label)
+    res = LoadHistory(label)
     lam = lam0
     dlam = ctl.initial_step * scale
     nel = solver.material.n_el
@@ -117,7 +186,6 @@ def follow(solver, stress_of, lam_end, ctl: StepControl, scale, alpha, on_step=N
             res.cut_steps += 1
             dlam = 0.5 * d
             if to_failure and lam > 0 and dlam < ctl.failure_resolution * abs(tau_of(lam) if tau_of else lam):
-                tf = tau_of(lam) if tau_of else lam
                 res.failure = dict(lam=lam, bracket=[lam, lam + d], reason=str(exc))
                 res.message = f"limit load bracketed: no convergence beyond λ = {lam:.6g} ({exc})"
                 break
@@ -154,7 +222,7 @@ def isotropic(solver, targets, ctl: StepControl, start=None, on_step=None):
     targets = [float(t) for t in targets]
     s_start = targets[0] / 100.0 if start is None else float(start)
     solver.set_isotropic(s_start)
-    out = PathResult("isotropic")
+    out = LoadHistory("isotropic")
     lam = s_start
     for tgt in targets:
         scale = abs(tgt - lam) if tgt != lam else tgt
@@ -194,8 +262,7 @@ def pure_shear(solver, sigma0, alpha, ctl: StepControl, tau_max=None, to_failure
                          opened=last["open_fraction"] if last else 0.0,
                          bracket=r.failure["bracket"], resolution=ctl.failure_resolution,
                          reason=r.failure["reason"])
-    r.G_max = Gmax
-    return r
+    return r.as_(ShearHistory, G_max=Gmax)
 
 
 # ---------------------------------------------------------------------------
@@ -239,10 +306,11 @@ def biaxial(solver, sigma0, alpha, ctl: StepControl, on_step=None):
     r = follow(solver, lambda l: principal_to_fe(sigma0 + l, sigma0, alpha), np.inf, ctl, sigma0, alpha,
                on_step=on_step, to_failure=True, label="biaxial", tau_of=lambda l: 0.5 * l)
     e0 = -hertz_strain(solver)
+    poisson = None
     if r.rows:
         d1 = r.array("eps1") - e0
         d2 = r.array("eps2") - e0
-        r.poisson = -d2 / np.where(d1 != 0, d1, np.nan)
+        poisson = -d2 / np.where(d1 != 0, d1, np.nan)
     if r.failure is not None:
         lam = r.failure["lam"]
         s1 = sigma0 + lam
@@ -251,7 +319,7 @@ def biaxial(solver, sigma0, alpha, ctl: StepControl, on_step=None):
                          obliquity=(s1 - sigma0) / (s1 + sigma0), gamma=last.get("gamma", 0.0),
                          slid_fraction=last.get("slid_fraction", 0.0), opened=last.get("open_fraction", 0.0),
                          bracket=r.failure["bracket"], reason=r.failure["reason"])
-    return r
+    return r.as_(BiaxialHistory, poisson=poisson)
 
 
 def hertz_strain(solver):
@@ -261,11 +329,11 @@ def hertz_strain(solver):
 
 def cyclic_isotropic(solver, sigma0, amplitude, cycles, steps_per_cycle, ctl: StepControl, on_step=None):
     """σ0 → σ0 + Δσ → σ0 − Δσ → σ0 + Δσ …, ``cycles`` full cycles (report
-    §9.1, Fig. 65).  Returns the PathResult with ``loop_closure``: the change
+    §9.1, Fig. 65).  Returns a CyclicIsotropicHistory with ``loop_closure``: the change
     of the mean volumetric strain over each full cycle, relative to the cycle's
     strain range (nonlinear elastic: 0 to solver tolerance)."""
     solver.set_isotropic(sigma0)
-    out = PathResult("cyclic-isotropic")
+    out = CyclicIsotropicHistory("cyclic-isotropic")
     iso = lambda s: np.array([-s, -s, 0.0])
     q = max(1, steps_per_cycle // 4)
     h = max(1, steps_per_cycle // 2)
@@ -295,7 +363,7 @@ def cyclic_shear(solver, sigma0, alpha, tau_c, cycles, steps_per_cycle, ctl: Ste
     start."""
     solver.set_isotropic(sigma0)
     Gmax = small_strain_shear_modulus(solver, sigma0, alpha)
-    out = PathResult("cyclic-shear")
+    out = CyclicShearHistory("cyclic-shear")
     st = lambda t: principal_to_fe(sigma0 + t, sigma0 - t, alpha)
     q = max(1, steps_per_cycle // 4)
     h = max(1, steps_per_cycle // 2)
@@ -366,13 +434,27 @@ def _observe_trial(solver, alpha):
     return e1 - e2, (e1, e2)
 
 
-def moduli(solver, sigma0, ratios, probe, ctl: StepControl, alpha=0.0, on_step=None):
+#: Probe directions of :func:`moduli`: the signs of the trial increments.
+PROBE_SIGNS = {"central": (1, -1), "load": (1,), "unload": (-1,)}
+
+
+def moduli(solver, sigma0, ratios, probe, ctl: StepControl, alpha=0.0, on_step=None, probe_sign="central"):
     """Constrained moduli at stress ratios K = σ1/σ2, σ2 = σ0 held (report
     §9.3, Fig. 70): biaxial loading to each K in turn, then trial increments
-    ±Δσ1 and ±Δσ2 (Δ = probe·σ2, each from the same committed state and
-    reverted) give D11 = Δσ1/Δε1 and D22 = Δσ2/Δε2 by central differences."""
+    of σ1 alone and of σ2 alone (Δ = probe·σ2, each from the same committed
+    state and reverted) give D11 = Δσ1/Δε1 and D22 = Δσ2/Δε2 (kgf/cm²).
+
+    ``probe_sign``: "central" — +Δ and −Δ, central differences (a loading
+    and an unloading response mixed: on the loading side contacts keep
+    slipping); "load" — +Δ only, against the committed state; "unload" — −Δ
+    only: every contact reverses, the response is elastic (the tangential
+    stiffness at reversal is Mindlin's initial one), comparable with the
+    uniform-stress elastic estimate of the sc arrays."""
+    if probe_sign not in PROBE_SIGNS:
+        raise ValueError(f"probe_sign must be one of {', '.join(map(repr, PROBE_SIGNS))}, got {probe_sign!r}")
+    signs = PROBE_SIGNS[probe_sign]
     solver.set_isotropic(sigma0)
-    out = PathResult("moduli")
+    out = ModuliHistory("moduli", probe_sign=probe_sign)
     res = []
     s1 = sigma0
     d = probe * sigma0
@@ -388,12 +470,21 @@ def moduli(solver, sigma0, ratios, probe, ctl: StepControl, alpha=0.0, on_step=N
                 break
             s1 = tgt
         e = {}
-        for name, ds1, ds2 in (("1+", d, 0.0), ("1-", -d, 0.0), ("2+", 0.0, d), ("2-", 0.0, -d)):
-            solver.solve_step(principal_to_fe(s1 + ds1, sigma0 + ds2, alpha))
-            e[name] = _observe_trial(solver, alpha)[1]
-            solver.revert()
-        D11 = 2 * d / (e["1+"][0] - e["1-"][0])
-        D22 = 2 * d / (e["2+"][1] - e["2-"][1])
+        for comp in ("1", "2"):
+            for sg in signs:
+                ds1, ds2 = (sg * d, 0.0) if comp == "1" else (0.0, sg * d)
+                solver.solve_step(principal_to_fe(s1 + ds1, sigma0 + ds2, alpha))
+                e[comp + ("+" if sg > 0 else "-")] = _observe_trial(solver, alpha)[1]
+                solver.revert()
+        if probe_sign == "central":
+            D11 = 2 * d / (e["1+"][0] - e["1-"][0])
+            D22 = 2 * d / (e["2+"][1] - e["2-"][1])
+        else:
+            e0 = _principal_strains(solver.mean_strain(), alpha)
+            k = "+" if probe_sign == "load" else "-"
+            sg = signs[0]
+            D11 = sg * d / (e["1" + k][0] - e0[0])
+            D22 = sg * d / (e["2" + k][1] - e0[1])
         res.append(dict(K=K, sigma1=s1, sigma2=sigma0, D11=float(D11), D22=float(D22)))
     if res:
         base = [x for x in res if abs(x["K"] - 1.0) < 1e-12]
@@ -403,3 +494,10 @@ def moduli(solver, sigma0, ratios, probe, ctl: StepControl, alpha=0.0, on_step=N
             x["D22_ratio"] = x["D22"] / b["D22"]
     out.moduli = res
     return out
+
+
+def _principal_strains(em, alpha):
+    """(ε1, ε2), compression positive, of the FE mean strain (εxx, εyy, γxy)."""
+    E = np.array([[em[0], em[2] / 2], [em[2] / 2, em[1]]])
+    d1, d2 = directions(alpha)
+    return -(d1 @ E @ d1), -(d2 @ E @ d2)

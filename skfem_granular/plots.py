@@ -5,13 +5,19 @@ matplotlib Agg.  Stress kgf/cm², strains dimensionless, compression positive.
 * cyclic isotropic: σ against the volumetric strain (Fig. 65);
 * cyclic shear: τ–γ loops (Figs. 66–67), G/G_max and damping against γ_c
   (Figs. 68–69, beside published sand curves when :mod:`.dynamic` is there);
-* moduli: D11(K)/D11(1), D22(K)/D22(1) against K (Fig. 70).
+* moduli: D11(K)/D11(1), D22(K)/D22(1) against K (Fig. 70);
+* pure shear: (σ1 − σ2) against γ (Fig. 50) and the monotonic G/G_max.
+
+Each load path's entry in :mod:`skfem_granular.paths` names its figure
+function here.
 """
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
+
+from .materials import KPA_PER_KGF_CM2
 
 
 def _fig(n=1, w=5.2, h=4.0):
@@ -29,13 +35,45 @@ def _save(fig, path):
 
 
 def path_figures(out: Path, path: str, entries, hists):
-    """Write the figures of one path's runs into ``out``; returns the paths."""
-    fn = {"biaxial": _biaxial, "cyclic-isotropic": _cyclic_iso, "cyclic-shear": _cyclic_shear,
-          "moduli": _moduli}.get(path)
+    """Write the figures of one path's runs into ``out`` (the function its
+    registry entry names); returns the paths."""
+    from .paths import get
+    fn = get(path).figures
     return [] if fn is None else fn(Path(out), entries, hists)
 
 
-def _biaxial(out, entries, hists):
+def pure_shear_figures(out, entries, hists):
+    """(σ1 − σ2) against γ of every run (like Fig. 50) and the monotonic
+    secant G/G_max = (τ/γ)/G_max of each run beside the published sand
+    curves (:func:`skfem_granular.dynamic.plot_dynamic`)."""
+    from .dynamic import plot_dynamic
+    from .output import plot_shear_curves
+    out = Path(out)
+    curves = []
+    for e in entries:
+        h = hists[e["label"]]
+        fail = e.get("failure")
+        curves.append(dict(label=e["label"], gamma=h["gamma"], q=h["sigma1"] - h["sigma2"],
+                           failure=None if not fail else {"gamma": fail["gamma"], "tau": fail["tau"]}))
+    p1 = out / "shear_curves.png"
+    plot_shear_curves(p1, curves, title="pure shear at constant mean stress (like Fig. 50)")
+    paths = [str(p1)]
+    dyn = []
+    for e in entries:
+        h = hists[e["label"]]
+        if e.get("G_max") and h["gamma"].size:
+            dyn.append(dict(label=f"{e['label']} (monotonic)", gamma=h["gamma"],
+                            G_ratio=(h["tau"] / h["gamma"]) / e["G_max"], damping=None, style="-"))
+    if dyn:
+        s0 = entries[0]["parameters"]["sigma0"]
+        p2 = out / "dynamic_properties.png"
+        plot_dynamic(p2, dyn, mean_stress_kpa=s0 * KPA_PER_KGF_CM2)
+        paths.append(str(p2))
+    return paths
+
+
+def biaxial_figures(out, entries, hists):
+    out = Path(out)
     fig, (a, b) = _fig(2)
     for e in entries:
         h = hists[e["label"]]
@@ -57,7 +95,7 @@ def _biaxial(out, entries, hists):
     return [str(p)]
 
 
-def _cyclic_iso(out, entries, hists):
+def cyclic_isotropic_figures(out, entries, hists):
     fig, (a,) = _fig(1)
     for e in entries:
         h = hists[e["label"]]
@@ -70,7 +108,7 @@ def _cyclic_iso(out, entries, hists):
     return [str(p)]
 
 
-def _cyclic_shear(out, entries, hists):
+def cyclic_shear_figures(out, entries, hists):
     fig, (a,) = _fig(1)
     for e in entries:
         h = hists[e["label"]]
@@ -96,12 +134,12 @@ def _cyclic_shear(out, entries, hists):
         from .dynamic import plot_dynamic
         s0 = entries[0]["parameters"]["sigma0"]
         plot_dynamic(p2, [dict(label="aggregate (last cycle)", gamma=g, G_ratio=G, damping=D, style="o-")],
-                     mean_stress_kpa=s0 * 98.0665)
+                     mean_stress_kpa=s0 * KPA_PER_KGF_CM2)
         paths.append(str(p2))
     return paths
 
 
-def _moduli(out, entries, hists):
+def moduli_figures(out, entries, hists):
     fig, (a,) = _fig(1)
     for e in entries:
         m = e.get("moduli") or []

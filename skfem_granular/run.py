@@ -17,29 +17,25 @@ import numpy as np
 
 from .element import ArrayElementMaterial
 from .driver import Solver
-from .loading import (HISTORY_COLUMNS, StepControl, biaxial, cyclic_isotropic, cyclic_shear, isotropic, moduli,
-                      pure_shear)
+from . import paths
+from .loading import HISTORY_COLUMNS, StepControl, first_slip_prediction  # noqa: F401 (re-exported)
+from .materials import KPA_PER_KGF_CM2, PSI_PER_KGF_CM2
 from .media import build_mesh, load_medium, random_medium
 from .scene import load_scene
 
 HISTORY_UNITS_LINE = ("# units: stress kgf/cm², strain dimensionless; sxx syy sxy exx eyy gxy: applied "
                       "stress and mean strain, FE signs (tension positive); sigma1 sigma2 eps1 eps2 gamma tau: "
-                      "compression positive; gamma = eps1 - eps2; 1 kgf/cm² = 14.2233 psi = 98.0665 kPa")
+                      f"compression positive; gamma = eps1 - eps2; 1 kgf/cm² = {PSI_PER_KGF_CM2:.4f} psi = "
+                      f"{KPA_PER_KGF_CM2:g} kPa")
 
 
 def _medium(spec):
+    """The Medium of a [medium] table; the scene's cells are [columns, rows],
+    random_medium takes (n_rows, n_cols)."""
     if spec.name == "random":
-        return random_medium(cells=tuple(spec.cells), seed=spec.seed,
+        return random_medium(cells=(spec.n_rows, spec.n_cols), seed=spec.seed,
                              angles=None if spec.rule == "uniform" else list(spec.angles), rule=spec.rule)
     return load_medium(spec.name)
-
-
-def first_slip_prediction(beta, alpha, f):
-    """Uniform-stress estimate of the first slip, τ/σ0 = min over elements of
-    f/(|sin θ| + f|cos θ|), θ = 2(β − φ1), φ1 = 90° − α the angle of σ1 from x."""
-    th = np.deg2rad(2.0 * (np.asarray(beta, dtype=float) - (90.0 - alpha)))
-    r = f / (np.abs(np.sin(th)) + f * np.abs(np.cos(th)))
-    return float(np.min(r))
 
 
 def _vtu_fields(solver, mm):
@@ -80,18 +76,20 @@ def _stress_map(solver, mm, row, path):
 
 
 def run_one(run, out_dir=None, progress=None):
-    """Follow one RunSpec; returns (summary entry, history dict of arrays)."""
+    """Follow one RunSpec through its path's registry entry
+    (:mod:`skfem_granular.paths`); returns (summary entry, history dict of
+    arrays).  The entry holds the common fields and exactly the fields the
+    path declares."""
     t0 = time.perf_counter()
+    path = paths.get(run.path)
     med = _medium(run.medium)
     mm = build_mesh(med, L=run.medium.L, subdivide=run.medium.subdivide)
     basis = mm.basis(reduced=(run.medium.integration == "reduced"))
     ld = run.loading
-    shear = ld.path not in ("isotropic", "cyclic-isotropic")
     mat = ArrayElementMaterial(mm.beta, basis.X.shape[1], material=run.material, law=run.contact.law,
-                               law_options=run.contact.options, shear=shear)
+                               law_options=run.contact.options, shear=path.shear)
     solver = Solver(basis, mat, mm.L, tol=ld.tol, max_iterations=ld.max_iterations)
-    ctl = StepControl(initial_step=ld.initial_step, max_step=ld.max_step, min_step=ld.min_step,
-                      failure_resolution=ld.failure_resolution, max_steps=ld.max_steps)
+    ctl = StepControl.of(ld)
     writer = pvd = None
     rdir = None
     if out_dir is not None:
@@ -111,30 +109,9 @@ def run_one(run, out_dir=None, progress=None):
         if progress is not None:
             progress(run.label, row)
 
+    ctx = paths.PathContext(run=run, solver=solver, ctl=ctl, on_step=on_step, mesh=mm)
     try:
-        if ld.path == "isotropic":
-            res = isotropic(solver, ld.targets, ctl, start=ld.extra.get("start"), on_step=on_step)
-        elif ld.path == "pure-shear":
-            if ld.to_failure:
-                res = pure_shear(solver, run.sigma0, run.alpha, ctl, on_step=on_step)
-            else:
-                res = pure_shear(solver, run.sigma0, run.alpha, ctl, tau_max=max(ld.targets) * run.sigma0,
-                                 to_failure=False, on_step=on_step)
-        elif ld.path == "biaxial":
-            res = biaxial(solver, run.sigma0, run.alpha or 0.0, ctl, on_step=on_step)
-        elif ld.path == "cyclic-isotropic":
-            x = ld.extra
-            res = cyclic_isotropic(solver, run.sigma0, x["amplitude"], x["cycles"], x["steps_per_cycle"], ctl,
-                                   on_step=on_step)
-        elif ld.path == "cyclic-shear":
-            x = ld.extra
-            res = cyclic_shear(solver, run.sigma0, run.alpha, x["amplitudes"][0], x["cycles"], x["steps_per_cycle"],
-                               ctl, on_step=on_step)
-        elif ld.path == "moduli":
-            x = ld.extra
-            res = moduli(solver, run.sigma0, x["ratios"], x["probe"], ctl, alpha=run.alpha or 0.0, on_step=on_step)
-        else:
-            raise ValueError(f"loading.path {ld.path!r} is not implemented by this version")
+        res = path.run(ctx)
     finally:
         if writer is not None:
             writer.close()
@@ -151,29 +128,7 @@ def run_one(run, out_dir=None, progress=None):
                  max_residual=res.max_residual, message=res.message, n_elements=mm.n_elements,
                  element_first_slip=res.element_first_slip.tolist() if res.element_first_slip is not None else None,
                  newton_residuals=res.residual_log)
-    if ld.path == "biaxial" and getattr(res, "poisson", None) is not None:
-        nu = res.poisson
-        f = res.failure or {}
-        half = hist["sigma1"] <= run.sigma0 + 0.5 * (f.get("sigma1", hist["sigma1"].max()) - run.sigma0)
-        entry["poisson_ratio"] = dict(initial=float(nu[0]), mean_to_half_failure=float(np.nanmean(nu[half])),
-                                      at_failure=float(nu[-1]), along=nu.tolist(),
-                                      report="0.02-0.05 (medium 1, Figs. 55-58)")
-    if ld.path == "cyclic-isotropic":
-        lc = getattr(res, "loop_closure", [])
-        entry["loop_closure"] = dict(per_cycle=lc, closed=bool(lc) and max(lc) < 1e-6,
-                                     measure="|Δε_v| over a full cycle / ε_v range")
-    if ld.path == "cyclic-shear":
-        entry["cycles"] = getattr(res, "cycles", [])
-        entry["G_max"] = getattr(res, "G_max", None)
-        entry["stable_from_cycle"] = getattr(res, "stable_from", None)
-    if ld.path == "moduli":
-        entry["moduli"] = getattr(res, "moduli", [])
-    if ld.path == "pure-shear":
-        entry["G_max"] = getattr(res, "G_max", None)
-    if shear and res.rows and ld.path == "pure-shear":
-        slid = hist["slid_fraction"] > 0
-        entry["first_slip_tau_ratio"] = float(hist["tau"][slid][0] / run.sigma0) if np.any(slid) else None
-        entry["first_slip_uniform_prediction"] = first_slip_prediction(mm.beta, run.alpha, run.material.friction)
+    entry.update(path.summarize(ctx, res, hist))
     if rdir is not None:
         entry["dir"] = str(rdir)
     if entry_map is not None:
@@ -213,28 +168,10 @@ def run_scene(scene=None, out=None, progress=None):
     summary["wall_time_s"] = time.perf_counter() - t0
     summary.pop("in_progress", None)
     if out is not None:
-        from .output import write_summary, plot_shear_curves
+        from .output import write_summary
         write_summary(Path(out) / "summary.json", summary)
-        if sc.output.plots and sc.loading.path not in ("isotropic", "pure-shear"):
-            from .plots import path_figures
-            summary["figures"] = path_figures(Path(out), sc.loading.path, entries, hists)
-        if sc.output.plots and sc.loading.path == "pure-shear":
-            curves = []
-            for e in entries:
-                h = hists[e["label"]]
-                fail = e.get("failure")
-                curves.append(dict(label=e["label"], gamma=h["gamma"], q=h["sigma1"] - h["sigma2"],
-                                   failure=None if not fail else {"gamma": fail["gamma"], "tau": fail["tau"]}))
-            plot_shear_curves(Path(out) / "shear_curves.png", curves,
-                              title="pure shear at constant mean stress (like Fig. 50)")
-            from .dynamic import plot_dynamic
-            dyn = []
-            for e in entries:
-                h = hists[e["label"]]
-                if e.get("G_max") and h["gamma"].size:
-                    dyn.append(dict(label=f"{e['label']} (monotonic)", gamma=h["gamma"],
-                                    G_ratio=(h["tau"] / h["gamma"]) / e["G_max"], damping=None, style="-"))
-            if dyn:
-                s0 = entries[0]["parameters"]["sigma0"]
-                plot_dynamic(Path(out) / "dynamic_properties.png", dyn, mean_stress_kpa=s0 * 98.0665)
+        figures = sc.path.figures
+        if sc.output.plots and figures is not None:
+            summary["figures"] = figures(Path(out), entries, hists)
+            write_summary(Path(out) / "summary.json", summary)
     return summary, hists

@@ -1,16 +1,18 @@
 """Scenes: defaults, TOML round trip, errors that name the key, expansion of
 list-valued alpha and sigma0 into runs."""
+import json
+
 import pytest
 
 from skfem_granular.materials import QUARTZ_1964, QUARTZ_TABLE3
 from skfem_granular.scene import (
-    DEFAULT_SCENE, PATH_KEYS, default_scene, load_scene, loads_scene, schema_text,
+    DEFAULT_SCENE, default_scene, load_scene, loads_scene, path_names, schema_text,
 )
 
 
 def test_default_scene():
     s = default_scene()
-    assert s.material == QUARTZ_1964 and s.material.name == "QUARTZ_1964"
+    assert s.material.resolve() == QUARTZ_1964 and s.material.name == "QUARTZ_1964"
     assert s.medium.name == "medium2" and s.medium.cells == (4, 4)
     assert s.medium.integration == "reduced" and s.medium.quadrature_order == 2
     assert s.contact.law == "yield-cone" and s.contact.options == {}
@@ -109,9 +111,9 @@ def _to_toml(d):
 
 def test_material_preset_and_override():
     s = load_scene({"material": {"preset": "QUARTZ_TABLE3"}})
-    assert s.material == QUARTZ_TABLE3
+    assert s.material.resolve() == QUARTZ_TABLE3
     s = load_scene({"material": {"friction": 0.3}})
-    assert s.material.E == QUARTZ_1964.E and s.material.friction == 0.3
+    assert s.material.E == QUARTZ_1964.E and s.material.friction == 0.3 and s.material.name == "custom"
 
 
 def test_expansion_alpha_times_sigma0():
@@ -134,12 +136,12 @@ def test_isotropic_runs():
     runs = s.runs()
     assert len(runs) == 1 and runs[0].label == "isotropic_t3-5"
     assert runs[0].sigma0 is None and s.loading.targets == [3.0, 5.0]
-    assert s.loading.to_failure is False
+    assert "to_failure" not in type(s.loading).model_fields      # isotropic never fails
 
 
 def test_schema_text_lists_every_path():
     t = schema_text()
-    for path in PATH_KEYS:
+    for path in path_names():
         assert repr(path) in t
     for key in ("failure_resolution", "subdivide", "springs", "stress_map"):
         assert key in t
@@ -241,26 +243,44 @@ def test_files_must_be_toml_and_exist(tmp_path):
         load_scene('[loading]\npath = "isotropic"\n')
 
 
-def test_a_path_is_added_by_extending_the_tables(monkeypatch):
-    """A new path plugs in through PATH_KEYS / LOADING_KEYS."""
-    from skfem_granular import scene as sc
-    monkeypatch.setitem(sc.LOADING_KEYS, "wiggles", sc.Key(sc._integer(1, 1000), 1, "demo key"))
-    monkeypatch.setitem(sc.PATH_KEYS, "demo-path", {"sigma0": sc.REQUIRED, "wiggles": 2})
-    s = load_scene({"loading": {"path": "demo-path", "sigma0": 1}})
-    assert s.loading.extra == {"wiggles": 2}
-    assert s.runs()[0].label == "demo-path_s1"
-    assert load_scene(s.to_dict()) == s
-    with pytest.raises(ValueError, match="loading.wiggles"):
-        load_scene({"loading": {"path": "demo-path", "sigma0": 1, "wiggles": 0}})
-    with pytest.raises(ValueError, match="loading.wiggles"):
-        load_scene({"loading": {"path": "pure-shear", "sigma0": 1, "alpha": 45, "wiggles": 2}})
+def test_a_path_is_added_by_one_registry_entry():
+    """A new path plugs in through one LoadPath: its keys model (defaults,
+    ranges, checks), its runner and declared summary fields; the scene
+    schema, schema_text and the JSON Schema pick it up."""
+    from typing import Literal
+    from pydantic import Field
+    from skfem_granular import paths
+    from skfem_granular.keys import Stepping, integer
+    from skfem_granular.scene import json_schema
+
+    class Demo(Stepping):
+        path: Literal["demo-path"] = "demo-path"
+        sigma0: paths.Sigma0 = Field(description="σ0")
+        wiggles: integer(1, 1000) = Field(2, description="demo key")
+
+    paths.register(paths.LoadPath(Demo, run=lambda ctx: None, expand=(("sigma0", "s"),)))
+    try:
+        s = load_scene({"loading": {"path": "demo-path", "sigma0": 1}})
+        assert s.loading.wiggles == 2
+        assert s.runs()[0].label == "demo-path_s1"
+        assert load_scene(s.to_dict()) == s
+        assert "'demo-path'" in schema_text() and "wiggles" in schema_text()
+        assert "demo-path" in json.dumps(json_schema())
+        with pytest.raises(ValueError, match=r"loading\.wiggles.*allowed: integer in \[1, 1000\]"):
+            load_scene({"loading": {"path": "demo-path", "sigma0": 1, "wiggles": 0}})
+        with pytest.raises(ValueError, match="loading.wiggles"):
+            load_scene({"loading": {"path": "pure-shear", "sigma0": 1, "alpha": 45, "wiggles": 2}})
+    finally:
+        paths.unregister("demo-path")
+    with pytest.raises(ValueError, match="loading.path"):
+        load_scene({"loading": {"path": "demo-path", "sigma0": 1}})
 
 
 def test_cyclic_shear_runs_one_path_per_amplitude():
     s = load_scene({"loading": {"path": "cyclic-shear", "sigma0": 1, "alpha": 45, "amplitudes": [0.2, 0.3]}})
     runs = s.runs()
     assert [r.label for r in runs] == ["cyclic-shear_s1_a45_tc0.2", "cyclic-shear_s1_a45_tc0.3"]
-    assert runs[1].loading.extra["amplitudes"] == [0.3] and runs[1].loading.extra["cycles"] == 3
+    assert runs[1].loading.amplitudes == [0.3] and runs[1].loading.cycles == 3
     assert load_scene(s.to_dict()) == s
     with pytest.raises(ValueError, match=r"loading\.amplitudes\[0\]"):
         load_scene({"loading": {"path": "cyclic-shear", "sigma0": 1, "alpha": 45, "amplitudes": [1.2]}})

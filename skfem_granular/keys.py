@@ -1,0 +1,211 @@
+"""Building blocks of the scene schema: key types that carry their range, the
+project's error type, and the stepping keys every load path shares.
+
+Each helper returns an ``Annotated`` type holding both the pydantic
+constraint (what is checked) and an :class:`Allowed` marker (the range as
+text, for error messages, :func:`skfem_granular.scene.schema_text` and
+docs/scenes.md) built from the same arguments, so the two cannot disagree.
+Models derive from :class:`Table`: unknown keys are errors, types are strict
+(no "1" for 1, no 1 for true, no 1.5 for an integer), NaN and ±inf are
+rejected.
+"""
+from __future__ import annotations
+
+import typing
+from typing import Annotated, Any, Callable, Literal
+
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, model_validator
+from pydantic_core import PydanticCustomError
+
+__all__ = ["SceneError", "Allowed", "Table", "key_error", "allowed_of", "real", "integer", "boolean",
+           "choice", "text", "values", "Stepping", "STEP_KEYS"]
+
+
+class SceneError(ValueError):
+    """A scene that does not validate.  ``str()`` is one line per problem,
+    ``key: message (allowed: …)``; :attr:`problems` holds them as
+    ``(key, message, allowed)`` tuples."""
+
+    def __init__(self, message: str, problems=()):
+        super().__init__(message)
+        self.problems = list(problems)
+
+
+class Allowed:
+    """Marker in ``Annotated`` metadata: the allowed values as text (or a
+    callable giving it, for ranges known only at run time, e.g. the media
+    found in meshes/)."""
+
+    def __init__(self, text: str | Callable[[], str]):
+        self._text = text
+
+    @property
+    def text(self) -> str:
+        return self._text() if callable(self._text) else self._text
+
+    def __repr__(self):
+        return f"Allowed({self.text!r})"
+
+
+class Table(BaseModel):
+    """Base of every scene table: unknown keys rejected, strict types,
+    finite numbers, immutable."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True,
+                              validate_default=False)
+
+
+def key_error(key: str, message: str, allowed: str | None = None) -> PydanticCustomError:
+    """An error for a cross-key check: ``key`` is relative to the table the
+    validator belongs to (``"targets"``, ``"targets[1]"``)."""
+    return PydanticCustomError("scene_key", "{message}", {"message": message, "key": key,
+                                                           "allowed": allowed or ""})
+
+
+def allowed_of(annotation) -> str:
+    """The :class:`Allowed` text of an annotation (``Optional`` unwrapped),
+    or a plain type name."""
+    origin = typing.get_origin(annotation)
+    if origin is Annotated:
+        for m in annotation.__metadata__:
+            if isinstance(m, Allowed):
+                return m.text
+        return allowed_of(typing.get_args(annotation)[0])
+    if origin in (typing.Union, getattr(__import__("types"), "UnionType", None)):
+        args = [a for a in typing.get_args(annotation) if a is not type(None)]
+        if len(args) == 1:
+            return allowed_of(args[0])
+    if origin is Literal:
+        return " | ".join(("true" if a else "false") if isinstance(a, bool) else repr(a)
+                          for a in typing.get_args(annotation))
+    names = {str: "string", int: "integer", float: "number", bool: "true | false"}
+    return names.get(annotation, getattr(annotation, "__name__", str(annotation)))
+
+
+def _fmt(x) -> str:
+    return f"{x:g}" if isinstance(x, float) else str(x)
+
+
+def _interval(gt=None, ge=None, lt=None, le=None) -> str:
+    lo = ("(" + _fmt(gt)) if gt is not None else ("[" + _fmt(ge)) if ge is not None else None
+    hi = (_fmt(lt) + ")") if lt is not None else (_fmt(le) + "]") if le is not None else None
+    if lo and hi:
+        return f"in {lo}, {hi}"
+    if gt is not None:
+        return f"> {_fmt(gt)}"
+    if ge is not None:
+        return f">= {_fmt(ge)}"
+    if lt is not None:
+        return f"< {_fmt(lt)}"
+    if le is not None:
+        return f"<= {_fmt(le)}"
+    return "any finite number"
+
+
+def real(*, gt=None, ge=None, lt=None, le=None, unit: str = ""):
+    """A finite real number (an integer is accepted) in an interval."""
+    txt = "number " + _interval(gt, ge, lt, le) + (f" ({unit})" if unit else "")
+    return Annotated[float, Field(gt=gt, ge=ge, lt=lt, le=le), Allowed(txt)]
+
+
+def integer(lo: int, hi: int | None = None):
+    """An integer in [lo, hi] (not a bool, not a float)."""
+    txt = f"integer in [{lo}, {hi}]" if hi is not None else f"integer >= {lo}"
+    return Annotated[int, Field(ge=lo, le=hi), Allowed(txt)]
+
+
+boolean = Annotated[bool, Allowed("true | false")]
+
+
+def choice(*options: str):
+    """One of fixed strings."""
+    return Annotated[Literal[options], Allowed(" | ".join(repr(o) for o in options))]
+
+
+def text():
+    """A non-empty string (not only blanks)."""
+    return Annotated[str, Field(pattern=r"\S"), Allowed("non-empty string")]
+
+
+def _promote(scalar_ok: bool, as_tuple: bool):
+    def before(v):
+        if isinstance(v, tuple):
+            v = list(v)
+        elif scalar_ok and not isinstance(v, (list, dict, str)):
+            v = [v]
+        return tuple(v) if as_tuple and isinstance(v, list) else v
+    return before
+
+
+def _list_checks(unique: bool, increasing: bool):
+    def after(v):
+        if increasing and any(b <= a for a, b in zip(v, v[1:])):
+            raise key_error("", f"must be strictly increasing, got {list(v)!r}")
+        if unique and len(set(v)) != len(v):
+            raise key_error("", f"has repeated values: {list(v)!r}")
+        return v
+    return after
+
+
+def values(item, *, scalar_ok: bool = True, min_len: int = 1, max_len: int | None = None,
+           unique: bool = False, increasing: bool = False, as_tuple: bool = False, what: str = ""):
+    """A list of ``item`` (a bare scalar promoted to a one-entry list when
+    ``scalar_ok``); stored as a tuple when ``as_tuple``."""
+    n = (f"{min_len}" if max_len == min_len else f"{min_len} or more" if max_len is None
+         else f"{min_len} … {max_len}")
+    txt = (("a number or " if scalar_ok else "") + f"a list ({n} entries) of " + allowed_of(item)
+           + (", no repeats" if unique else "") + (", increasing" if increasing else "")
+           + (f"; {what}" if what else ""))
+    base = tuple[item, ...] if as_tuple else list[item]
+    return Annotated[base, BeforeValidator(_promote(scalar_ok, as_tuple)),
+                     Field(min_length=min_len, max_length=max_len),
+                     AfterValidator(_list_checks(unique, increasing)), Allowed(txt),
+                     *([_ScalarOrList()] if scalar_ok else [])]
+
+
+class _ScalarOrList:
+    """JSON Schema of a list that also accepts a bare scalar: anyOf [item, array]."""
+
+    def __get_pydantic_json_schema__(self, core_schema, handler):
+        s = handler(core_schema)
+        return {"anyOf": [s["items"], s]} if "items" in s else s
+
+
+_step = real(gt=0.0, le=1.0)
+
+
+class Stepping(Table):
+    """[loading] keys every path has: the adaptive load stepping and Newton
+    (report Chapter 8).  Step sizes are fractions of the leg's load scale:
+    Δτ/σ0 in shear legs, Δσ/σ_target in isotropic legs, Δλ of a leg's
+    parameter λ ∈ [0, 1] otherwise."""
+
+    initial_step: _step = Field(0.02, description="first load step, fraction of the leg's load scale")
+    min_step: _step = Field(1e-5, description="smallest step before giving up (fraction of the load scale)")
+    max_step: _step = Field(0.05, description="largest step (fraction of the load scale)")
+    max_steps: integer(1, 10**7) = Field(10000, description="cap on accepted steps per run")
+    tol: real(gt=0.0, lt=1e-2) = Field(1e-8, description="Newton: relative residual of a converged step")
+    max_iterations: integer(1, 1000) = Field(30, description="Newton iterations per load step")
+    failure_resolution: real(gt=0.0, le=0.1) = Field(
+        1e-3, description="relative bracket on the limit load (τ_f) when bisecting failure")
+
+    @model_validator(mode="after")
+    def _step_order(self):
+        if self.min_step > self.initial_step:
+            raise key_error("min_step", "must satisfy min_step <= initial_step <= max_step, got "
+                            f"min_step = {self.min_step!r} > initial_step = {self.initial_step!r}",
+                            "min_step <= initial_step <= max_step")
+        if self.initial_step > self.max_step:
+            raise key_error("max_step", "must satisfy min_step <= initial_step <= max_step, got "
+                            f"initial_step = {self.initial_step!r} > max_step = {self.max_step!r}",
+                            "min_step <= initial_step <= max_step")
+        return self
+
+
+#: The stepping keys, in order.
+STEP_KEYS = tuple(Stepping.model_fields)
+
+
+def default_of(model: type[BaseModel], key: str) -> Any:
+    """The schema default of ``model.key`` (the one place defaults live)."""
+    return model.model_fields[key].get_default(call_default_factory=True)
