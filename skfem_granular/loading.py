@@ -434,8 +434,10 @@ def _observe_trial(solver, alpha):
     return e1 - e2, (e1, e2)
 
 
-#: Probe directions of :func:`moduli`: the signs of the trial increments.
-PROBE_SIGNS = {"central": (1, -1), "load": (1,), "unload": (-1,)}
+#: Probes of :func:`moduli`: the signs of the trial increments (Δσ1, Δσ2),
+#: compression positive.  "load" raises the deviator σ1 − σ2 (+Δσ1, −Δσ2),
+#: "unload" lowers it (−Δσ1, +Δσ2), "central" takes both.
+PROBE_SIGNS = {"central": ((1, -1), (1, -1)), "load": ((1,), (-1,)), "unload": ((-1,), (1,))}
 
 
 def moduli(solver, sigma0, ratios, probe, ctl: StepControl, alpha=0.0, on_step=None, probe_sign="central"):
@@ -444,12 +446,14 @@ def moduli(solver, sigma0, ratios, probe, ctl: StepControl, alpha=0.0, on_step=N
     of σ1 alone and of σ2 alone (Δ = probe·σ2, each from the same committed
     state and reverted) give D11 = Δσ1/Δε1 and D22 = Δσ2/Δε2 (kgf/cm²).
 
-    ``probe_sign``: "central" — +Δ and −Δ, central differences (a loading
-    and an unloading response mixed: on the loading side contacts keep
-    slipping); "load" — +Δ only, against the committed state; "unload" — −Δ
-    only: every contact reverses, the response is elastic (the tangential
-    stiffness at reversal is Mindlin's initial one), comparable with the
-    uniform-stress elastic estimate of the sc arrays."""
+    ``probe_sign`` (the sign refers to the deviator σ1 − σ2 the probe
+    changes): "central" — +Δ and −Δ, central differences, mixing a loading
+    response (contacts keep slipping) with an unloading one; "load" — the
+    one-sided probe that raises σ1 − σ2 (+Δσ1 for D11, −Δσ2 for D22),
+    against the committed state; "unload" — the one that lowers it (−Δσ1,
+    +Δσ2): every contact reverses and the response is elastic (Mindlin's
+    initial tangential stiffness), comparable with
+    :func:`uniform_stress_moduli`."""
     if probe_sign not in PROBE_SIGNS:
         raise ValueError(f"probe_sign must be one of {', '.join(map(repr, PROBE_SIGNS))}, got {probe_sign!r}")
     signs = PROBE_SIGNS[probe_sign]
@@ -470,8 +474,8 @@ def moduli(solver, sigma0, ratios, probe, ctl: StepControl, alpha=0.0, on_step=N
                 break
             s1 = tgt
         e = {}
-        for comp in ("1", "2"):
-            for sg in signs:
+        for comp, comp_signs in zip(("1", "2"), signs):
+            for sg in comp_signs:
                 ds1, ds2 = (sg * d, 0.0) if comp == "1" else (0.0, sg * d)
                 solver.solve_step(principal_to_fe(s1 + ds1, sigma0 + ds2, alpha))
                 e[comp + ("+" if sg > 0 else "-")] = _observe_trial(solver, alpha)[1]
@@ -481,10 +485,9 @@ def moduli(solver, sigma0, ratios, probe, ctl: StepControl, alpha=0.0, on_step=N
             D22 = 2 * d / (e["2+"][1] - e["2-"][1])
         else:
             e0 = _principal_strains(solver.mean_strain(), alpha)
-            k = "+" if probe_sign == "load" else "-"
-            sg = signs[0]
-            D11 = sg * d / (e["1" + k][0] - e0[0])
-            D22 = sg * d / (e["2" + k][1] - e0[1])
+            g1, g2 = signs[0][0], signs[1][0]
+            D11 = g1 * d / (e["1" + ("+" if g1 > 0 else "-")][0] - e0[0])
+            D22 = g2 * d / (e["2" + ("+" if g2 > 0 else "-")][1] - e0[1])
         res.append(dict(K=K, sigma1=s1, sigma2=sigma0, D11=float(D11), D22=float(D22)))
     if res:
         base = [x for x in res if abs(x["K"] - 1.0) < 1e-12]
@@ -494,6 +497,41 @@ def moduli(solver, sigma0, ratios, probe, ctl: StepControl, alpha=0.0, on_step=N
             x["D22_ratio"] = x["D22"] / b["D22"]
     out.moduli = res
     return out
+
+
+def uniform_stress_moduli(beta, sigma0, ratios, alpha=0.0, material=None):
+    """Elastic constrained moduli of a medium under uniform stress (the Reuss
+    estimate), for comparison with the unloading probe of :func:`moduli`.
+
+    Every element carries the applied stress σ1 = Kσ0 (at α from the
+    vertical), σ2 = σ0, resolved in its axes; its elastic compliance is that
+    of the sc array at those stresses (:func:`skfem_granular.arrays.sc_moduli`:
+    Hertz normal stiffness, Mindlin's initial tangential stiffness in
+    series, report Eqs. 19–21); the element compliances (global axes) are
+    averaged over the elements, and D11 = 1/S_11,11, D22 = 1/S_22,22 in the
+    principal axes (kgf/cm²).  Returns (D11, D22), arrays over ``ratios``."""
+    from .arrays import sc_moduli
+    from .materials import QUARTZ_1964
+    material = QUARTZ_1964 if material is None else material
+    d1, d2 = directions(alpha)
+    u1 = np.array([d1[0] ** 2, d1[1] ** 2, d1[0] * d1[1]])   # unit σ1: (σxx, σyy, σxy)
+    u2 = np.array([d2[0] ** 2, d2[1] ** 2, d2[0] * d2[1]])
+    out1, out2 = [], []
+    for K in ratios:
+        S = -principal_to_fe(K * sigma0, sigma0, alpha)          # compression positive
+        C = np.zeros((3, 3))
+        for b in np.asarray(beta, dtype=float).ravel():
+            c, s = np.cos(np.deg2rad(b)), np.sin(np.deg2rad(b))
+            T = np.array([[c * c, s * s, 2 * c * s], [s * s, c * c, -2 * c * s],
+                          [-c * s, c * s, c * c - s * s]])       # (σxx, σyy, σxy) → element axes
+            s11, s22, _ = T @ S
+            D, Gm = sc_moduli(np.array([s11, s22, s22]), material)
+            C += T.T @ np.diag([1.0 / D[0], 1.0 / D[1], 1.0 / Gm[0, 1]]) @ T   # → (εxx, εyy, γxy)
+        C /= np.size(beta)
+        strain_along = lambda d, e: d[0] ** 2 * e[0] + d[1] ** 2 * e[1] + d[0] * d[1] * e[2]
+        out1.append(1.0 / strain_along(d1, C @ u1))
+        out2.append(1.0 / strain_along(d2, C @ u2))
+    return np.array(out1), np.array(out2)
 
 
 def _principal_strains(em, alpha):

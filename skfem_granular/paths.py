@@ -344,8 +344,9 @@ class ModuliLoading(Stepping):
                                                                       "visited in increasing order")
     probe: real(gt=0.0, le=0.2, unit="Δσ/σ2") = Field(0.01, description="probe increment Δσ relative to σ2")
     probe_sign: choice("central", "load", "unload") = Field(
-        "central", description="'central': ±Δσ central differences; 'load': +Δσ only; 'unload': −Δσ only "
-                               "(elastic: every contact reverses)")
+        "central", description="'central': ±Δσ central differences; 'load': the one-sided probe raising "
+                               "σ1 − σ2 (+Δσ1, −Δσ2); 'unload': the one lowering it (−Δσ1, +Δσ2: every "
+                               "contact reverses, elastic)")
     alpha: Alpha = Field([0.0], description="angle of σ1 from the vertical, degrees (left out of the run "
                                             "label at its default)")
 
@@ -358,7 +359,17 @@ def _run_moduli(ctx):
 
 
 def _summary_moduli(ctx, res, hist):
-    return dict(moduli=res.moduli)
+    """The moduli per K, each with the uniform-stress elastic estimate of
+    its ratio to K = 1 (what the unloading probe should give)."""
+    from .loading import uniform_stress_moduli
+    m = [dict(x) for x in res.moduli]
+    if m:
+        K = [1.0] + [x["K"] for x in m]
+        D11, D22 = uniform_stress_moduli(ctx.mesh.beta, ctx.run.sigma0, K, ctx.run.alpha, ctx.run.material)
+        for x, a, b in zip(m, D11[1:] / D11[0], D22[1:] / D22[0]):
+            x["D11_ratio_uniform_stress"] = float(a)
+            x["D22_ratio_uniform_stress"] = float(b)
+    return dict(moduli=m)
 
 
 def _figures_moduli(out, entries, hists):

@@ -99,3 +99,41 @@ def test_constrained_moduli(s0, medium):
     assert np.all(np.abs(D22 - 1) <= 0.10), D22
     slope = np.polyfit(np.log(K), np.log(D11), 1)[0]
     assert 0.2 <= slope <= 0.45, slope
+
+
+def test_unloading_probe_is_the_uniform_stress_elastic_estimate():
+    """§9.3 with one-sided probes (medium 2, σ0 = 1 kgf/cm², K = 1 and 2.5).
+    The probe that lowers σ1 − σ2 reverses every contact: the response is
+    elastic, and D11(K)/D11(1), D22(K)/D22(1) must match the uniform-stress
+    elastic estimate (sc arrays at the applied stress resolved in each
+    element, Hertz + Mindlin's initial tangential stiffness, compliances
+    averaged) to 1 %: the estimate neglects the stress non-uniformity between
+    elements, and the uniform-strain (Voigt) estimate differs from it by only
+    0.6 % at K = 2.5 (measured: FE 1.2677 vs 1.2633 for D11, 1.1079 vs 1.1110
+    for D22).  The probe that raises σ1 − σ2 makes contacts slip: softer at
+    K = 2.5 (measured 13 % and 28 % lower).  At K = 1 there is no shear
+    history and the two probes differ only by the Hertz curvature of a
+    finite probe, (1/3)·Δσ/σ ≈ 0.33 % at Δσ/σ = 0.01."""
+    from skfem_granular.loading import uniform_stress_moduli
+    from skfem_granular.media import load_medium
+    K = [1.0, 2.5]
+    m = {}
+    for sign in ("unload", "load"):
+        s, _ = run_scene({"medium": {"name": "medium2"},
+                          "loading": {"path": "moduli", "sigma0": 1.0, "ratios": K, "probe": 0.01,
+                                      "probe_sign": sign}})
+        m[sign] = s["runs"][0]["moduli"]
+    D11, D22 = uniform_stress_moduli(load_medium("medium2").angles, 1.0, K)
+    un, ld = m["unload"][1], m["load"][1]
+    assert un["D11_ratio"] == pytest.approx(D11[1] / D11[0], rel=0.01)
+    assert un["D22_ratio"] == pytest.approx(D22[1] / D22[0], rel=0.01)
+    # the summary carries the same estimate
+    assert un["D11_ratio_uniform_stress"] == pytest.approx(D11[1] / D11[0], rel=1e-12)
+    assert ld["D11"] < un["D11"] and ld["D22"] < un["D22"]
+    for k in ("D11", "D22"):
+        assert m["load"][0][k] == pytest.approx(m["unload"][0][k], rel=0.005)
+
+
+def test_probe_sign_is_validated():
+    with pytest.raises(ValueError, match=r"loading\.probe_sign.*'central' \| 'load' \| 'unload'"):
+        run_scene({"loading": {"path": "moduli", "sigma0": 1.0, "ratios": [1.0], "probe_sign": "up"}})
