@@ -160,15 +160,25 @@ def values(item, *, scalar_ok: bool = True, min_len: int = 1, max_len: int | Non
     return Annotated[base, BeforeValidator(_promote(scalar_ok, as_tuple)),
                      Field(min_length=min_len, max_length=max_len),
                      AfterValidator(_list_checks(unique, increasing)), Allowed(txt),
-                     *([_ScalarOrList()] if scalar_ok else [])]
+                     _ArraySchema(scalar_ok, unique)]
 
 
-class _ScalarOrList:
-    """JSON Schema of a list that also accepts a bare scalar: anyOf [item, array]."""
+class _ArraySchema:
+    """JSON Schema of :func:`values`: length as minItems/maxItems (pydantic
+    writes minLength/maxLength for tuples), uniqueItems, and anyOf [item,
+    array] when a bare scalar is accepted."""
+
+    def __init__(self, scalar_ok: bool, unique: bool):
+        self.scalar_ok, self.unique = scalar_ok, unique
 
     def __get_pydantic_json_schema__(self, core_schema, handler):
-        s = handler(core_schema)
-        return {"anyOf": [s["items"], s]} if "items" in s else s
+        s = dict(handler(core_schema))
+        for a, b in (("minLength", "minItems"), ("maxLength", "maxItems")):
+            if a in s:
+                s[b] = s.pop(a)
+        if self.unique:
+            s["uniqueItems"] = True
+        return {"anyOf": [s["items"], s]} if self.scalar_ok and "items" in s else s
 
 
 _step = real(gt=0.0, le=1.0)

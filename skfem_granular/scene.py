@@ -659,3 +659,10 @@ def __getattr__(name):
                     for k, fi in e.keys.model_fields.items() if k not in Stepping.model_fields and k != "path"}
                 for n, e in _paths.REGISTRY.items()}
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+if __name__ == "__main__":  # python -m skfem_granular.scene [--markdown | --json]
+    import sys
+    arg = sys.argv[1] if len(sys.argv) > 1 else ""
+    print(schema_markdown() if arg == "--markdown" else json.dumps(json_schema(), indent=2, ensure_ascii=False)
+          if arg == "--json" else schema_text())

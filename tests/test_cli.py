@@ -14,7 +14,7 @@ def test_help_lists_subcommands(capsys):
         main(["--help"])
     assert e.value.code == 0
     out = capsys.readouterr().out
-    for cmd in ("contact", "arrays", "scm"):
+    for cmd in ("contact", "arrays", "scm", "schema"):
         assert cmd in out
 
 
@@ -71,3 +71,18 @@ def test_run_bad_scene_file_exits_2(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "skfem_granular.cli", "run", str(p), "--out", str(tmp_path / "o")],
                           capture_output=True, text=True)
     assert proc.returncode == 2 and "medium.name" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_schema_prints_json_schema_and_text(capsys):
+    """`skfem-granular schema`: the JSON Schema of scene files (every load
+    path a tag of the loading union, the media of meshes/ an enum); --text:
+    the key table of scene.schema_text()."""
+    from skfem_granular.scene import path_names, media_names, schema_text
+    assert main(["schema"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["$schema"].endswith("2020-12/schema") and d["additionalProperties"] is False
+    tags = d["properties"]["loading"]["discriminator"]["mapping"]
+    assert sorted(tags) == sorted(path_names())
+    assert d["$defs"]["MediumTable"]["properties"]["name"]["enum"] == list(media_names())
+    assert main(["schema", "--text"]) == 0
+    assert capsys.readouterr().out.strip() == schema_text().strip()

@@ -288,3 +288,89 @@ def test_cyclic_shear_runs_one_path_per_amplitude():
         load_scene({"loading": {"path": "cyclic-isotropic", "sigma0": 1, "amplitude": 1.5}})
     with pytest.raises(ValueError, match="loading.ratios"):
         load_scene({"loading": {"path": "moduli", "sigma0": 1, "ratios": [0.5]}})
+
+
+def test_media_are_discovered_from_the_meshes_dir(tmp_path, monkeypatch):
+    """A mediumN.toml dropped into the media directory is usable at once;
+    cells of a named medium are filled in from the file as [columns, rows]."""
+    import shutil
+    from skfem_granular import media
+    from skfem_granular.run import _medium
+    for p in media.media_dir().glob("*.toml"):
+        shutil.copy(p, tmp_path / p.name)
+    (tmp_path / "medium9.toml").write_text(
+        'name = "medium9"\nrows = [[0, 10, 20], [30, 40, 50]]\n', encoding="utf-8")
+    monkeypatch.setattr(media, "_MEDIA_DIRS", (tmp_path,))
+    s = load_scene({"medium": {"name": "medium9"}})
+    assert s.medium.cells == (3, 2) and (s.medium.n_cols, s.medium.n_rows) == (3, 2)
+    assert _medium(s.medium).shape == (2, 3)
+    from skfem_granular.scene import json_schema
+    assert "medium9" in json.dumps(json_schema()) and "'medium9'" in schema_text()
+    with pytest.raises(ValueError, match=r"medium\.name.*allowed: .*'medium9'"):
+        load_scene({"medium": {"name": "medium10"}})
+
+
+def test_random_cells_are_columns_then_rows():
+    """cells = [columns, rows]: a 3 × 2 random medium is 3 elements wide and
+    2 high (media.random_medium takes (n_rows, n_cols))."""
+    from skfem_granular.run import _medium
+    s = load_scene({"medium": {"name": "random", "cells": [3, 2], "seed": 1}})
+    med = _medium(s.medium)
+    assert med.shape == (2, 3) and (med.n_rows, med.n_cols) == (2, 3)
+    with pytest.raises(ValueError, match=r"medium\.angles.*multiple"):
+        load_scene({"medium": {"name": "random", "cells": [3, 3], "rule": "balanced", "angles": [10, 20]}})
+
+
+def test_errors_name_key_and_allowed_range():
+    """Every problem is reported, one line each, as 'key: message (allowed: …)'."""
+    from skfem_granular.keys import SceneError
+    with pytest.raises(SceneError) as e:
+        load_scene({"material": {"nu": 0.7}, "output": {"every": 0}})
+    lines = str(e.value).splitlines()
+    assert lines[0].startswith("material.nu: ") and lines[0].endswith("(allowed: number in (-1, 0.5))")
+    assert lines[1].startswith("output.every: ") and "(allowed: integer >= 1)" in lines[1]
+    assert [p[0] for p in e.value.problems] == ["material.nu", "output.every"]
+
+
+def test_defaults_have_one_source():
+    """StepControl's defaults are the scene's (they used to disagree)."""
+    from skfem_granular.keys import Stepping
+    from skfem_granular.loading import StepControl
+    c, d = StepControl(), default_scene().loading
+    for k in ("initial_step", "max_step", "min_step", "failure_resolution", "max_steps"):
+        assert getattr(c, k) == getattr(d, k) == Stepping.model_fields[k].default
+
+
+def test_json_schema_accepts_scenes_and_rejects_bad_ones():
+    """The JSON Schema (for editors) agrees with the validator on examples."""
+    jsonschema = pytest.importorskip("jsonschema")
+    from skfem_granular.scene import json_schema
+    schema = json_schema()
+    jsonschema.Draft202012Validator.check_schema(schema)
+    v = jsonschema.Draft202012Validator(schema)
+    good = [_toml_dict(SCENE_TOML), default_scene().to_dict(),
+            {"loading": {"path": "moduli", "sigma0": 1, "ratios": [1, 2], "probe_sign": "unload"}}]
+    for d in good:
+        load_scene(d)
+        assert not list(v.iter_errors(d)), d
+    # cross-key checks are the validator's alone (and JSON has no NaN)
+    cross_key = [{"medium": {"name": "random"}},
+                 {"medium": {"name": "random", "cells": [4, 4], "angles": [10, float("nan")]}},
+                 {"medium": {"name": "medium1", "cells": [4, 4]}},
+                 {"loading": {"path": "pure-shear", "sigma0": 1, "alpha": 0, "targets": [0.4, 0.2]}}]
+    for d, _ in BAD:
+        assert bool(list(v.iter_errors(d))) is (json.dumps(d) not in map(json.dumps, cross_key)), d
+
+
+def _toml_dict(text):
+    import tomllib
+    return tomllib.loads(text)
+
+
+def test_schema_markdown_is_docs_scenes_md():
+    """docs/scenes.md carries the generated key tables verbatim."""
+    from pathlib import Path
+    from skfem_granular.scene import schema_markdown
+    doc = (Path(__file__).resolve().parent.parent / "docs" / "scenes.md").read_text(encoding="utf-8")
+    begin, end = "<!-- BEGIN GENERATED: python -m skfem_granular.scene --markdown -->", "<!-- END GENERATED -->"
+    assert doc[doc.index(begin) + len(begin):doc.index(end)].strip() == schema_markdown().strip()
