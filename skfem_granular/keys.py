@@ -18,7 +18,7 @@ from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Fie
 from pydantic_core import PydanticCustomError
 
 __all__ = ["SceneError", "Allowed", "Table", "key_error", "allowed_of", "real", "integer", "boolean",
-           "choice", "text", "values", "Stepping", "STEP_KEYS"]
+           "choice", "text", "values", "Stepping", "STEP_KEYS", "default_of"]
 
 
 class SceneError(ValueError):

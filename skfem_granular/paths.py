@@ -25,7 +25,7 @@ degrees; pure shear σ1 = σ0 + τ, σ2 = σ0 − τ.
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Callable, Literal
 
 import numpy as np
@@ -33,7 +33,7 @@ from pydantic import Field, model_validator
 
 from .keys import Stepping, boolean, choice, default_of, integer, key_error, real, values
 
-__all__ = ["LoadPath", "PathContext", "REGISTRY", "register", "unregister", "get", "names",
+__all__ = ["LoadPath", "PathContext", "REGISTRY", "register", "unregister", "on_change", "get", "names",
            "IsotropicLoading", "PureShearLoading", "BiaxialLoading", "CyclicIsotropicLoading",
            "CyclicShearLoading", "ModuliLoading"]
 
@@ -121,6 +121,12 @@ def register(entry: LoadPath) -> LoadPath:
     for fn in _listeners:
         fn()
     return entry
+
+
+def on_change(fn: Callable[[], None]) -> None:
+    """Call ``fn()`` whenever a path is registered or removed (the scene
+    module rebuilds its [loading] union)."""
+    _listeners.append(fn)
 
 
 def unregister(name: str) -> None:

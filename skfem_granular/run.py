@@ -9,7 +9,6 @@ the command line).  Units: kgf/cm², cm.
 """
 from __future__ import annotations
 
-import math
 import time
 from pathlib import Path
 

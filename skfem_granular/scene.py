@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import json
 import os
-import typing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal, Mapping, Union
@@ -334,7 +333,7 @@ def _rebuild_scene():
     Scene.model_rebuild(force=True)
 
 
-_paths._listeners.append(_rebuild_scene)
+_paths.on_change(_rebuild_scene)
 
 
 def loading_to_dict(ld) -> dict:
