@@ -62,7 +62,7 @@ def test_tractions_are_sigma_dot_n():
 
 def test_isotropic_compression_reaches_analytic_strain_and_unloads():
     sol, mm = setup("medium1", shear=False)
-    r = isotropic(sol, [3.0, 5.0, 3.0], StepControl(initial_step=0.1))
+    r = isotropic(sol, [3.0, 5.0, 3.0], StepControl(initial_step=0.1, max_step=0.1))   # equal steps up and down
     assert r.message == ""
     e = sol.material.committed["strain"]
     N = 3.0 * 4.0
