@@ -590,11 +590,17 @@ def _rows(model, skip=()):
         yield k, _default_text(fi), _field_allowed(fi), fi.description or ""
 
 
-def _sections():
-    """(title, note, rows) of every table of the schema, in file order."""
+def _sections(static=False):
+    """(title, note, rows) of every table of the schema, in file order.
+    ``static``: the media as a rule, not the files found now (for docs that
+    must not change when a medium is dropped into meshes/)."""
+    medium = list(_rows(MediumTable))
+    if static:
+        medium = [(k, d, "the name of any meshes/*.toml (shipped: 'medium1' … 'medium5') | 'random'"
+                   if k == "name" else a, doc) for k, d, a, doc in medium]
     out = [("(top level)", "", [r for r in _rows(Scene) if r[0] == "title"]),
            ("[material]", "", list(_rows(MaterialTable))),
-           ("[medium]", "", list(_rows(MediumTable)))]
+           ("[medium]", "", medium)]
     common = tuple(_ContactOptions.model_fields)
     rows = list(_rows(YieldConeContact, skip=("max_groups",)))
     out.append(("[contact]", "keys of every law", rows[-1:] + rows[:-1]))
@@ -625,9 +631,10 @@ def schema_text() -> str:
 
 
 def schema_markdown() -> str:
-    """The same as :func:`schema_text`, as Markdown tables (docs/scenes.md)."""
+    """The same as :func:`schema_text`, as Markdown tables (docs/scenes.md;
+    media described by rule, so the page holds when a medium is added)."""
     out = []
-    for title, note, rows in _sections():
+    for title, note, rows in _sections(static=True):
         out.append(f"### `{title}`" + (f" — {note}" if note else ""))
         out.append("")
         out.append("| key | default | allowed | meaning |")

@@ -300,7 +300,10 @@ def test_media_are_discovered_from_the_meshes_dir(tmp_path, monkeypatch):
         shutil.copy(p, tmp_path / p.name)
     (tmp_path / "medium9.toml").write_text(
         'name = "medium9"\nrows = [[0, 10, 20], [30, 40, 50]]\n', encoding="utf-8")
+    from skfem_granular.scene import schema_markdown
+    doc = schema_markdown()
     monkeypatch.setattr(media, "_MEDIA_DIRS", (tmp_path,))
+    assert schema_markdown() == doc          # docs/scenes.md holds: media are described by rule
     s = load_scene({"medium": {"name": "medium9"}})
     assert s.medium.cells == (3, 2) and (s.medium.n_cols, s.medium.n_rows) == (3, 2)
     assert _medium(s.medium).shape == (2, 3)
