@@ -1,16 +1,18 @@
 """Scenes: defaults, TOML round trip, errors that name the key, expansion of
 list-valued alpha and sigma0 into runs."""
+import json
+
 import pytest
 
 from skfem_granular.materials import QUARTZ_1964, QUARTZ_TABLE3
 from skfem_granular.scene import (
-    DEFAULT_SCENE, PATH_KEYS, default_scene, load_scene, loads_scene, schema_text,
+    DEFAULT_SCENE, default_scene, load_scene, loads_scene, path_names, schema_text,
 )
 
 
 def test_default_scene():
     s = default_scene()
-    assert s.material == QUARTZ_1964 and s.material.name == "QUARTZ_1964"
+    assert s.material.resolve() == QUARTZ_1964 and s.material.name == "QUARTZ_1964"
     assert s.medium.name == "medium2" and s.medium.cells == (4, 4)
     assert s.medium.integration == "reduced" and s.medium.quadrature_order == 2
     assert s.contact.law == "yield-cone" and s.contact.options == {}
@@ -109,9 +111,9 @@ def _to_toml(d):
 
 def test_material_preset_and_override():
     s = load_scene({"material": {"preset": "QUARTZ_TABLE3"}})
-    assert s.material == QUARTZ_TABLE3
+    assert s.material.resolve() == QUARTZ_TABLE3
     s = load_scene({"material": {"friction": 0.3}})
-    assert s.material.E == QUARTZ_1964.E and s.material.friction == 0.3
+    assert s.material.E == QUARTZ_1964.E and s.material.friction == 0.3 and s.material.name == "custom"
 
 
 def test_expansion_alpha_times_sigma0():
@@ -134,12 +136,12 @@ def test_isotropic_runs():
     runs = s.runs()
     assert len(runs) == 1 and runs[0].label == "isotropic_t3-5"
     assert runs[0].sigma0 is None and s.loading.targets == [3.0, 5.0]
-    assert s.loading.to_failure is False
+    assert "to_failure" not in type(s.loading).model_fields      # isotropic never fails
 
 
 def test_schema_text_lists_every_path():
     t = schema_text()
-    for path in PATH_KEYS:
+    for path in path_names():
         assert repr(path) in t
     for key in ("failure_resolution", "subdivide", "springs", "stress_map"):
         assert key in t
@@ -241,26 +243,44 @@ def test_files_must_be_toml_and_exist(tmp_path):
         load_scene('[loading]\npath = "isotropic"\n')
 
 
-def test_a_path_is_added_by_extending_the_tables(monkeypatch):
-    """A new path plugs in through PATH_KEYS / LOADING_KEYS."""
-    from skfem_granular import scene as sc
-    monkeypatch.setitem(sc.LOADING_KEYS, "wiggles", sc.Key(sc._integer(1, 1000), 1, "demo key"))
-    monkeypatch.setitem(sc.PATH_KEYS, "demo-path", {"sigma0": sc.REQUIRED, "wiggles": 2})
-    s = load_scene({"loading": {"path": "demo-path", "sigma0": 1}})
-    assert s.loading.extra == {"wiggles": 2}
-    assert s.runs()[0].label == "demo-path_s1"
-    assert load_scene(s.to_dict()) == s
-    with pytest.raises(ValueError, match="loading.wiggles"):
-        load_scene({"loading": {"path": "demo-path", "sigma0": 1, "wiggles": 0}})
-    with pytest.raises(ValueError, match="loading.wiggles"):
-        load_scene({"loading": {"path": "pure-shear", "sigma0": 1, "alpha": 45, "wiggles": 2}})
+def test_a_path_is_added_by_one_registry_entry():
+    """A new path plugs in through one LoadPath: its keys model (defaults,
+    ranges, checks), its runner and declared summary fields; the scene
+    schema, schema_text and the JSON Schema pick it up."""
+    from typing import Literal
+    from pydantic import Field
+    from skfem_granular import paths
+    from skfem_granular.keys import Stepping, integer
+    from skfem_granular.scene import json_schema
+
+    class Demo(Stepping):
+        path: Literal["demo-path"] = "demo-path"
+        sigma0: paths.Sigma0 = Field(description="σ0")
+        wiggles: integer(1, 1000) = Field(2, description="demo key")
+
+    paths.register(paths.LoadPath(Demo, run=lambda ctx: None, expand=(("sigma0", "s"),)))
+    try:
+        s = load_scene({"loading": {"path": "demo-path", "sigma0": 1}})
+        assert s.loading.wiggles == 2
+        assert s.runs()[0].label == "demo-path_s1"
+        assert load_scene(s.to_dict()) == s
+        assert "'demo-path'" in schema_text() and "wiggles" in schema_text()
+        assert "demo-path" in json.dumps(json_schema())
+        with pytest.raises(ValueError, match=r"loading\.wiggles.*allowed: integer in \[1, 1000\]"):
+            load_scene({"loading": {"path": "demo-path", "sigma0": 1, "wiggles": 0}})
+        with pytest.raises(ValueError, match="loading.wiggles"):
+            load_scene({"loading": {"path": "pure-shear", "sigma0": 1, "alpha": 45, "wiggles": 2}})
+    finally:
+        paths.unregister("demo-path")
+    with pytest.raises(ValueError, match="loading.path"):
+        load_scene({"loading": {"path": "demo-path", "sigma0": 1}})
 
 
 def test_cyclic_shear_runs_one_path_per_amplitude():
     s = load_scene({"loading": {"path": "cyclic-shear", "sigma0": 1, "alpha": 45, "amplitudes": [0.2, 0.3]}})
     runs = s.runs()
     assert [r.label for r in runs] == ["cyclic-shear_s1_a45_tc0.2", "cyclic-shear_s1_a45_tc0.3"]
-    assert runs[1].loading.extra["amplitudes"] == [0.3] and runs[1].loading.extra["cycles"] == 3
+    assert runs[1].loading.amplitudes == [0.3] and runs[1].loading.cycles == 3
     assert load_scene(s.to_dict()) == s
     with pytest.raises(ValueError, match=r"loading\.amplitudes\[0\]"):
         load_scene({"loading": {"path": "cyclic-shear", "sigma0": 1, "alpha": 45, "amplitudes": [1.2]}})
@@ -268,3 +288,92 @@ def test_cyclic_shear_runs_one_path_per_amplitude():
         load_scene({"loading": {"path": "cyclic-isotropic", "sigma0": 1, "amplitude": 1.5}})
     with pytest.raises(ValueError, match="loading.ratios"):
         load_scene({"loading": {"path": "moduli", "sigma0": 1, "ratios": [0.5]}})
+
+
+def test_media_are_discovered_from_the_meshes_dir(tmp_path, monkeypatch):
+    """A mediumN.toml dropped into the media directory is usable at once;
+    cells of a named medium are filled in from the file as [columns, rows]."""
+    import shutil
+    from skfem_granular import media
+    from skfem_granular.run import _medium
+    for p in media.media_dir().glob("*.toml"):
+        shutil.copy(p, tmp_path / p.name)
+    (tmp_path / "medium9.toml").write_text(
+        'name = "medium9"\nrows = [[0, 10, 20], [30, 40, 50]]\n', encoding="utf-8")
+    from skfem_granular.scene import schema_markdown
+    doc = schema_markdown()
+    monkeypatch.setattr(media, "_MEDIA_DIRS", (tmp_path,))
+    assert schema_markdown() == doc          # docs/scenes.md holds: media are described by rule
+    s = load_scene({"medium": {"name": "medium9"}})
+    assert s.medium.cells == (3, 2) and (s.medium.n_cols, s.medium.n_rows) == (3, 2)
+    assert _medium(s.medium).shape == (2, 3)
+    from skfem_granular.scene import json_schema
+    assert "medium9" in json.dumps(json_schema()) and "'medium9'" in schema_text()
+    with pytest.raises(ValueError, match=r"medium\.name.*allowed: .*'medium9'"):
+        load_scene({"medium": {"name": "medium10"}})
+
+
+def test_random_cells_are_columns_then_rows():
+    """cells = [columns, rows]: a 3 × 2 random medium is 3 elements wide and
+    2 high (media.random_medium takes (n_rows, n_cols))."""
+    from skfem_granular.run import _medium
+    s = load_scene({"medium": {"name": "random", "cells": [3, 2], "seed": 1}})
+    med = _medium(s.medium)
+    assert med.shape == (2, 3) and (med.n_rows, med.n_cols) == (2, 3)
+    with pytest.raises(ValueError, match=r"medium\.angles.*multiple"):
+        load_scene({"medium": {"name": "random", "cells": [3, 3], "rule": "balanced", "angles": [10, 20]}})
+
+
+def test_errors_name_key_and_allowed_range():
+    """Every problem is reported, one line each, as 'key: message (allowed: …)'."""
+    from skfem_granular.keys import SceneError
+    with pytest.raises(SceneError) as e:
+        load_scene({"material": {"nu": 0.7}, "output": {"every": 0}})
+    lines = str(e.value).splitlines()
+    assert lines[0].startswith("material.nu: ") and lines[0].endswith("(allowed: number in (-1, 0.5))")
+    assert lines[1].startswith("output.every: ") and "(allowed: integer >= 1)" in lines[1]
+    assert [p[0] for p in e.value.problems] == ["material.nu", "output.every"]
+
+
+def test_defaults_have_one_source():
+    """StepControl's defaults are the scene's (they used to disagree)."""
+    from skfem_granular.keys import Stepping
+    from skfem_granular.loading import StepControl
+    c, d = StepControl(), default_scene().loading
+    for k in ("initial_step", "max_step", "min_step", "failure_resolution", "max_steps"):
+        assert getattr(c, k) == getattr(d, k) == Stepping.model_fields[k].default
+
+
+def test_json_schema_accepts_scenes_and_rejects_bad_ones():
+    """The JSON Schema (for editors) agrees with the validator on examples."""
+    jsonschema = pytest.importorskip("jsonschema")
+    from skfem_granular.scene import json_schema
+    schema = json_schema()
+    jsonschema.Draft202012Validator.check_schema(schema)
+    v = jsonschema.Draft202012Validator(schema)
+    good = [_toml_dict(SCENE_TOML), default_scene().to_dict(),
+            {"loading": {"path": "moduli", "sigma0": 1, "ratios": [1, 2], "probe_sign": "unload"}}]
+    for d in good:
+        load_scene(d)
+        assert not list(v.iter_errors(d)), d
+    # cross-key checks are the validator's alone (and JSON has no NaN)
+    cross_key = [{"medium": {"name": "random"}},
+                 {"medium": {"name": "random", "cells": [4, 4], "angles": [10, float("nan")]}},
+                 {"medium": {"name": "medium1", "cells": [4, 4]}},
+                 {"loading": {"path": "pure-shear", "sigma0": 1, "alpha": 0, "targets": [0.4, 0.2]}}]
+    for d, _ in BAD:
+        assert bool(list(v.iter_errors(d))) is (json.dumps(d) not in map(json.dumps, cross_key)), d
+
+
+def _toml_dict(text):
+    import tomllib
+    return tomllib.loads(text)
+
+
+def test_schema_markdown_is_docs_scenes_md():
+    """docs/scenes.md carries the generated key tables verbatim."""
+    from pathlib import Path
+    from skfem_granular.scene import schema_markdown
+    doc = (Path(__file__).resolve().parent.parent / "docs" / "scenes.md").read_text(encoding="utf-8")
+    begin, end = "<!-- BEGIN GENERATED: python -m skfem_granular.scene --markdown -->", "<!-- END GENERATED -->"
+    assert doc[doc.index(begin) + len(begin):doc.index(end)].strip() == schema_markdown().strip()
