@@ -134,18 +134,21 @@ def cmd_run(args, parser):
     except ValueError as exc:
         parser.error(str(exc))
     print(f"{'run':<28} {'tau_f/s0':>9} {'tau_f':>9} {'gamma_f':>10} {'slid':>5} {'steps':>5} "
-          f"{'newton':>6} {'max res':>8} {'time s':>7}")
+          f"{'newton':>6} {'max res':>8} {'merge err':>9} {'time s':>7}")
     for e in summary["runs"]:
         f = e.get("failure")
+        me = (e.get("history") or {}).get("merge_error", 0.0)
         if f:
             print(f"{e['label']:<28} {f['ratio']:9.4f} {f['tau']:9.4f} {f['gamma']:10.3e} "
                   f"{f['slid_fraction']:5.2f} {e['steps']:5d} {e['newton_iterations']:6d} "
-                  f"{e['max_residual']:8.1e} {e['wall_time_s']:7.2f}")
+                  f"{e['max_residual']:8.1e} {me:9.1e} {e['wall_time_s']:7.2f}")
         else:
             print(f"{e['label']:<28} {'—':>9} {'—':>9} {'—':>10} {'—':>5} {e['steps']:5d} "
-                  f"{e['newton_iterations']:6d} {e['max_residual']:8.1e} {e['wall_time_s']:7.2f}")
+                  f"{e['newton_iterations']:6d} {e['max_residual']:8.1e} {me:9.1e} {e['wall_time_s']:7.2f}")
         if e.get("message"):
             print(f"  {e['message']}")
+    print("  max res: largest relative Newton residual of a converged step; merge err: bound of the "
+          "history merges (relative, in δ; docs/history.md)")
     print(f"total wall time {summary['wall_time_s']:.2f} s")
     print(f"wrote {os.path.join(out, 'summary.json')} and per-run history.csv under {out}")
     return 0

@@ -126,7 +126,10 @@ def run_one(run, out_dir=None, progress=None):
                  steps=res.steps, newton_iterations=res.newton_iterations, cut_steps=res.cut_steps,
                  max_residual=res.max_residual, message=res.message, n_elements=mm.n_elements,
                  element_first_slip=res.element_first_slip.tolist() if res.element_first_slip is not None else None,
-                 newton_residuals=res.residual_log)
+                 newton_residuals=res.residual_log,
+                 # tangential history of the committed state: groups per
+                 # contact, merges and the merge error (relative, in δ)
+                 history=mat.history())
     entry.update(path.summarize(ctx, res, hist))
     if rdir is not None:
         entry["dir"] = str(rdir)

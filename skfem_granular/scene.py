@@ -218,8 +218,14 @@ class _ContactOptions(Table):
 class YieldConeContact(_ContactOptions):
     """[contact] law = "yield-cone": nested yield cones (Mindlin–Deresiewicz)."""
     law: Literal["yield-cone"] = Field("yield-cone", description="contact law: 'yield-cone' or 'mdr'")
-    max_groups: integer(2, 10**7) | None = Field(None, description="cap on yield-circle groups "
-                                                                   "(absent: none)")
+    max_groups: integer(2, 10**7) | None = Field(None, description="cap on yield-circle groups of the "
+                                                                   "numpy law (absent: none)")
+    capacity: integer(2, 10**5) | None = Field(None, description="groups kept per contact by the compiled "
+                                                                 "kernel; beyond it the cheapest are merged, "
+                                                                 "counted (absent: 32; docs/history.md)")
+    merge_tol: real(ge=0.0, lt=1.0) | None = Field(None, description="merge breakpoints whose error "
+                                                                     "(relative, in δ) is at most this "
+                                                                     "(absent: 1e-8; docs/history.md)")
 
 
 class MDRContact(_ContactOptions):
