@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 
-from skfem_granular import QUARTZ_1964
+from skfem_granular import KPA_PER_KGF_CM2, QUARTZ_1964
 from skfem_granular.dynamic import darendeli, sc_array_pure_shear
 from skfem_granular.run import run_scene
 
@@ -39,7 +39,7 @@ def main():
     for r in s["runs"]:
         c, c1 = r["cycles"][-1], r["cycles"][0]
         gsc, dsc = sc_array_pure_shear(np.array([c["gamma_amplitude"]]), 1.0, QUARTZ_1964)
-        gd, dd = darendeli(np.array([c["gamma_amplitude"]]), 98.0665)
+        gd, dd = darendeli(np.array([c["gamma_amplitude"]]), KPA_PER_KGF_CM2)
         print(f"  {c['amplitude']:5.2f} {c['gamma_amplitude']:10.3e} {c['G_ratio']:7.4f} {100 * c['damping']:6.3f} "
               f"{100 * c1['damping']:6.3f} {float(gsc[0]):9.4f} {100 * float(dsc[0]):7.3f} {float(gd[0]):16.4f} "
               f"{100 * float(dd[0]):6.3f}")

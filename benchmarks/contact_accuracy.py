@@ -30,6 +30,7 @@ import numpy as np
 
 from skfem_granular import QUARTZ_1964
 from skfem_granular.contact import follow_force_path, follow_displacement_path, make_law, hertz
+from skfem_granular.contact import closed_forms as cf
 
 MAT = QUARTZ_1964
 R = 1.0
@@ -37,12 +38,9 @@ R = 1.0
 
 # ----------------------------------------------------------------- closed forms
 def mindlin_delta(T, N, material=MAT, radius=R):
-    """Mindlin (Eq. B1): δ at constant N for monotonic T from 0 (cm); signed."""
-    T = np.asarray(T, dtype=float)
-    a = hertz.contact_radius(N, material, radius)
-    G, nu, f = material.G, material.nu, material.friction
-    x = np.clip(np.abs(T) / (f * N), 0.0, 1.0)
-    return np.sign(T) * 3.0 * (2.0 - nu) * f * N / (8.0 * G * a) * (1.0 - (1.0 - x) ** (2.0 / 3.0))
+    """Mindlin (Eq. B1): δ at constant N for monotonic T from 0 (cm); signed
+    (the package's closed form, :func:`closed_forms.mindlin_loading`)."""
+    return cf.mindlin_loading(T, N, material, radius)
 
 
 def masing_loop(N, Tamp, npts_leg, material=MAT, radius=R):

@@ -1,5 +1,5 @@
-"""Stiff and extreme cases (issue 6, part 3): run every case of
-``tests/test_extremes.py`` and print a summary table — case, outcome
+"""Stiff and extreme cases: run every case of :mod:`skfem_granular.extremes`
+(the cases ``tests/test_extremes.py`` asserts) and print a summary table — case, outcome
 (completed / stopped / CRASH), the invariants checked with their values, the
 run's message and the wall time.
 
@@ -7,25 +7,15 @@ run's message and the wall time.
 
 --markdown prints a Markdown table (for a docs page); --slow adds the long
 cases (100 cycles of cyclic shear on medium 1, ~6 min).  The case functions
-and their checks are defined once, in tests/test_extremes.py.
+and their checks are defined once, in skfem_granular/extremes.py.
 """
 import argparse
-import importlib.util
 import sys
 import time
 import traceback
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
-
-
-def load_cases():
-    path = HERE.parent / "tests" / "test_extremes.py"
-    spec = importlib.util.spec_from_file_location("test_extremes", path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["test_extremes"] = mod
-    spec.loader.exec_module(mod)
-    return mod
+from skfem_granular.extremes import CASES
 
 
 def short(msg, n=90):
@@ -39,12 +29,10 @@ def main():
     ap.add_argument("--slow", action="store_true", help="include the slow cases")
     ap.add_argument("--only", default="", help="run only cases whose name contains this")
     a = ap.parse_args()
-    mod = load_cases()
     rows = []
-    for name, (fn, marks) in mod.CASES.items():
+    for name, (fn, slow) in CASES.items():
         if a.only and a.only not in name:
             continue
-        slow = any(getattr(m, "name", "") == "skipif" and "slow" in str(m.kwargs.get("reason", "")) for m in marks)
         if slow and not a.slow:
             continue
         t0 = time.perf_counter()

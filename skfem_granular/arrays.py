@@ -87,22 +87,6 @@ def _isotropic_value(kind, s):
     return float(s[0])
 
 
-# ------------------------------------------------------------------------- contacts
-def contact_radius(N, R, material):
-    """Hertz contact radius a = [3(1−ν)NR/(8G)]^{1/3} of two equal spheres (cm)."""
-    return (3.0 * (1.0 - material.nu) * N * R / (8.0 * material.G)) ** (1.0 / 3.0)
-
-
-def normal_stiffness(N, R, material):
-    """Hertz normal stiffness dN/dα = 2Ga/(1−ν) of the pair (force/length)."""
-    return 2.0 * material.G * contact_radius(N, R, material) / (1.0 - material.nu)
-
-
-def tangential_stiffness(N, R, material):
-    """Mindlin initial (and reversal) tangential stiffness 4Ga/(2−ν)."""
-    return 4.0 * material.G * contact_radius(N, R, material) / (2.0 - material.nu)
-
-
 # ----------------------------------------------------------------------------- sc
 def sc_moduli(stress, material=QUARTZ_TABLE3):
     """Normal moduli D_i and shear moduli G_ij of the sc array (Eqs. 19–21, 22–23).
@@ -485,5 +469,5 @@ __all__ = [
     "bcc_shear_compliance_report", "poisson_ratio", "threshold_strain",
     "sc_shear_strain", "bcc_triaxial_strain", "failure_obliquity",
     "mohr_coulomb_obliquity", "sc_wave_velocities", "normalized_gmax",
-    "contact_radius", "normal_stiffness", "tangential_stiffness", "psi_material",
+    "psi_material",
 ]

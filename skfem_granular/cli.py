@@ -118,7 +118,9 @@ def cmd_run(args, parser):
     what = "built-in default scene (medium 2, σ0 = 1 kgf/cm², pure shear α = 0° to failure)" \
         if args.scene is None else args.scene
     print(f"skfem-granular run: {what}")
-    print("units: stress kgf/cm² (1 kgf/cm² = 14.2233 psi = 98.0665 kPa), strain dimensionless")
+    from .materials import KPA_PER_KGF_CM2, PSI_PER_KGF_CM2
+    print(f"units: stress kgf/cm² (1 kgf/cm² = {PSI_PER_KGF_CM2:.4f} psi = {KPA_PER_KGF_CM2:g} kPa), "
+          "strain dimensionless")
     last = {"t": time.perf_counter()}
 
     def progress(label, row):

@@ -306,20 +306,12 @@ def sc_array_constants(sigma0, material=QUARTZ_1964, R=1.0):
     }
 
 
-def _mindlin_delta(t, psiN):
-    """Mindlin's δ at T = t·fN, cancellation-free: −ψ(N)·expm1(⅔ log1p(−t))."""
-    with np.errstate(divide="ignore"):          # t = 1: log1p(−1) = −inf → δ = ψ(N)
-        return -psiN * np.expm1((2.0 / 3.0) * np.log1p(-t))
-
-
 def _tau_of_gamma(gamma, N, material, R):
-    """Invert γ = δ_Mindlin(T)/R for T on the monotonic curve (brentq)."""
+    """Invert γ = δ_Mindlin(T)/R for T on the monotonic curve (brentq), with
+    Mindlin's δ(T) from its one home, :func:`closed_forms.mindlin_loading`."""
     fN = material.friction * N
     target = gamma * R
-    # Mindlin's δ(T) = ψ(N)[1 − (1 − T/(fN))^{2/3}] (= cf.mindlin_loading) written
-    # as −ψ(N)·expm1(⅔·log1p(−t)) to keep full precision for t → 0
-    psiN = float(cf.psi(N, material, R))
-    fun = lambda T: _mindlin_delta(T / fN, psiN) - target  # noqa: E731
+    fun = lambda T: float(cf.mindlin_loading(T, N, material, R)) - target  # noqa: E731
     return brentq(fun, 0.0, fN, xtol=fN * 1e-16, rtol=4.0 * np.finfo(float).eps,
                   maxiter=500)
 

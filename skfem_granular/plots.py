@@ -94,9 +94,10 @@ def _cyclic_shear(out, entries, hists):
         g, G, D = np.array(g)[o], np.array(G)[o], np.array(D)[o]
         p2 = out / "dynamic_properties.png"
         from .dynamic import plot_dynamic
+        from .materials import KPA_PER_KGF_CM2
         s0 = entries[0]["parameters"]["sigma0"]
         plot_dynamic(p2, [dict(label="aggregate (last cycle)", gamma=g, G_ratio=G, damping=D, style="o-")],
-                     mean_stress_kpa=s0 * 98.0665)
+                     mean_stress_kpa=s0 * KPA_PER_KGF_CM2)
         paths.append(str(p2))
     return paths
 

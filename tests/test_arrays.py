@@ -8,28 +8,24 @@ from scipy.integrate import quad
 
 from skfem_granular import QUARTZ_TABLE3, Material
 from skfem_granular import arrays as A
+from skfem_granular.contact import closed_forms as cf, hertz
 
 Q = QUARTZ_TABLE3
 QP = A.psi_material(Q)                       # Table 3 quartz with E in psi
 NU0 = Q.with_(nu=0.0)
 
 
-# ------------------------------------------------------------ contact laws (test-local)
-def hertz_N(alpha, R, m):
-    """Appendix C (NORMAD): N = 4G/(3(1−ν))·√(R/2)·α^{3/2}."""
-    return 4 * m.G / (3 * (1 - m.nu)) * math.sqrt(R / 2) * alpha ** 1.5
-
-
+# ------------------------------------------------------------ contact laws
+# The package's homes: Hertz in contact/hertz.py, Mindlin's δ(T) in
+# contact/closed_forms.py; arrays.py writes its closed forms independently.
 def hertz_alpha(N, R, m):
-    return (N * 3 * (1 - m.nu) / (4 * m.G * math.sqrt(R / 2))) ** (2 / 3)
+    """Hertz approach α(N) (Appendix C, NORMAD inverted)."""
+    return float(hertz.approach(N, m, R))
 
 
 def mindlin_delta(T, N, R, m):
-    """Eq. B1 with a³ = 3(1−ν)NR/(8G), extended as an odd function of T."""
-    a = (3 * (1 - m.nu) * N * R / (8 * m.G)) ** (1 / 3)
-    f = m.friction
-    return math.copysign(3 * (2 - m.nu) * f * N / (8 * m.G * a)
-                         * (1 - (1 - abs(T) / (f * N)) ** (2 / 3)), T)
+    """Eq. B1 (odd in T)."""
+    return float(cf.mindlin_loading(T, N, m, R))
 
 
 def fd_sc_stiffness(s, R, m):

@@ -5,14 +5,14 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from skfem_granular import QUARTZ_1964, QUARTZ_TABLE3, KGF_CM2_PER_PSI, Material
+from skfem_granular import QUARTZ_1964, QUARTZ_TABLE3, KGF_CM2_PER_PSI, KPA_PER_KGF_CM2, Material
 from skfem_granular import dynamic as dyn
 from skfem_granular.contact import closed_forms as cf
 
 
 # --------------------------------------------------------------------------- Darendeli
 
-@pytest.mark.parametrize("p", [25.0, 98.0665, 400.0])
+@pytest.mark.parametrize("p", [25.0, KPA_PER_KGF_CM2, 400.0])
 def test_darendeli_limits(p):
     g = np.logspace(-8, -2.5, 200)
     G, D = dyn.darendeli(g, p)
@@ -73,7 +73,7 @@ def test_darendeli_nondecreasing_option():
         dyn.darendeli(g[::-1], 100.0, nondecreasing=True)
 
 
-@pytest.mark.parametrize("p,n,f", [(98.0665, 10, 1.0), (25.0, 1, 1.0), (400.0, 20, 5.0),
+@pytest.mark.parametrize("p,n,f", [(KPA_PER_KGF_CM2, 10, 1.0), (25.0, 1, 1.0), (400.0, 20, 5.0),
                                    (50.0, 10, 0.5)])
 def test_darendeli_against_pystrata(p, n, f):
     site = pytest.importorskip("pystrata.site")
@@ -243,9 +243,9 @@ def test_plot_writes_png(tmp_path):
          "style": {"color": "r", "marker": "^", "ls": "none"}},
     ]
     out = tmp_path / "dyn.png"
-    dyn.plot_dynamic(out, curves, mean_stress_kpa=98.0665)
+    dyn.plot_dynamic(out, curves, mean_stress_kpa=KPA_PER_KGF_CM2)
     data = out.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10000
     out2 = tmp_path / "bare.png"
-    dyn.plot_dynamic(out2, curves, 98.0665, include_references=False)
+    dyn.plot_dynamic(out2, curves, KPA_PER_KGF_CM2, include_references=False)
     assert out2.read_bytes()[:4] == b"\x89PNG"

@@ -9,7 +9,7 @@ from scipy.integrate import quad
 from skfem_granular import QUARTZ_TABLE3, Material
 from skfem_granular import arrays as A
 from skfem_granular import scm
-from skfem_granular.materials import PSI_PER_KGF_CM2
+from skfem_granular.materials import KPA_PER_KGF_CM2, PSI_PER_KGF_CM2
 
 QP = A.psi_material(QUARTZ_TABLE3)
 
@@ -113,11 +113,11 @@ def test_volumetric_strain_is_integral_of_compliance():
 
 # ------------------------------------------------------------- Hardin–Richart
 def test_hardin_richart_units():
-    g_psi = scm.hardin_richart_G(0.54, 14.223343334, "psi")
+    g_psi = scm.hardin_richart_G(0.54, PSI_PER_KGF_CM2, "psi")
     g_kgf = scm.hardin_richart_G(0.54, 1.0, "kgf/cm²")
     assert g_kgf * PSI_PER_KGF_CM2 == pytest.approx(g_psi, rel=1e-12)
-    g_kpa = scm.hardin_richart_G(0.54, 98.0665, "kPa")
-    assert g_kpa == pytest.approx(g_kgf * 98.0665, rel=1e-12)
+    g_kpa = scm.hardin_richart_G(0.54, KPA_PER_KGF_CM2, "kPa")
+    assert g_kpa == pytest.approx(g_kgf * KPA_PER_KGF_CM2, rel=1e-12)
     # G ∝ σ0^{0.5}
     assert scm.hardin_richart_G(0.54, 40.0, "psi") == pytest.approx(2 * scm.hardin_richart_G(0.54, 10.0, "psi"))
 

@@ -178,6 +178,9 @@ def mindlin_loading(T, N, material, R):
 
     δ = 3(2−ν)fN/(8Ga)·[1 − (1 − T/(fN))^{2/3}] = ψ(N) − ψ(N − T/f).
 
+    The package's one home of Mindlin's δ(T): the verification figure
+    (:mod:`skfem_granular.contact.figure`), the sc array's dynamic properties
+    (:mod:`skfem_granular.dynamic`) and the benchmarks call it.
     Odd in T (T < 0: loading in the −x direction from the virgin state).
     Assumes the state before T was applied is pure Hertz (normal loading
     only).  Returns ``nan`` for |T| > fN (gross sliding).

@@ -23,7 +23,7 @@ import time
 import numpy as np
 
 from ..materials import QUARTZ_1964
-from . import hertz
+from . import closed_forms
 from .paths import follow_force_path, LAWS
 
 #: Default options: springs for mdr, substeps per plotted segment, the
@@ -34,12 +34,9 @@ _SCALE = 1e4  # δ plotted in 1e-4 cm
 
 
 def mindlin_delta(T, N, material=QUARTZ_1964, radius=1.0):
-    """Mindlin's Eq. B1, signed, at constant N (cm)."""
-    T = np.asarray(T, dtype=float)
-    a = hertz.contact_radius(N, material, radius)
-    G, nu, f = material.G, material.nu, material.friction
-    x = np.clip(np.abs(T) / (f * N), 0.0, 1.0)
-    return np.sign(T) * 3.0 * (2.0 - nu) * f * N / (8.0 * G * a) * (1.0 - (1.0 - x) ** (2.0 / 3.0))
+    """Mindlin's Eq. B1, signed, at constant N (cm):
+    :func:`closed_forms.mindlin_loading` with this module's defaults."""
+    return closed_forms.mindlin_loading(T, N, material, radius)
 
 
 def _densify(vertices, seg, f):
