@@ -22,7 +22,8 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 __all__ = [
-    "HISTORY_COLUMNS", "HISTORY_UNITS", "HistoryWriter", "PVDWriter", "write_summary",
+    "HISTORY_COLUMNS", "HISTORY_UNITS", "HistoryWriter", "PVDWriter", "SolutionWriter", "LoadClock",
+    "quad8_geometry", "write_summary",
     "to_jsonable", "plot_shear_curves", "Progress", "print_progress",
 ]
 
@@ -38,11 +39,22 @@ HISTORY_UNITS = ("# units: stress kgf/cm², strain dimensionless "
                  "(compression positive for principal values)")
 
 
+def _usual_mode():
+    """The mode open() gives a new file: 0o666 less the process's umask."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def _atomic_write_text(path, text):
-    """Write text to path via a temporary file in the same directory and os.replace."""
+    """Write text to path via a temporary file in the same directory and
+    os.replace.  The file gets the process's usual permissions (mkstemp
+    alone would leave it 0600)."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", suffix=".tmp", dir=path.parent)
     try:
+        if hasattr(os, "fchmod"):
+            os.fchmod(fd, _usual_mode())
         with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
             fh.write(text)
             fh.flush()
@@ -155,7 +167,8 @@ class PVDWriter:
         self._closed = False
         self._write_pvd()
 
-    def add(self, time, points, cells, cell_data=None, point_data=None, cell_type=None) -> Path:
+    def add(self, time, points, cells, cell_data=None, point_data=None, cell_type=None,
+            field_data=None) -> Path:
         """Write one VTU and update the PVD.  Returns the VTU path.
 
         points : (n, 2) or (n, 3) node coordinates (2-D padded with z = 0)
@@ -163,6 +176,8 @@ class PVDWriter:
         cell_data : name → (m,) or (m, c) array (bools become int8)
         point_data : name → (n,) or (n, c) array; (n, 2) vectors are padded to
             3 components so ParaView shows them as vectors (e.g. displacement)
+        field_data : name → number, written as a one-value VTK FieldData array
+            (e.g. the step number; ParaView shows it in its Information panel)
         """
         import meshio
 
@@ -201,6 +216,8 @@ class PVDWriter:
         path = self.dir / name
         tmp = self.dir / f".{name}.tmp.vtu"
         meshio.write(tmp, mesh, file_format="vtu")
+        if field_data:
+            _add_field_data(tmp, field_data)
         os.replace(tmp, path)
         self.entries.append((t, name))
         self._write_pvd()
@@ -219,6 +236,198 @@ class PVDWriter:
         if not self._closed:
             self._write_pvd()
             self._closed = True
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+
+def _add_field_data(vtu_path, field_data):
+    """Insert a VTK FieldData block (one value per name) into a VTU written by
+    meshio (whose VTU writer drops field_data), before the first Piece."""
+    arrays = []
+    for name, value in field_data.items():
+        if not isinstance(name, str) or not name or any(ch in name for ch in "<>&\"'"):
+            raise ValueError(f"bad field_data name {name!r}")
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+            raise ValueError(f"field_data {name!r} must be a number, got {value!r}")
+        if isinstance(value, (int, np.integer)):
+            arrays.append(f'<DataArray type="Int64" Name="{name}" NumberOfTuples="1" format="ascii">'
+                          f"{int(value)}</DataArray>")
+        else:
+            x = float(value)
+            if not math.isfinite(x):
+                raise ValueError(f"field_data {name!r} must be finite, got {value!r}")
+            arrays.append(f'<DataArray type="Float64" Name="{name}" NumberOfTuples="1" format="ascii">'
+                          f"{x!r}</DataArray>")
+    text = Path(vtu_path).read_text(encoding="utf-8")
+    i = text.find("<Piece")
+    if i < 0:
+        raise ValueError(f"{vtu_path}: no <Piece> element to put FieldData before")
+    block = "<FieldData>\n" + "\n".join(arrays) + "\n</FieldData>\n"
+    Path(vtu_path).write_text(text[:i] + block + text[i:], encoding="utf-8")
+
+
+# ---------------------------------------------------------------------------
+# the FE solution as ParaView sees it: 8-node quadratic cells, PVD time = load
+
+def quad8_geometry(basis):
+    """Points, cells and displacement DOFs of the 8-node serendipity mesh of a
+    vector ``ElementQuadS2`` basis, for VTK_QUADRATIC_QUAD cells (meshio "quad8").
+
+    Points: the mesh's corners (``mesh.p``) then one mid-side point per facet
+    (the facet DOFs' locations); cells: the 4 corners of ``mesh.t`` then the
+    mid-sides of edges 0-1, 1-2, 2-3, 3-0 (VTK's order; ``mesh.t2f`` lists the
+    facets in that order).  ``dofs`` (2, n_points): the x and y displacement
+    DOF of every point — ``u[dofs].T`` is the point displacement, exact at the
+    mid-sides too because the serendipity DOFs are nodal values.
+
+    Returns ``(points (n, 2), cells (n_el, 8), dofs (2, n))``.
+    """
+    mesh = basis.mesh
+    nd = np.asarray(basis.nodal_dofs)
+    fd = np.asarray(getattr(basis, "facet_dofs", np.zeros((0, 0))))
+    if nd.shape[0] != 2 or fd.ndim != 2 or fd.shape[0] != 2 or fd.shape[1] != mesh.facets.shape[1] \
+            or mesh.t.shape[0] != 4:
+        raise ValueError("quad8_geometry needs a 2-D vector basis of ElementQuadS2 (one DOF per "
+                         f"component at each corner and facet), got nodal {nd.shape}, facet {fd.shape}")
+    n_nodes = mesh.p.shape[1]
+    mid = np.asarray(basis.doflocs)[:, fd[0]]
+    points = np.concatenate([np.asarray(mesh.p).T, mid.T])
+    cells = np.concatenate([np.asarray(mesh.t).T, n_nodes + np.asarray(mesh.t2f).T], axis=1)
+    dofs = np.concatenate([nd, fd], axis=1)
+    return points, cells.astype(np.int64), dofs
+
+
+#: The PVD time of each path (see :class:`LoadClock`): the load measure m
+#: ("tau" = τ from the history row, "p" = the mean applied stress
+#: −(σxx + σyy)/2), and whether its time counts cycles.
+_CLOCKS = {
+    "isotropic": ("p", False), "pure-shear": ("tau", False), "biaxial": ("tau", False),
+    "moduli": ("tau", False), "cyclic-isotropic": ("p", True), "cyclic-shear": ("tau", True),
+}
+
+
+class LoadClock:
+    """The PVD time of a run's steps: the path's load parameter.
+
+    * pure-shear, biaxial, moduli: τ/σ0 (τ = (σ1 − σ2)/2 of the history row);
+    * isotropic: the applied mean stress p = −(σxx + σyy)/2, kgf/cm²;
+    * cyclic-shear, cyclic-isotropic: the cycle time, cycles elapsed since
+      the start of loading (the load measure's path length over 4 × the
+      amplitude: the first quarter cycle 0 → +τ_c ends at 0.25).
+
+    Time is the accumulated |Δm| of the load measure m (divided by the scale),
+    so it equals the load parameter on monotonic paths and still increases
+    (as ParaView needs) where the load reverses.  Call it with every
+    accepted step's history row, written or not.
+    """
+
+    def __init__(self, path, sigma0=None, amplitude=None):
+        if path not in _CLOCKS:
+            raise ValueError(f"no load clock for path {path!r} (known: {', '.join(_CLOCKS)})")
+        self.path = path
+        self.measure, cyclic = _CLOCKS[path]
+        if cyclic:
+            if amplitude is None or not float(amplitude) > 0:
+                raise ValueError(f"path {path!r}: the load clock needs the cycle amplitude > 0, got {amplitude!r}")
+            self.scale = 4.0 * float(amplitude)
+        elif self.measure == "tau":
+            if sigma0 is None or not float(sigma0) > 0:
+                raise ValueError(f"path {path!r}: the load clock needs sigma0 > 0, got {sigma0!r}")
+            self.scale = float(sigma0)
+        else:
+            self.scale = 1.0
+        # the load measure before the first step: τ = 0, or p = σ0 for a cyclic-isotropic path
+        self._last = float(sigma0) if (path == "cyclic-isotropic" and sigma0 is not None) else 0.0
+        self.time = 0.0
+
+    def _m(self, row):
+        if self.measure == "tau":
+            return float(row["tau"])
+        return -0.5 * (float(row["sxx"]) + float(row["syy"]))
+
+    def __call__(self, row) -> float:
+        m = self._m(row)
+        self.time += abs(m - self._last) / self.scale
+        self._last = m
+        return self.time
+
+
+class SolutionWriter:
+    """The FE solution of one run as a PVD collection of VTU files (ParaView).
+
+    Cells are 8-node quadratic quadrilaterals (VTK_QUADRATIC_QUAD, meshio
+    "quad8") carrying the mid-side displacements (:func:`quad8_geometry`);
+    the PVD ``timestep`` is the caller's load parameter (:class:`LoadClock`)
+    and each VTU has FieldData ``step`` and ``time``.
+
+    ``write(step, time, cell_data, u)`` once per accepted step writes a VTU
+    when ``step`` is a multiple of ``every`` and otherwise keeps the state;
+    :meth:`close` writes the last state if it was kept, so the last converged
+    state (e.g. at failure) is always in the collection whatever ``every`` is.
+    ``cell_data`` is a dict or a callable returning one; it is evaluated at
+    every step (the kept state holds copies of the values, since the solver
+    state moves on).
+    """
+
+    def __init__(self, dir, basis, basename: str = "solution", every: int = 1):
+        if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
+            raise ValueError(f"every must be an integer >= 1, got {every!r}")
+        self.points, self.cells, self.dofs = quad8_geometry(basis)
+        self.every = int(every)
+        self.pvd = PVDWriter(dir, basename=basename, cell_type="quad8")
+        self._pending = None
+        self._last_written = None
+
+    @property
+    def pvd_path(self):
+        return self.pvd.pvd_path
+
+    @property
+    def entries(self):
+        return self.pvd.entries
+
+    def _add(self, step, time, cell_data, disp):
+        self.pvd.add(time, self.points, self.cells, cell_data=cell_data,
+                     point_data={"displacement": disp}, field_data={"step": int(step), "time": float(time)})
+        self._last_written = step
+
+    def write(self, step, time, cell_data, u):
+        """Record accepted step ``step`` at load parameter ``time``.
+
+        cell_data : {name: (n_el,) or (n_el, k)} or a callable returning it
+        u : the DOF vector of the basis (displacement, cm)
+        """
+        t = float(time)
+        if not math.isfinite(t):
+            raise ValueError(f"time must be finite, got {time!r}")
+        u = np.asarray(u, dtype=float)
+        if u.ndim != 1 or u.size <= int(self.dofs.max()):
+            raise ValueError(f"u must be the basis' DOF vector, got shape {u.shape}")
+        due = int(step) % self.every == 0
+        # the pending state is copied (the solver overwrites its arrays);
+        # a callable is evaluated now, at the state it describes
+        cd = cell_data() if callable(cell_data) else cell_data
+        disp = u[self.dofs].T.copy()
+        if due:
+            self._pending = None
+            self._add(step, t, cd, disp)
+        else:
+            self._pending = (int(step), t, {k: np.array(v, copy=True) for k, v in cd.items()}, disp)
+
+    def close(self) -> None:
+        """Write the kept last state (if it was skipped) and close the PVD."""
+        if self.pvd._closed:
+            return
+        if self._pending is not None:
+            step, t, cd, disp = self._pending
+            self._pending = None
+            self._add(step, t, cd, disp)
+        self.pvd.close()
 
     def __enter__(self):
         return self

@@ -95,19 +95,19 @@ def run_one(run, out_dir=None, progress=None):
     writer = pvd = None
     rdir = None
     if out_dir is not None:
-        from .output import HistoryWriter, PVDWriter
+        from .output import HistoryWriter, LoadClock, SolutionWriter
         rdir = Path(out_dir) / run.label
         rdir.mkdir(parents=True, exist_ok=True)
         writer = HistoryWriter(rdir / "history.csv", columns=HISTORY_COLUMNS, units=HISTORY_UNITS_LINE)
         if run.output.vtu:
-            pvd = PVDWriter(rdir, basename="solution", cell_type="quad")
+            pvd = SolutionWriter(rdir, basis, basename="solution", every=run.output.every)
+            clock = LoadClock(ld.path, run.sigma0, ld.extra.get("amplitude", (ld.extra.get("amplitudes") or [None])[0]))
 
     def on_step(row, solver_):
         if writer is not None:
             writer.write(row)
-        if pvd is not None and row["step"] % run.output.every == 0:
-            cd, pd = _vtu_fields(solver_, mm)
-            pvd.add(row["step"], mm.mesh.p.T, mm.mesh.t.T, cell_data=cd, point_data=pd)
+        if pvd is not None:
+            pvd.write(row["step"], clock(row), lambda: _vtu_fields(solver_, mm)[0], solver_.u)
         if progress is not None:
             progress(run.label, row)
 

@@ -123,7 +123,8 @@ def test_run_scene_writes_summary_history_vtu(tmp_path):
     np.testing.assert_allclose(hist["gamma"], h[e["label"]]["gamma"])
     pvd = (rdir / "solution.pvd").read_text()
     vtus = sorted(rdir.glob("solution_*.vtu"))
-    assert len(vtus) == e["steps"] // 2 and all(v.name in pvd for v in vtus)
+    # every 2nd step, and the last converged step whatever its parity
+    assert len(vtus) == -(-e["steps"] // 2) and all(v.name in pvd for v in vtus)
     m = meshio.read(vtus[-1])
     for k in ("beta", "sigma11_axes", "N_A", "slip", "open", "sigma_xy"):
         assert k in m.cell_data
