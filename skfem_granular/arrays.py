@@ -13,7 +13,7 @@ Conventions
 * Compression positive.  ``stress`` is σ0 (isotropic) or the principal stresses
   (σ11, σ22, σ33) along the array's axes, in the unit of ``material.E``; the
   matrices come back in that unit.
-* Contact laws for two equal spheres of radius R (digest SPEC.md, §4.1):
+* Contact laws for two equal spheres of radius R (§4.1; docs/conventions.md):
   a³ = 3(1−ν)NR/(8G), normal stiffness k_n = 2Ga/(1−ν), elastic tangential
   stiffness k_t = 4Ga/(2−ν) (Mindlin, also used on load reversal, report App. A.3
   footnote).  Every result below is independent of R.
@@ -102,7 +102,7 @@ def sc_moduli(stress, material=QUARTZ_TABLE3):
 
     The printed Eq. 21 has 4 instead of 2 (it is written against ε_ij, like the
     S_1212 of Eq. 19) and σ11 where σ_ii is meant; Eq. 23 is this G_ij with
-    G = E/(2(1+ν)), coefficient [3(1−ν)]^{1/3}/((2−ν)(1+ν)^{2/3}) (digest SPEC.md).
+    G = E/(2(1+ν)), coefficient [3(1−ν)]^{1/3}/((2−ν)(1+ν)^{2/3}) (docs/conventions.md, misprints).
 
     Returns (D, Gm): D shape (3,), Gm shape (3, 3) with Gm[i, j] = G_ij (diagonal
     set to nan).

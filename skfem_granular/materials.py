@@ -4,7 +4,7 @@ Units throughout the package follow the report (Petrakis & Dobry 1987):
 stress and moduli in kgf/cm², force in kgf, length in cm.  Conversions for the
 units users meet elsewhere are named constants here.
 
-Two quartz presets are used side by side in the report (digest ../shared/SPEC.md):
+Two quartz presets are used side by side in the report (docs/conventions.md):
 
 * :data:`QUARTZ_1964` — E = 295 182 kgf/cm², ν = 0.15, f = 0.5 (White 1964):
   the contact law (Chapter 4) and the FE aggregate (Chapters 7–9).

@@ -8,7 +8,7 @@ all keep the cell's orientation).
 Conventions
 -----------
 * β in degrees = angle from the global x axis to the element's axis 1,
-  counter-clockwise (SPEC.md).
+  counter-clockwise (docs/conventions.md).
 * :attr:`Medium.angles` is indexed ``[row from bottom, column from left]``.  The
   data files in ``meshes/`` list rows *top to bottom* exactly as printed in the
   report and are flipped on loading.

@@ -12,8 +12,8 @@ from skfem_granular.media import (
     random_medium,
 )
 
-# SPEC.md, "The 2-D finite element aggregate": rows listed top to bottom.
-SPEC_ROWS = {
+# Appendix D of the report: rows listed top to bottom (docs/conventions.md, Media).
+REPORT_ROWS = {
     "medium1": [[60, 50, 30, 40], [20, 80, 70, 20], [80, 70, 10, 30], [10, 50, 60, 20]],
     "medium2": [[30, 60, 70, 50], [40, 80, 20, 80], [20, 30, 60, 10], [70, 10, 40, 50]],
     "medium3": [[20, 80, 30, 10], [40, 50, 60, 40], [60, 10, 20, 70], [70, 30, 80, 50]],
@@ -26,7 +26,7 @@ SPEC_ROWS = {
 }
 _m5 = np.full((8, 8), 45.0)
 _m5[3:5, 3:5] = 0.0
-SPEC_ROWS["medium5"] = _m5.tolist()
+REPORT_ROWS["medium5"] = _m5.tolist()
 
 SHAPES = {"medium1": (4, 4), "medium2": (4, 4), "medium3": (4, 4),
           "medium4": (8, 8), "medium5": (8, 8)}
@@ -46,9 +46,9 @@ def test_media_match_spec(name):
     assert m.name == name
     assert m.shape == SHAPES[name]
     assert "Appendix D" in m.source
-    # angles indexed [row from bottom, col from left]; SPEC lists top row first
-    assert_allclose(m.angles, np.flipud(SPEC_ROWS[name]))
-    assert m.rows_top_to_bottom == SPEC_ROWS[name]
+    # angles indexed [row from bottom, col from left]; the report lists the top row first
+    assert_allclose(m.angles, np.flipud(REPORT_ROWS[name]))
+    assert m.rows_top_to_bottom == REPORT_ROWS[name]
     assert not m.angles.flags.writeable
 
 

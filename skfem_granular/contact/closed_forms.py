@@ -16,7 +16,10 @@ displacement of one centre relative to the other (the total relative
 displacement, as in Eq. B1), ``a`` the contact radius.
 
 Hertz:  a³ = 3(1−ν)NR/(8G),  dN/dα = 2Ga/(1−ν),
-        N = 4G/(3(1−ν))·√(R/2)·α^{3/2},  H0 = dT/dδ|elastic = 4Ga/(2−ν).
+        N = 4G/(3(1−ν))·√(R/2)·α^{3/2},  H0 = dT/dδ|elastic = 4Ga/(2−ν)
+        (re-derived below as an independent reference for contact/hertz.py,
+        the package's home of Hertz; the misprinted Eq. 16 and its
+        correction: docs/conventions.md).
 
 Method of dimensionality reduction (MDR; Popov & Heß 2015)
 ----------------------------------------------------------
@@ -101,7 +104,9 @@ __all__ = [
 
 
 # ---------------------------------------------------------------------------
-# Elastic constants and Hertz
+# Elastic constants and Hertz, re-derived here from the MDR on purpose: an
+# independent reference for the package's home of Hertz, contact/hertz.py
+# (tests/test_contact.py compares the two).  Use hertz.py elsewhere.
 # ---------------------------------------------------------------------------
 
 def effective_moduli(material, R):

@@ -1,10 +1,14 @@
 """Hertz normal contact of two identical elastic spheres (report §4.1, Appendix C).
 
+The package's one home of Hertz: the contact laws, the element and the
+arrays call these functions.  :mod:`.closed_forms` re-derives the same
+formulas on purpose, as an independent reference the tests compare with.
+
 Units: force kgf, length cm, moduli kgf/cm² (any consistent set works).
 
 For two spheres of radius R, shear modulus G and Poisson's ratio ν:
 
-* contact radius        a³ = 3(1−ν) N R / (8G)          (Eq. 16 corrected; SPEC.md)
+* contact radius        a³ = 3(1−ν) N R / (8G)          (Eq. 16 corrected; docs/conventions.md)
 * normal force          N  = 4G/(3(1−ν)) · √(R/2) · α^{3/2}   (Appendix C, NORMAD)
 * normal stiffness      dN/dα = 2Ga/(1−ν)
 * tangential stiffness  H0 = 4Ga/(2−ν)                  (Eq. 16, Appendix C EMOD)
