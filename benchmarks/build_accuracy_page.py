@@ -8,16 +8,76 @@ Default: every benchmark in its --quick mode (about 4 minutes); --full runs
 their default modes (about 12 minutes).  The prose of the page — which
 defaults were chosen and why — is kept here beside the code that measures
 them, so a change of defaults and its evidence land together.
+
+Beside each error-against-time table the page shows the same numbers as a
+log-log plot, one line per setting (docs/figures/accuracy_*.png), drawn from
+the series the benchmark writes with ``--json``.
 """
 import argparse
 import datetime
+import json
+import os
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 PAGE = HERE.parent / "docs" / "accuracy.md"
+FIGURES = PAGE.parent / "figures"
+
+#: per benchmark: (figure file, table key in its --json output, title, y label)
+PLOTS = {
+    "contact_accuracy.py": [
+        ("accuracy_contact_a.png", "a", "contact law, constant N (table a): Masing loop", "max rel. error in δ"),
+        ("accuracy_contact_b4.png", "b4", "contact law, displacement drive (table b4)", "max rel. error in T"),
+    ],
+    "fe_convergence.py": [
+        ("accuracy_fe_1a.png", "1a", "FE, medium 2, α = 0° (table 1a): step size h along each line",
+         "curve deviation from the reference"),
+    ],
+    "cyclic_accuracy.py": [
+        ("accuracy_cyclic_damping.png", "damping", "cyclic shear: steps per cycle along each line",
+         "rel. error in damping (vs 80 steps/cycle)"),
+        ("accuracy_cyclic_G.png", "G_ratio", "cyclic shear: steps per cycle along each line",
+         "rel. error in G/G_max (vs 80 steps/cycle)"),
+    ],
+}
+
+
+def plot_series(path, series, title, ylabel):
+    """Log-log error against run time, one line per setting, each point
+    labelled with its parameter.  Points with error 0 (the reference run
+    itself) cannot be drawn on a log axis and are left out."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.4, 4.2))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    lines = {}
+    for p in series:
+        if p["error"] is not None and p["error"] > 0 and p["time"] > 0:
+            lines.setdefault(p["line"], []).append(p)
+    for name, pts in lines.items():
+        pts = sorted(pts, key=lambda p: p["time"])
+        t = [p["time"] for p in pts]
+        e = [p["error"] for p in pts]
+        (ln,) = ax.loglog(t, e, "o-", ms=4, label=name)
+        for p in pts:
+            ax.annotate(p["setting"], (p["time"], p["error"]), textcoords="offset points", xytext=(4, 3),
+                        fontsize=7, color=ln.get_color())
+    ax.set_xlabel("run time (s)")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=9)
+    ax.grid(True, which="both", alpha=0.3)
+    if lines:
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    return path
 
 INTRO = """# Accuracy against run time, and stiff and extreme cases
 
@@ -59,6 +119,11 @@ def main():
             parts.append(f"## {title}\n\n(`benchmarks/{script}` is not in this checkout.)\n")
             continue
         args = [sys.executable, str(path)]
+        jpath = None
+        if script in PLOTS:
+            fd, jpath = tempfile.mkstemp(suffix=".json")
+            os.close(fd)
+            args += ["--json", jpath]
         if script == "extremes_table.py":
             args.append("--markdown")           # its cases are the test module's: no quick mode
             if a.full:
@@ -69,11 +134,26 @@ def main():
         p = subprocess.run(args, capture_output=True, text=True)
         dt = time.perf_counter() - t0
         body = p.stdout.strip()
+        figs = ""
+        if jpath is not None:
+            try:
+                data = json.loads(Path(jpath).read_text(encoding="utf-8") or "{}")
+            except (OSError, ValueError):
+                data = {}
+            finally:
+                Path(jpath).unlink(missing_ok=True)
+            for fname, key, ftitle, ylabel in PLOTS[script]:
+                if data.get(key):
+                    plot_series(FIGURES / fname, data[key], ftitle, ylabel)
+                    figs += f"![{ftitle}](figures/{fname})\n"
+            if figs:
+                figs = ("Error against run time, log-log, one line per setting (the table's numbers):\n\n"
+                        + figs + "\n")
         if script == "extremes_table.py" and p.returncode == 0:
             parts.append(f"## {title}\n\n`python benchmarks/{script} --markdown` ({dt:.0f} s)\n\n{body}\n")
         else:
             parts.append(f"## {title}\n\n`python benchmarks/{script}{'' if a.full else ' --quick'}` "
-                         f"({dt:.0f} s, exit {p.returncode})\n\n```text\n{body}\n```\n")
+                         f"({dt:.0f} s, exit {p.returncode})\n\n{figs}```text\n{body}\n```\n")
             if p.returncode != 0:
                 parts.append(f"```text\n{p.stderr.strip()[-3000:]}\n```\n")
         print(f"{script}: {dt:.0f} s, exit {p.returncode}", flush=True)

@@ -1,22 +1,30 @@
 """Numbers of Chapters 8.3 and 9 beside the report's (medium 1 unless noted).
 
-    python benchmarks/chapter9_table.py
+    python benchmarks/chapter9_table.py [--out DIR]
 
 Biaxial (Figs. 55, 58), cyclic isotropic 3 ± 2 kgf/cm² (Fig. 65), cyclic pure
 shear α = 45°, τ_c = 0.2 … 0.43 kgf/cm² (Figs. 66–69) with the sc array's
 closed form (Dobry et al. 1982) at the same γ_c, and constrained moduli of
-medium 4 against K (Fig. 70).  σ in kgf/cm².
+medium 4 against K (Fig. 70).  σ in kgf/cm².  With ``--out DIR`` also
+``DIR/fig68_monotonic_and_cyclic.png``: the monotonic G/G_max of pure shear
+(the report's Fig. 68a measure), the cyclic secants and the Seed–Idriss bounds
+in one figure.
 """
+import argparse
 import time
+from pathlib import Path
 
 import numpy as np
 
 from skfem_granular import KPA_PER_KGF_CM2, QUARTZ_1964
-from skfem_granular.dynamic import darendeli, sc_array_pure_shear
+from skfem_granular.dynamic import darendeli, plot_monotonic_and_cyclic, sc_array_pure_shear
 from skfem_granular.run import run_scene
 
 
-def main():
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", help="directory for the Fig. 68a figure (monotonic and cyclic G/G_max)")
+    args = ap.parse_args(argv)
     t0 = time.perf_counter()
     s, _ = run_scene({"medium": {"name": "medium1"}, "loading": {"path": "biaxial", "sigma0": 1.0}})
     e = s["runs"][0]
@@ -43,6 +51,20 @@ def main():
         print(f"  {c['amplitude']:5.2f} {c['gamma_amplitude']:10.3e} {c['G_ratio']:7.4f} {100 * c['damping']:6.3f} "
               f"{100 * c1['damping']:6.3f} {float(gsc[0]):9.4f} {100 * float(dsc[0]):7.3f} {float(gd[0]):16.4f} "
               f"{100 * float(dd[0]):6.3f}")
+    if args.out:
+        sm, hm = run_scene({"medium": {"name": "medium1"},
+                            "loading": {"path": "pure-shear", "sigma0": 1.0, "alpha": 45}})
+        em = sm["runs"][0]
+        hh = hm[em["label"]]
+        cyc = [r["cycles"][-1] for r in s["runs"]]
+        Path(args.out).mkdir(parents=True, exist_ok=True)
+        p = plot_monotonic_and_cyclic(
+            Path(args.out) / "fig68_monotonic_and_cyclic.png",
+            [dict(label="medium 1, α = 45°", tau=hh["tau"], gamma=hh["gamma"], G_max=em["G_max"])],
+            [dict(label="medium 1, α = 45° (last of 3 cycles)", gamma=[c["gamma_amplitude"] for c in cyc],
+                  G_ratio=[c["G_ratio"] for c in cyc], damping=[c["damping"] for c in cyc])],
+            mean_stress_kpa=KPA_PER_KGF_CM2)
+        print(f"  wrote {p} (monotonic G/G_max of pure shear, cyclic secants, Seed–Idriss bounds)")
     K = [1.0, 1.25, 1.5, 1.75, 2.0, 2.25, 2.5]
     s, _ = run_scene({"medium": {"name": "medium4"},
                       "loading": {"path": "moduli", "sigma0": 1.0, "ratios": K, "probe": 0.01}})

@@ -57,6 +57,16 @@ def masing_loop(N, Tamp, npts_leg, material=MAT, radius=R):
     return np.full_like(T, N), T, d
 
 
+#: error-against-time series for the accuracy page's plots (written with --json):
+#: {table: [{"line", "setting", "error", "time"}]}
+SERIES = {}
+
+
+def _series(table, line, setting, error, time_s):
+    SERIES.setdefault(table, []).append(dict(line=line, setting=str(setting), error=float(error),
+                                             time=float(time_s)))
+
+
 def rel_err(d, ref):
     d = np.asarray(d, dtype=float)
     ref = np.asarray(ref, dtype=float)
@@ -89,6 +99,7 @@ def section_a(quick):
     for k in ([1, 5, 20] if quick else [1, 2, 5, 20, 100]):
         r = follow_force_path(Nn, T, law="yield-cone", material=MAT, radius=R, substeps=k)
         rows.append(["yield-cone", f"substeps={k}", _e(rel_err(r.tangential, dref)), f"{r.wall_time_s:.3f}"])
+        _series("a", "yield-cone (substeps)", k, rel_err(r.tangential, dref), r.wall_time_s)
     springs = [50, 100, 200, 500, 1000] if quick else [50, 100, 200, 500, 1000, 2000, 4000]
     prev = None
     for S in springs:
@@ -97,6 +108,7 @@ def section_a(quick):
         order = "" if prev is None else f"{np.log(prev[1] / e) / np.log(S / prev[0]):.2f}"
         prev = (S, e)
         rows.append(["mdr", f"springs={S}", _e(e), f"{r.wall_time_s:.3f}", order])
+        _series("a", "mdr (springs)", S, e, r.wall_time_s)
     for r_ in rows:
         if len(r_) == 4:
             r_.append("")
@@ -184,9 +196,11 @@ def section_b(quick):
     for k in ([1, 5, 20] if quick else [1, 5, 20, 100]):
         r = follow_displacement_path(al, de, law="yield-cone", substeps=k)
         rows.append(["yield-cone", k, _e(rel_err(r.T, ref)), f"{r.wall_time_s:.3f}"])
+        _series("b4", "yield-cone (substeps/leg)", k, rel_err(r.T, ref), r.wall_time_s)
     for S, k in [(200, 20), (1000, 20), (2000, 50)]:
         r = follow_displacement_path(al, de, law="mdr", springs=S, substeps=k)
         rows.append([f"mdr {S} springs", k, _e(rel_err(r.T, ref)), f"{r.wall_time_s:.3f}"])
+        _series("b4", "mdr (springs, substeps/leg)", f"{S}/{k}", rel_err(r.T, ref), r.wall_time_s)
     _table(f"b4. Displacement drive: α {a0:.4e} cm → α/2 while δ {d0:.4e} → {1.2 * d0:.4e} cm "
            f"(8 legs; N 1.61 → {1.61 * 0.5 ** 1.5:.3f} kgf): error in T vs substeps per leg",
            ["law", "substeps/leg", "max err T (rel)", "time (s)"], rows,
@@ -282,6 +296,7 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="smaller run (< ~30 s)")
     p.add_argument("--only", choices=["a", "b", "c"], help="run one section")
+    p.add_argument("--json", help="also write the error/time series of tables a and b4 to this file")
     args = p.parse_args(argv)
     t0 = time.perf_counter()
     print(f"contact accuracy benchmark ({'quick' if args.quick else 'full'}); material E = "
@@ -293,6 +308,10 @@ def main(argv=None):
     if args.only in (None, "c"):
         section_c(args.quick)
     print(f"\ntotal wall time {time.perf_counter() - t0:.1f} s")
+    if args.json:
+        import json
+        with open(args.json, "w", encoding="utf-8") as fh:
+            json.dump(SERIES, fh, indent=1)
 
 
 if __name__ == "__main__":

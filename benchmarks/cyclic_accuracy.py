@@ -26,16 +26,25 @@ def run(tc, spc, cycles=2):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--json", help="also write the error/time series to this file")
     a = ap.parse_args()
     spcs = [8, 16, 40, 80] if a.quick else [8, 16, 24, 40, 80, 160]
     print("cyclic shear, medium 1, σ0 = 1 kgf/cm², α = 45°, 2 cycles; last-cycle values")
     print(f"{'τ_c':>5} {'steps/cycle':>11} {'damping':>9} {'G/Gmax':>8} {'Δdamping':>9} {'ΔG/Gmax':>9} "
           f"{'newton':>6} {'wall s':>7}")
+    series = {}
     for tc in (0.2, 0.43):
         res = [(spc,) + run(tc, spc)[:2] + (run.__defaults__,) for spc in spcs]
         fin = res[-1][1][-1]
         for spc, cyc, wall, _ in res:
             c = cyc[-1]
+            if spc != spcs[-1]:
+                series.setdefault("damping", []).append(dict(
+                    line=f"τ_c = {tc:g}", setting=str(spc), time=wall,
+                    error=abs(c["damping"] - fin["damping"]) / fin["damping"]))
+                series.setdefault("G_ratio", []).append(dict(
+                    line=f"τ_c = {tc:g}", setting=str(spc), time=wall,
+                    error=abs(c["G_ratio"] - fin["G_ratio"]) / fin["G_ratio"]))
             print(f"{tc:5.2f} {spc:11d} {c['damping']:9.5f} {c['G_ratio']:8.5f} "
                   f"{abs(c['damping'] - fin['damping']) / fin['damping']:9.2e} "
                   f"{abs(c['G_ratio'] - fin['G_ratio']) / fin['G_ratio']:9.2e} {'':>6} {wall:7.2f}")
@@ -48,6 +57,10 @@ def main():
               f"change {c.get('damping_change', float('nan')):.2e}, γ drift {c['gamma_drift']:.2e}")
     print(f"  stable (change < 1e-3) from cycle {e['stable_from_cycle']}; wall {wall:.1f} s, "
           f"{e['newton_iterations']} Newton iterations")
+    if a.json:
+        import json
+        with open(a.json, "w", encoding="utf-8") as fh:
+            json.dump(series, fh, indent=1)
 
 
 if __name__ == "__main__":

@@ -477,6 +477,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="fewer step sizes and meshes (< 90 s)")
     ap.add_argument("--sub8", action="store_true", help="also α = 45° at subdivide 8 (~2 min more)")
+    ap.add_argument("--json", help="also write table 1a's error/time series to this file")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     if args.quick:
@@ -493,6 +494,11 @@ def main(argv=None):
     print(f"fe_convergence: {'quick' if args.quick else 'default'} run; medium 2 unless stated; "
           "yield-cone law, QUARTZ_1964; failure bracket 1e-3·τ_f")
     p1 = part1(subs, steps, 0.0, "1a")
+    if args.json:       # error (curve deviation from the reference) against wall time, one line per subdivide
+        import json
+        with open(args.json, "w", encoding="utf-8") as fh:
+            json.dump({"1a": [dict(line=f"subdivide {r['subdivide']} ({r['n_el']} elements)", setting=hlabel(r["h"]),
+                                   error=r["dev"], time=r["wall"]) for r in p1[0]]}, fh, indent=1)
     p1_45 = part1(subs45, steps45, 45.0, "1b", extra_default=False)
     p2 = part2((0.0, 45.0))
     p3 = part3((0.0, 45.0), p3_subs)

@@ -55,6 +55,8 @@ __all__ = [
     "sc_array_loop",
     "sc_array_curve",
     "plot_dynamic",
+    "monotonic_secant",
+    "plot_monotonic_and_cyclic",
 ]
 
 #: 1 atm in kPa (exact, = scipy.constants.atm / 1000).
@@ -523,3 +525,44 @@ def plot_dynamic(path, curves, mean_stress_kpa, include_references=True,
     fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path
+
+
+def monotonic_secant(tau, gamma, G_max):
+    """The report's Fig. 68a measure: the secant τ/γ of a monotonic
+    (pure-shear) run over G_max of the same run, at each γ > 0.
+
+    tau, gamma : the run's history (kgf/cm², fraction); G_max (kgf/cm²).
+    Returns ``(gamma, G_ratio)`` for the points with γ > 0."""
+    tau = np.asarray(tau, dtype=float)
+    gamma = np.asarray(gamma, dtype=float)
+    if tau.shape != gamma.shape:
+        raise ValueError(f"tau and gamma differ in shape: {tau.shape} vs {gamma.shape}")
+    if G_max is None or not float(G_max) > 0:
+        raise ValueError(f"G_max must be > 0, got {G_max!r}")
+    ok = gamma > 0
+    return gamma[ok], tau[ok] / gamma[ok] / float(G_max)
+
+
+def plot_monotonic_and_cyclic(path, monotonic, cyclic, mean_stress_kpa, title=None, **kwargs):
+    """One figure: the monotonic G/G_max of pure-shear runs (the report's
+    Fig. 68a measure, :func:`monotonic_secant`), the cyclic secants
+    G_sec/G_max with their damping, and the Seed–Idriss (1970) bounds (with
+    the other references of :func:`plot_dynamic`).
+
+    monotonic : list of ``{"label", "tau", "gamma", "G_max"}`` (a pure-shear
+        run's history and G_max).
+    cyclic : list of ``{"label", "gamma", "G_ratio", "damping"}``, one point
+        per amplitude (e.g. the last cycle of each cyclic-shear run).
+    mean_stress_kpa : mean effective stress (kPa) of the references.
+    Returns the path."""
+    curves = []
+    for m in monotonic:
+        g, r = monotonic_secant(m["tau"], m["gamma"], m["G_max"])
+        curves.append(dict(label=f"{m.get('label', 'pure shear')}: monotonic τ/γ / G_max (Fig. 68a)",
+                           gamma=g, G_ratio=r, damping=None, style="-"))
+    for c in cyclic:
+        curves.append(dict(label=f"{c.get('label', 'cyclic shear')}: cyclic secant G_sec/G_max",
+                           gamma=c["gamma"], G_ratio=c["G_ratio"], damping=c.get("damping"), style="o-"))
+    return plot_dynamic(path, curves, mean_stress_kpa,
+                        title=title or "G/G_max: monotonic secant (pure shear) and cyclic secants "
+                                       "beside Seed & Idriss (1970)", **kwargs)

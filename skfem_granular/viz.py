@@ -1,9 +1,13 @@
-"""Stress-uniformity maps: each element's stress divided by the applied stress
-resolved in its axes (report Chapter 8), as a PNG.
+"""Stress-uniformity maps: each element's stress against the applied stress
+resolved in its axes (report Chapter 8, Figs. 62–64), as a PNG.
 
-This is the picture a user would otherwise open ParaView for: with a uniform
-stress field every ratio is 1; departures from 1 show where the aggregate
-carries more (> 1) or less (< 1) than its share.
+This is the picture a user would otherwise open ParaView for.  σ11 and σ22
+are shown as ratios to the resolved applied value (1 for a uniform stress
+field; > 1 where the aggregate carries more than its share).  σ12 is shown
+as the excess over the resolved applied value in units of the applied shear
+τ = √(((σxx − σyy)/2)² + σxy²): (σ12 − σ12,applied)/τ, 0 for a uniform field.
+A ratio would blow up in elements whose resolved applied shear passes zero
+(axes near the principal directions); the excess stays finite everywhere.
 
 Conventions
 -----------
@@ -46,6 +50,7 @@ __all__ = [
     "pyvista_offscreen_available",
     "read_vtu_cells",
     "RATIO_LABELS",
+    "FIELD_CENTRES",
     "SMALL_DENOMINATOR",
 ]
 
@@ -53,12 +58,15 @@ __all__ = [
 #: gives a NaN ratio (drawn grey) instead of a meaningless huge number
 SMALL_DENOMINATOR = 1e-3
 
-#: display labels of the ratio fields returned by :func:`stress_ratio_fields`
+#: display labels of the fields returned by :func:`stress_ratio_fields`
 RATIO_LABELS = {
     "sigma11_ratio": "σ11 / applied σ11 (resolved in element axes)",
     "sigma22_ratio": "σ22 / applied σ22 (resolved in element axes)",
-    "sigma12_ratio": "σ12 / applied σ12 (resolved in element axes)",
+    "sigma12_excess": "(σ12 − applied σ12) / τ (resolved in element axes; τ applied max shear)",
 }
+
+#: the value of each field under a uniform stress: the colour map is centred on it
+FIELD_CENTRES = {"sigma11_ratio": 1.0, "sigma22_ratio": 1.0, "sigma12_excess": 0.0}
 
 _NAN_COLOR = "#b0b0b0"
 
@@ -99,20 +107,24 @@ def _as_triplet(sigma_applied):
 
 
 def stress_ratio_fields(beta_deg, element_axes_stress, sigma_applied, small=SMALL_DENOMINATOR):
-    """Each element's axis stress divided by the applied stress resolved in its axes.
+    """Each element's axis stress against the applied stress resolved in its axes.
 
     beta_deg : (n_el,) degrees.
     element_axes_stress : (3, n_el) element (sigma11, sigma22, sigma12),
         compression positive.
     sigma_applied : (sxx, syy, sxy) compression positive.
-    small : where |resolved component| < small · max(|sxx|, |syy|, |sxy|) the
-        ratio is undefined and returned as **NaN** (e.g. σ12 under isotropic
-        stress, or σ12 in an element whose axis 1 lies along a principal
-        direction).  The guard applies to all three components; with a
-        non-zero isotropic part it only ever bites σ12.
+    small : relative size below which a denominator counts as zero.
 
-    Returns {"sigma11_ratio", "sigma22_ratio", "sigma12_ratio"} → (n_el,) float
-    arrays (labels in :data:`RATIO_LABELS`).
+    Returns (n_el,) float arrays (labels in :data:`RATIO_LABELS`):
+
+    * ``sigma11_ratio``, ``sigma22_ratio``: σ11/σ11,applied and
+      σ22/σ22,applied; NaN where |resolved component| < small ·
+      max(|sxx|, |syy|, |sxy|) (with a compressive mean stress this never
+      happens);
+    * ``sigma12_excess``: (σ12 − σ12,applied)/τ with τ the applied maximum
+      shear √(((sxx − syy)/2)² + sxy²) — finite in every element, including
+      those whose resolved applied shear is zero; NaN everywhere only when
+      the applied stress is isotropic (τ < small · max component).
     """
     beta = np.atleast_1d(np.asarray(beta_deg, dtype=float))
     sig = np.asarray(element_axes_stress, dtype=float)
@@ -121,17 +133,20 @@ def stress_ratio_fields(beta_deg, element_axes_stress, sigma_applied, small=SMAL
     if sig.shape[1] != beta.size:
         raise ValueError(f"{beta.size} β values but {sig.shape[1]} element stresses")
     res = resolved_stress(beta, sigma_applied)
-    scale = float(np.max(np.abs(np.asarray(_as_triplet(sigma_applied), dtype=float))))
+    sa = np.asarray(_as_triplet(sigma_applied), dtype=float)
+    scale = float(np.max(np.abs(sa)))
     if not np.isfinite(scale) or scale == 0.0:
         raise ValueError("sigma_applied is zero (or not finite): no ratio can be formed")
     tol = small * scale
     out = {}
-    for i, name in enumerate(("sigma11_ratio", "sigma22_ratio", "sigma12_ratio")):
+    for i, name in enumerate(("sigma11_ratio", "sigma22_ratio")):
         den = res[i]
         ok = np.abs(den) >= tol
         r = np.full(beta.size, np.nan)
         np.divide(sig[i], den, out=r, where=ok)
         out[name] = r
+    tau = float(np.hypot(0.5 * (sa[0] - sa[1]), sa[2]))
+    out["sigma12_excess"] = (sig[2] - res[2]) / tau if tau >= tol else np.full(beta.size, np.nan)
     return out
 
 
@@ -160,17 +175,17 @@ def _prepare(points, cells, fields):
     return pts, conn, fl
 
 
-def _limits(values, spread):
-    """Colour limits symmetric about 1: 1 ∓ d."""
+def _limits(values, spread, centre=1.0):
+    """Colour limits symmetric about the field's uniform-stress value c: c ∓ d."""
     if spread is None:
         fin = values[np.isfinite(values)]
-        d = float(np.max(np.abs(fin - 1.0))) if fin.size else 0.0
+        d = float(np.max(np.abs(fin - centre))) if fin.size else 0.0
         d = max(d, 0.01)
     else:
         d = float(spread)
         if not d > 0:
             raise ValueError("spread must be > 0")
-    return 1.0 - d, 1.0 + d
+    return centre - d, centre + d
 
 
 def _label(name):
@@ -207,7 +222,7 @@ def _mpl_render(path, pts, conn, fields, title, beta, spread, cmap, dpi):
     cent = verts.mean(axis=1)
     fs = _beta_fontsize(conn.shape[0], n)
     for ax, (name, vals) in zip(axes, fields.items()):
-        lo, hi = _limits(vals, spread)
+        lo, hi = _limits(vals, spread, FIELD_CENTRES.get(name, 1.0))
         pc = PolyCollection(verts, array=np.ma.masked_invalid(vals), cmap=cm,
                             norm=Normalize(lo, hi), edgecolors="k", linewidths=0.6)
         ax.add_collection(pc)
@@ -255,7 +270,7 @@ def _pv_render(path, pts, conn, fields, title, beta, spread, cmap, panel_px):
                 mesh = pv.PolyData(p3, faces)
                 key = name.replace("/", "_")
                 mesh.cell_data[key] = vals
-                lo, hi = _limits(vals, spread)
+                lo, hi = _limits(vals, spread, FIELD_CENTRES.get(name, 1.0))
                 pl.add_mesh(mesh, scalars=key, cmap=cmap, clim=(lo, hi), nan_color=_NAN_COLOR,
                             show_edges=True, edge_color="black", line_width=1.5, lighting=False,
                             scalar_bar_args=dict(title=_ascii(_label(name)), vertical=False, position_x=0.1,
@@ -335,7 +350,9 @@ def pyvista_offscreen_available(timeout=60.0) -> bool:
 def stress_map_png(path, points, cells, fields, title=None, backend="auto", beta=None,
                    spread=None, cmap="coolwarm", dpi=150, panel_px=700):
     """Write one PNG with one panel per field: elements coloured by the value,
-    colour map centred on 1 (limits 1 ∓ d), outlines drawn, NaN grey.
+    colour map centred on the field's uniform-stress value c (:data:`FIELD_CENTRES`:
+    1 for the ratios, 0 for the σ12 excess; 1 for other names), limits c ∓ d,
+    outlines drawn, NaN grey.
 
     path : output PNG path.
     points : (n_nodes, 2) node coordinates (a third column is ignored).
@@ -347,7 +364,7 @@ def stress_map_png(path, points, cells, fields, title=None, backend="auto", beta
         "pyvista" or "matplotlib".
     beta : optional (n_el,) element angles, degrees, printed in each element.
     spread : half-width d of the colour range; default per panel,
-        max |value − 1| over the finite values (at least 0.01).
+        max |value − c| over the finite values (at least 0.01).
     cmap : diverging colour map name (default "coolwarm").
     dpi : matplotlib resolution; panel_px : pyvista panel width in pixels.
 

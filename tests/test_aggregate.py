@@ -135,6 +135,8 @@ def test_run_scene_writes_summary_history_vtu(tmp_path):
     from skfem_granular.viz import stress_map_from_vtu
     _, _, fields = stress_map_from_vtu(vtus[-1], tmp_path / "m.png", backend="matplotlib")
     assert np.nanmedian(fields["sigma11_ratio"]) == pytest.approx(1.0, abs=0.1)
+    # σ12 is mapped as (σ12 − applied)/τ: finite in every element at failure
+    assert np.isfinite(fields["sigma12_excess"]).all()
 
 
 def test_no_files_without_output_dir(tmp_path, monkeypatch):

@@ -249,3 +249,24 @@ def test_plot_writes_png(tmp_path):
     out2 = tmp_path / "bare.png"
     dyn.plot_dynamic(out2, curves, KPA_PER_KGF_CM2, include_references=False)
     assert out2.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_monotonic_secant_and_the_combined_figure(tmp_path):
+    # a linear elastic run: τ/γ = G_max everywhere, so the Fig. 68a measure is 1
+    gam = np.linspace(0.0, 2e-4, 21)
+    g, r = dyn.monotonic_secant(300.0 * gam, gam, 300.0)
+    assert g.size == 20 and np.all(g > 0)              # γ = 0 has no secant
+    np.testing.assert_allclose(r, 1.0, rtol=1e-14)
+    # Mindlin-like softening: the secant ratio falls below 1 and is monotone
+    tau = 300.0 * gam * (1 - gam / 4e-4)
+    _, r = dyn.monotonic_secant(tau, gam, 300.0)
+    assert np.all(np.diff(r) < 0) and r[-1] == pytest.approx(0.5)
+    with pytest.raises(ValueError, match="G_max"):
+        dyn.monotonic_secant(tau, gam, None)
+    with pytest.raises(ValueError, match="shape"):
+        dyn.monotonic_secant(tau[:-1], gam, 300.0)
+    out = dyn.plot_monotonic_and_cyclic(
+        tmp_path / "g.png", [dict(label="pure shear", tau=tau, gamma=gam, G_max=300.0)],
+        [dict(label="cyclic", gamma=[1e-4, 2e-4], G_ratio=[0.8, 0.6], damping=[0.02, 0.05])],
+        mean_stress_kpa=KPA_PER_KGF_CM2)
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 5000

@@ -9,6 +9,7 @@ from skfem_granular.viz import (
     stress_map_png,
     stress_ratio_fields,
 )
+from skfem_granular.viz import FIELD_CENTRES
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -54,24 +55,31 @@ def test_ratios_are_one_for_the_uniform_field():
     beta = rng.uniform(0.0, 180.0, 40)
     sa = (1.2, 0.8, 0.3)
     f = stress_ratio_fields(beta, resolved_stress(beta, sa), sa)
-    assert set(f) == {"sigma11_ratio", "sigma22_ratio", "sigma12_ratio"}
-    for v in f.values():
+    assert set(f) == {"sigma11_ratio", "sigma22_ratio", "sigma12_excess"}
+    for k, v in f.items():
         assert v.shape == (40,)
-        np.testing.assert_allclose(v, 1.0, rtol=1e-12)
+        # ratios 1, the shear excess 0 (round-off of the rotation, relative to τ)
+        np.testing.assert_allclose(v, FIELD_CENTRES[k], rtol=1e-12, atol=1e-12)
 
 
-def test_small_shear_denominator_gives_nan():
+def test_shear_excess_is_finite_where_the_resolved_shear_vanishes():
     beta = np.array([0.0, 90.0, 45.0, 30.0])
     sa = (1.5, 0.5, 0.0)  # principal axes along x, y: no resolved shear at 0° and 90°
+    tau = 0.5             # applied max shear (1.5 − 0.5)/2
     sig = 1.1 * resolved_stress(beta, sa)
     f = stress_ratio_fields(beta, sig, sa)
     np.testing.assert_allclose(f["sigma11_ratio"], 1.1)
-    r12 = f["sigma12_ratio"]
-    assert np.isnan(r12[:2]).all()
-    np.testing.assert_allclose(r12[2:], 1.1)
-    # isotropic stress: every shear ratio undefined
+    x12 = f["sigma12_excess"]
+    # (σ12 − σ12,applied)/τ = 0.1 σ12,applied/τ = −0.1 sin 2β (σ12,applied = −τ sin 2β)
+    np.testing.assert_allclose(x12, -0.1 * np.sin(np.deg2rad(2 * beta)), atol=1e-15)
+    assert np.isfinite(x12).all()
+    # a shear 0.2 τ in an element whose resolved applied shear is zero: 0.2, not ∞
+    sig0 = resolved_stress(beta[:1], sa)
+    sig0[2] = 0.2 * tau
+    assert stress_ratio_fields(beta[:1], sig0, sa)["sigma12_excess"][0] == pytest.approx(0.2)
+    # isotropic stress: no shear scale, the excess is undefined
     f = stress_ratio_fields(beta, resolved_stress(beta, (1, 1, 0)), (1, 1, 0))
-    assert np.isnan(f["sigma12_ratio"]).all()
+    assert np.isnan(f["sigma12_excess"]).all()
     with pytest.raises(ValueError):
         stress_ratio_fields(beta, sig, (0, 0, 0))
     with pytest.raises(ValueError):
@@ -116,8 +124,8 @@ def test_from_vtu_matplotlib(tmp_path):
     for given in (sa, None):  # None: applied stress = area mean of the global stresses
         out, used, f = stress_map_from_vtu(vtu, tmp_path / "from_vtu.png", given, backend="matplotlib")
         assert used == "matplotlib" and out.stat().st_size > 5000
-        for v in f.values():
-            np.testing.assert_allclose(v, 1.0, rtol=1e-9)
+        for k, v in f.items():
+            np.testing.assert_allclose(v, FIELD_CENTRES[k], rtol=1e-9, atol=1e-9)
 
 
 def test_pyvista_png(tmp_path):
