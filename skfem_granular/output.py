@@ -290,8 +290,9 @@ def quad8_geometry(basis):
     mesh = basis.mesh
     nd = np.asarray(basis.nodal_dofs)
     fd = np.asarray(getattr(basis, "facet_dofs", np.zeros((0, 0))))
+    interior = np.asarray(getattr(basis, "interior_dofs", np.zeros((0, 0))))
     if nd.shape[0] != 2 or fd.ndim != 2 or fd.shape[0] != 2 or fd.shape[1] != mesh.facets.shape[1] \
-            or mesh.t.shape[0] != 4:
+            or mesh.t.shape[0] != 4 or interior.size:
         raise ValueError("quad8_geometry needs a 2-D vector basis of ElementQuadS2 (one DOF per "
                          f"component at each corner and facet), got nodal {nd.shape}, facet {fd.shape}")
     n_nodes = mesh.p.shape[1]

@@ -54,6 +54,10 @@ def test_quad8_geometry_points_cells_and_midside_dofs():
     # is what the VTU carries there
     mid = (b.probes(pts[n_nodes:].T) @ u).reshape(2, -1)
     np.testing.assert_allclose(mid, u[dofs][:, n_nodes:], atol=1e-12)
+    # a 9-node Lagrange basis has a centre DOF quad8 cells cannot carry: refused
+    mm9 = build_mesh(random_medium(cells=(2, 2), seed=1), L=1.0, subdivide=1, element="quad9")
+    with pytest.raises(ValueError, match="ElementQuadS2"):
+        quad8_geometry(mm9.basis())
 
 
 def test_writer_every_keeps_and_writes_the_last_state(tmp_path):
