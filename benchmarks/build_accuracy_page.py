@@ -11,7 +11,8 @@ them, so a change of defaults and its evidence land together.
 
 Beside each error-against-time table the page shows the same numbers as a
 log-log plot, one line per setting (docs/figures/accuracy_*.png), drawn from
-the series the benchmark writes with ``--json``.
+the series the benchmark writes with ``--json``; the series are kept in
+docs/figures/accuracy_series.json.
 """
 import argparse
 import datetime
@@ -60,8 +61,7 @@ def plot_series(path, series, title, ylabel):
     for p in series:
         if p["error"] is not None and p["error"] > 0 and p["time"] > 0:
             lines.setdefault(p["line"], []).append(p)
-    for name, pts in lines.items():
-        pts = sorted(pts, key=lambda p: p["time"])
+    for name, pts in lines.items():             # in the benchmark's order of the setting
         t = [p["time"] for p in pts]
         e = [p["error"] for p in pts]
         (ln,) = ax.loglog(t, e, "o-", ms=4, label=name)
@@ -113,6 +113,7 @@ def main():
     ap.add_argument("--full", action="store_true")
     a = ap.parse_args()
     parts = [INTRO.format(full=" --full" if a.full else "", date=datetime.date.today().isoformat())]
+    all_series = {}
     for title, script in SECTIONS:
         path = HERE / script
         if not path.exists():
@@ -142,6 +143,7 @@ def main():
                 data = {}
             finally:
                 Path(jpath).unlink(missing_ok=True)
+            all_series[script] = data
             for fname, key, ftitle, ylabel in PLOTS[script]:
                 if data.get(key):
                     plot_series(FIGURES / fname, data[key], ftitle, ylabel)
@@ -159,6 +161,9 @@ def main():
         print(f"{script}: {dt:.0f} s, exit {p.returncode}", flush=True)
     PAGE.parent.mkdir(parents=True, exist_ok=True)
     PAGE.write_text("\n".join(parts), encoding="utf-8")
+    FIGURES.mkdir(parents=True, exist_ok=True)
+    (FIGURES / "accuracy_series.json").write_text(json.dumps(all_series, indent=1, ensure_ascii=False) + "\n",
+                                                  encoding="utf-8")
     print(f"wrote {PAGE}")
 
 

@@ -497,8 +497,10 @@ def main(argv=None):
     if args.json:       # error (curve deviation from the reference) against wall time, one line per subdivide
         import json
         with open(args.json, "w", encoding="utf-8") as fh:
-            json.dump({"1a": [dict(line=f"subdivide {r['subdivide']} ({r['n_el']} elements)", setting=hlabel(r["h"]),
-                                   error=r["dev"], time=r["wall"]) for r in p1[0]]}, fh, indent=1)
+            json.dump({"1a": [dict(line=f"subdivide {r['subdivide']} ({r['n_el']} elements)"
+                                   + ("" if r["h"] is not None else ", default stepping"),
+                                   setting=hlabel(r["h"]), error=r["dev"], time=r["wall"]) for r in p1[0]]},
+                      fh, indent=1)
     p1_45 = part1(subs45, steps45, 45.0, "1b", extra_default=False)
     p2 = part2((0.0, 45.0))
     p3 = part3((0.0, 45.0), p3_subs)

@@ -20,7 +20,7 @@
 #
 # **Resolution.** Default: pure shear on media 1 and 2 (five α each).
 # `SKFEM_GRANULAR_FULL=1`: media 1–4, as in the report.  Biaxial loading
-# (Poisson's ratio, Figs. 55–58) is in `05_cyclic_aggregate.ipynb`.
+# (Poisson's ratio, Figs. 55–58) is in notebook `05_cyclic_aggregate`.
 
 # %%
 # Resolution switch: SKFEM_GRANULAR_FULL=1 runs the report's full resolution;

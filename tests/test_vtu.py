@@ -154,6 +154,24 @@ def test_run_vtu_last_state_time_and_average_stress(tmp_path):
     assert int(grid.field_data["step"][0]) == n
 
 
+@pytest.mark.parametrize("loading,end", [
+    ({"path": "cyclic-shear", "sigma0": 1.0, "alpha": 45, "amplitudes": [0.2]}, 1.25),
+    ({"path": "cyclic-isotropic", "sigma0": 3.0, "amplitude": 2.0}, 1.25),
+    ({"path": "isotropic", "targets": [1.0, 2.0]}, 2.0),
+])
+def test_run_pvd_time_is_the_load_parameter(tmp_path, loading, end):
+    # one cycle of 8 steps (a quarter up, then ±): the cycle time ends at
+    # 0.25 + 1; isotropic: the applied mean stress, ending at the last target
+    scene = {"medium": {"name": "random", "cells": [2, 2], "seed": 1},
+             "loading": dict(loading, **({"cycles": 1, "steps_per_cycle": 8} if "cyclic" in loading["path"] else {})),
+             "output": {"vtu": True, "every": 3, "plots": False}}
+    s, _ = run_scene(scene, out=tmp_path)
+    e = s["runs"][0]
+    times, vtus = _pvd(tmp_path / e["label"] / "solution.pvd")
+    assert times[-1] == pytest.approx(end, rel=1e-12) and np.all(np.diff(times) > 0)
+    assert int(_field_data(vtus[-1])["step"]) == e["steps"]
+
+
 def test_outputs_have_the_usual_permissions(tmp_path):
     ref = tmp_path / "ref.txt"
     ref.write_text("x")
