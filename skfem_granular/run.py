@@ -60,8 +60,9 @@ def _vtu_fields(solver, mm):
 
 
 def _stress_map(solver, mm, row, path):
-    """PNG of each element's stress over the applied stress resolved in its
-    axes, at the last converged step (pyvista off-screen if the viz extra is
+    """PNG of each element's stress against the applied stress resolved in
+    its axes (σ11, σ22 as ratios, σ12 as (σ12 − applied)/τ), at the last
+    converged step (pyvista off-screen if the viz extra is
     installed, else matplotlib)."""
     from .viz import stress_map_png, stress_ratio_fields
     st = solver.material.fields()
@@ -70,7 +71,7 @@ def _stress_map(solver, mm, row, path):
     applied = (-row["sxx"], -row["syy"], -row["sxy"])       # compression positive
     fields = stress_ratio_fields(mm.beta, sax, applied)
     p, backend = stress_map_png(path, mm.mesh.p.T, mm.mesh.t.T, fields, beta=mm.beta,
-                                title=f"element stress / applied stress resolved in its axes, step {row['step']}")
+                                title=f"element stress against the applied stress resolved in its axes, step {row['step']}")
     return dict(path=str(p), backend=backend)
 
 
@@ -92,19 +93,20 @@ def run_one(run, out_dir=None, progress=None):
     writer = pvd = None
     rdir = None
     if out_dir is not None:
-        from .output import HistoryWriter, PVDWriter
+        from .output import HistoryWriter, LoadClock, SolutionWriter
         rdir = Path(out_dir) / run.label
         rdir.mkdir(parents=True, exist_ok=True)
         writer = HistoryWriter(rdir / "history.csv", columns=HISTORY_COLUMNS, units=HISTORY_UNITS_LINE)
         if run.output.vtu:
-            pvd = PVDWriter(rdir, basename="solution", cell_type="quad")
+            pvd = SolutionWriter(rdir, basis, basename="solution", every=run.output.every)
+            amp = ld.extra.get("amplitude", (ld.extra.get("amplitudes") or [None])[0])
+            clock = LoadClock(ld.path, run.sigma0, amplitude=amp)
 
     def on_step(row, solver_):
         if writer is not None:
             writer.write(row)
-        if pvd is not None and row["step"] % run.output.every == 0:
-            cd, pd = _vtu_fields(solver_, mm)
-            pvd.add(row["step"], mm.mesh.p.T, mm.mesh.t.T, cell_data=cd, point_data=pd)
+        if pvd is not None:
+            pvd.write(row["step"], clock(row), lambda: _vtu_fields(solver_, mm)[0], solver_.u)
         if progress is not None:
             progress(run.label, row)
 

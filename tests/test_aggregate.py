@@ -123,7 +123,8 @@ def test_run_scene_writes_summary_history_vtu(tmp_path):
     np.testing.assert_allclose(hist["gamma"], h[e["label"]]["gamma"])
     pvd = (rdir / "solution.pvd").read_text()
     vtus = sorted(rdir.glob("solution_*.vtu"))
-    assert len(vtus) == e["steps"] // 2 and all(v.name in pvd for v in vtus)
+    # every 2nd step, and the last converged step whatever its parity
+    assert len(vtus) == -(-e["steps"] // 2) and all(v.name in pvd for v in vtus)
     m = meshio.read(vtus[-1])
     for k in ("beta", "sigma11_axes", "N_A", "slip", "open", "sigma_xy"):
         assert k in m.cell_data
@@ -134,6 +135,8 @@ def test_run_scene_writes_summary_history_vtu(tmp_path):
     from skfem_granular.viz import stress_map_from_vtu
     _, _, fields = stress_map_from_vtu(vtus[-1], tmp_path / "m.png", backend="matplotlib")
     assert np.nanmedian(fields["sigma11_ratio"]) == pytest.approx(1.0, abs=0.1)
+    # σ12 is mapped as (σ12 − applied)/τ: finite in every element at failure
+    assert np.isfinite(fields["sigma12_excess"]).all()
 
 
 def test_no_files_without_output_dir(tmp_path, monkeypatch):

@@ -16,7 +16,10 @@ displacement of one centre relative to the other (the total relative
 displacement, as in Eq. B1), ``a`` the contact radius.
 
 Hertz:  a³ = 3(1−ν)NR/(8G),  dN/dα = 2Ga/(1−ν),
-        N = 4G/(3(1−ν))·√(R/2)·α^{3/2},  H0 = dT/dδ|elastic = 4Ga/(2−ν).
+        N = 4G/(3(1−ν))·√(R/2)·α^{3/2},  H0 = dT/dδ|elastic = 4Ga/(2−ν)
+        (re-derived below as an independent reference for contact/hertz.py,
+        the package's home of Hertz; the misprinted Eq. 16 and its
+        correction: docs/conventions.md).
 
 Method of dimensionality reduction (MDR; Popov & Heß 2015)
 ----------------------------------------------------------
@@ -101,7 +104,9 @@ __all__ = [
 
 
 # ---------------------------------------------------------------------------
-# Elastic constants and Hertz
+# Elastic constants and Hertz, re-derived here from the MDR on purpose: an
+# independent reference for the package's home of Hertz, contact/hertz.py
+# (tests/test_contact.py compares the two).  Use hertz.py elsewhere.
 # ---------------------------------------------------------------------------
 
 def effective_moduli(material, R):
@@ -178,6 +183,9 @@ def mindlin_loading(T, N, material, R):
 
     δ = 3(2−ν)fN/(8Ga)·[1 − (1 − T/(fN))^{2/3}] = ψ(N) − ψ(N − T/f).
 
+    The package's one home of Mindlin's δ(T): the verification figure
+    (:mod:`skfem_granular.contact.figure`), the sc array's dynamic properties
+    (:mod:`skfem_granular.dynamic`) and the benchmarks call it.
     Odd in T (T < 0: loading in the −x direction from the virgin state).
     Assumes the state before T was applied is pure Hertz (normal loading
     only).  Returns ``nan`` for |T| > fN (gross sliding).

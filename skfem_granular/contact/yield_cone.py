@@ -48,7 +48,7 @@ The three rules of a step from (N0, T0) to (N1, T1):
    reproduce Mindlin's Eq. B1 exactly, and the drag makes unloading and reloading
    obey Masing's rule with the memory of Mindlin & Deresiewicz (1953).  The
    incremental modulus of the active circle K is H0 (1 − K/(fN))^{1/3} (Eq. 16,
-   corrected: SPEC.md).  ΔC is linear in K inside a group, so the integrals are
+   corrected: docs/conventions.md).  ΔC is linear in K inside a group, so the integrals are
    closed forms: at constant N a step of any size is exact, and so are legs
    with N rising and elastic legs (|dT| ≤ f dN); only where N falls while the
    contact slips is the substep error first order (φ, H0 are evaluated at the
