@@ -132,6 +132,7 @@ class ArrayElementMaterial:
         self.area = 4.0 * self.R * self.R
         self.committed: ElementState | None = None
         self.trial: ElementState | None = None
+        self._spare = None          # contact-state storage of a discarded state, reused
         self.last_root_iterations = 0
         self.root_iterations_total = 0
 
@@ -163,11 +164,21 @@ class ArrayElementMaterial:
     def commit(self):
         if self.trial is None:
             raise RuntimeError("commit() without a trial state: call integrate() first")
+        old = self.committed
         self.committed = self.trial
         self.trial = None
+        self._recycle(old)
 
     def revert(self):
-        self.trial = None
+        old, self.trial = self.trial, None
+        self._recycle(old)
+
+    def _recycle(self, st):
+        """Keep the contact-state storage of a discarded state for the next
+        trial (a fresh allocation per Newton iteration costs page faults of
+        the order of the kernel itself at 10^4 points)."""
+        if st is not None and st.A is not None and st.A is not self.committed.A:
+            self._spare = (st.A, st.B)
 
     # ----------------------------------------------------------- integrate
     def integrate(self, strain):
@@ -206,8 +217,11 @@ class ArrayElementMaterial:
             slip = np.zeros(self.n, dtype=bool)
             sA = sB = None                       # no tangential histories
         else:
+            # the storage of the trial this call replaces, or of a discarded state
+            spare = (self.trial.A, self.trial.B) if self.trial is not None else self._spare
+            self._spare = None
             res = self.law.series_shear(self.committed.A, self.committed.B, NA, NB, target,
-                                        root_tol=self.root_tol)
+                                        root_tol=self.root_tol, out=spare)
             T, sA, sB, slip = res.T, res.A, res.B, res.slip
             self.last_root_iterations = res.iterations
             self.root_iterations_total += res.iterations_total

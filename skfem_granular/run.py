@@ -99,7 +99,9 @@ def run_one(run, out_dir=None, progress=None):
         writer = HistoryWriter(rdir / "history.csv", columns=HISTORY_COLUMNS, units=HISTORY_UNITS_LINE)
         if run.output.vtu:
             pvd = SolutionWriter(rdir, basis, basename="solution", every=run.output.every)
-            amp = ld.extra.get("amplitude", (ld.extra.get("amplitudes") or [None])[0])
+            amp = getattr(ld, "amplitude", None)
+            if amp is None:
+                amp = (list(getattr(ld, "amplitudes", None) or []) or [None])[0]
             clock = LoadClock(ld.path, run.sigma0, amplitude=amp)
 
     def on_step(row, solver_):

@@ -227,7 +227,7 @@ class ContactLaw:
         """Initial state of n contacts under N0 for :meth:`series_shear`."""
         return self.initial_state(n, N0)
 
-    def series_shear(self, A, B, NA, NB, target, root_tol=1e-12):
+    def series_shear(self, A, B, NA, NB, target, root_tol=1e-12, out=None):
         """Two contacts in series carrying one tangential force T along one
         line (the sc-array element, report §7.2, Eqs. 62–63): from committed
         states A, B, find T with δ_A(T) + δ_B(T) = target at the normal forces
@@ -236,7 +236,8 @@ class ContactLaw:
         bracket the weak contact slides (T = ±f N_weak).  Open contacts carry
         no shear; the open one takes the kinematics.  Returns
         :class:`SeriesShear`.  This generic version uses the law's line
-        interface; a law may override it with a compiled one."""
+        interface; a law may override it with a compiled one (``out``: trial
+        storage a law may reuse; ignored here)."""
         f = self.f
         n = NA.shape[0]
         openA, openB = NA <= 0, NB <= 0

@@ -528,7 +528,7 @@ def leg(i, cQ, cm, clo, chi, cng, csc, N1, T1, k, f, cH, nd,
 
 
 @njit(**_jit)
-def _store(i, Q, m, lo, hi, ng, sc, tQ, tm, tlo, thi, tng, tsc):
+def _store(i, Q, m, lo, hi, ng, sc, dsc, tQ, tm, tlo, thi, tng, tsc):
     for g in range(ng):
         tQ[i, g] = Q[g]
         tm[i, g] = m[g]
@@ -537,6 +537,9 @@ def _store(i, Q, m, lo, hi, ng, sc, tQ, tm, tlo, thi, tng, tsc):
     tng[i] = ng
     for k in range(4):
         tsc[i, k] = sc[k]
+    # the leg's compliances ∂δ/∂T, ∂δ/∂N at its end: the next step's predictor
+    tsc[i, 4] = dsc[2, 0]
+    tsc[i, 5] = dsc[2, 1]
 
 
 @njit(**_jit)
@@ -568,7 +571,7 @@ def force_legs(cQ, cm, clo, chi, cng, csc, cst, N1, T1, k, f, cH, capacity, tol,
             for s in range(3):
                 tst[i, s] = cst[i, s]
             ng = bound_history(Q, m, lo, hi, ng, sc[0], f, capacity, tol, tst[i])
-            _store(i, Q, m, lo, hi, ng, sc, tQ, tm, tlo, thi, tng, tsc)
+            _store(i, Q, m, lo, hi, ng, sc, dsc, tQ, tm, tlo, thi, tng, tsc)
             derivs[i, 0] = dsc[2, 0]
             derivs[i, 1] = dsc[2, 1]
     return bad
@@ -588,26 +591,38 @@ def _final(i, C, tC, N1, T1, k, f, cH, capacity, tol, Q, m, lo, hi, dQ, dm, dlo,
     if ng < 0:
         return 0.0, 0.0, False
     ng = bound_history(Q, m, lo, hi, ng, sc[0], f, capacity, tol, tst[i])
-    _store(i, Q, m, lo, hi, ng, sc, tQ, tm, tlo, thi, tng, tsc)
+    _store(i, Q, m, lo, hi, ng, sc, dsc, tQ, tm, tlo, thi, tng, tsc)
     return dsc[2, 0], dsc[2, 1], True
 
 
 @njit(**_jit)
-def _g(i, A, B, NA, NB, T, tgt, k, f, cH, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc):
-    """g(T) = δ_A(T) + δ_B(T) − target and g'(T) (ok False: storage full)."""
+def _g(i, A, B, tA, tB, NA, NB, T, tgt, k, f, cH, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc):
+    """g(T) = δ_A(T) + δ_B(T) − target and g'(T); both contacts' legs to T
+    stored in the trial arrays (history not yet bounded).  ok False: storage
+    full."""
     ok = True
     gsum = -tgt
     csum = 0.0
     for c in range(2):
         C = A if c == 0 else B
+        tC = tA if c == 0 else tB
         N1 = NA if c == 0 else NB
         cQ, cm, clo, chi, cng, csc, cst = C
+        tQ, tm, tlo, thi, tng, tsc, tst = tC
         ng = leg(i, cQ, cm, clo, chi, cng, csc, N1, T, k, f, cH, 1, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
         if ng < 0:
             ok = False
+            continue
+        _store(i, Q, m, lo, hi, ng, sc, dsc, tQ, tm, tlo, thi, tng, tsc)
         gsum += sc[2]
         csum += dsc[2, 0]
     return gsum, csum, ok
+
+
+@njit(**_jit)
+def _bound_stored(i, tC, f, capacity, tol):
+    tQ, tm, tlo, thi, tng, tsc, tst = tC
+    tng[i] = bound_history(tQ[i], tm[i], tlo[i], thi[i], tng[i], tsc[i, 0], f, capacity, tol, tst[i])
 
 
 @njit(**_jit)
@@ -624,6 +639,8 @@ def _gross_slip_store(i, N, sgn, delta, f, tQ, tm, tlo, thi, tng, tsc):
     tsc[i, 1] = T
     tsc[i, 2] = delta
     tsc[i, 3] = 1.0
+    tsc[i, 4] = 0.0          # no predictor from a sliding state
+    tsc[i, 5] = 0.0
 
 
 @njit(**_jit)
@@ -651,6 +668,7 @@ def series_shear(A, B, NA, NB, target, k, f, cH, capacity, tol, root_tol, tA, tB
     sc = np.empty(4)
     dsc = np.empty((3, 2))
     csca = A[5]
+    cscb = B[5]
     for i in range(i0, i1):
         nA = NA[i] if NA[i] > 0.0 else 0.0
         nB = NB[i] if NB[i] > 0.0 else 0.0
@@ -660,84 +678,101 @@ def series_shear(A, B, NA, NB, target, k, f, cH, capacity, tol, root_tol, tA, tB
         for s in range(8):
             out[i, s] = 0.0
         out[i, 7] = (1.0 if openA else 0.0) + (2.0 if openB else 0.0)
-        T = 0.0
+        for s in range(3):
+            tA[6][i, s] = A[6][i, s]
+            tB[6][i, s] = B[6][i, s]
+        if openA or openB:
+            # no shear; the open contact takes the kinematics
+            _, _, okA = _final(i, A, tA, nA, 0.0, k, f, cH, capacity, tol, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
+            _, _, okB = _final(i, B, tB, nB, 0.0, k, f, cH, capacity, tol, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
+            if not (okA and okB):
+                out[i, 6] = 1.0
+            elif openA:
+                tA[5][i, 2] = tgt - tB[5][i, 2]
+            else:
+                tB[5][i, 2] = tgt - tA[5][i, 2]
+            continue
         slip = 0.0
         it = 0
         Nw = min(nA, nB)
         Tmax = f * Nw * (1.0 - 1e-12)
-        if not (openA or openB):
-            scale = Tmax if Tmax > 1e-300 else 1e-300
-            lo_T = -Tmax
-            hi_T = Tmax
-            known_lo = False
-            known_hi = False
-            T = csca[i, 1]
-            lim = Tmax * (1.0 - 1e-9)
-            if T > lim:
-                T = lim
-            if T < -lim:
-                T = -lim
-            while it < 200:
-                it += 1
-                g, cc, ok = _g(i, A, B, nA, nB, T, tgt, k, f, cH, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
-                if not ok:
-                    out[i, 6] = 1.0
-                    break
-                if g == 0.0:
-                    break
-                if g < 0.0:
-                    lo_T = T
-                    known_lo = True
-                else:
-                    hi_T = T
-                    known_hi = True
-                Tn = T - g / cc if cc > 0.0 else np.nan
-                # a bracket end Newton wants to pass and that is not yet known
-                for e in range(2):
-                    end = Tmax if e == 0 else -Tmax
-                    want = (not known_hi and Tn >= Tmax) if e == 0 else (not known_lo and Tn <= -Tmax)
-                    if want:
-                        ge, _, _ = _g(i, A, B, nA, nB, end, tgt, k, f, cH, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
-                        if (ge <= 0.0) if e == 0 else (ge >= 0.0):
-                            slip = 1.0 if e == 0 else -1.0
-                        elif e == 0:
-                            known_hi = True
-                        else:
-                            known_lo = True
-                if slip != 0.0:
-                    break
-                if not (Tn > lo_T and Tn < hi_T):
-                    Tn = 0.5 * (lo_T + hi_T)
-                done = abs(Tn - T) <= root_tol * scale or hi_T - lo_T <= root_tol * scale
+        scale = Tmax if Tmax > 1e-300 else 1e-300
+        lo_T = -Tmax
+        hi_T = Tmax
+        known_lo = False
+        known_hi = False
+        # predictor: the committed force moved by the committed compliances
+        T = csca[i, 1]
+        cc0 = csca[i, 4] + cscb[i, 4]
+        if csca[i, 0] > 0.0 and cscb[i, 0] > 0.0 and cc0 > 0.0:
+            rhs = (tgt - csca[i, 2] - cscb[i, 2] - csca[i, 5] * (nA - csca[i, 0])
+                   - cscb[i, 5] * (nB - cscb[i, 0]))
+            T = T + rhs / cc0
+        lim = Tmax * (1.0 - 1e-9)
+        if not (T <= lim):
+            T = lim
+        if not (T >= -lim):
+            T = -lim
+        ok = True
+        while it < 200:
+            it += 1
+            g, cc, ok = _g(i, A, B, tA, tB, nA, nB, T, tgt, k, f, cH, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
+            if not ok:
+                break
+            if g == 0.0:
+                break
+            if g < 0.0:
+                lo_T = T
+                known_lo = True
+            else:
+                hi_T = T
+                known_hi = True
+            Tn = T - g / cc if cc > 0.0 else np.nan
+            # converged: the evaluated point is the answer (its states are stored)
+            if abs(Tn - T) <= root_tol * scale:
+                break
+            # a bracket end Newton wants to pass and that is not yet known
+            for e in range(2):
+                end = Tmax if e == 0 else -Tmax
+                want = (not known_hi and Tn >= Tmax) if e == 0 else (not known_lo and Tn <= -Tmax)
+                if want and slip == 0.0:
+                    ge, _, ok = _g(i, A, B, tA, tB, nA, nB, end, tgt, k, f, cH, Q, m, lo, hi, dQ, dm, dlo, dhi,
+                                   sc, dsc)
+                    if (ge <= 0.0) if e == 0 else (ge >= 0.0):
+                        slip = 1.0 if e == 0 else -1.0
+                        T = end
+                    elif e == 0:
+                        known_hi = True
+                    else:
+                        known_lo = True
+            if slip != 0.0 or not ok:
+                break
+            if not (Tn > lo_T and Tn < hi_T):
+                Tn = 0.5 * (lo_T + hi_T)
+            if hi_T - lo_T <= root_tol * scale:
+                # the bracket is below the tolerance: evaluate its midpoint last
+                g, cc, ok = _g(i, A, B, tA, tB, nA, nB, Tn, tgt, k, f, cH, Q, m, lo, hi, dQ, dm, dlo, dhi,
+                               sc, dsc)
                 T = Tn
-                if done:
-                    break
+                break
+            T = Tn
         out[i, 5] = it
-        if out[i, 6] > 0.0:
-            continue
-        # final states: the force both contacts carry
-        Tc = 0.0 if (openA or openB) else (slip * Tmax if slip != 0.0 else T)
-        cA, dAdN, okA = _final(i, A, tA, nA, Tc, k, f, cH, capacity, tol, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
-        cB, dBdN, okB = _final(i, B, tB, nB, Tc, k, f, cH, capacity, tol, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
-        if not (okA and okB):
+        if not ok:
             out[i, 6] = 1.0
             continue
         tscA = tA[5]
         tscB = tB[5]
-        if openA or openB:
-            if openA:
-                tscA[i, 2] = tgt - tscB[i, 2]
-            else:
-                tscB[i, 2] = tgt - tscA[i, 2]
-        elif slip == 0.0:
+        if slip == 0.0:
+            cA = tscA[i, 4]
+            cB = tscB[i, 4]
             cc = cA + cB
             out[i, 0] = T
             out[i, 2] = 1.0 / cc
-            out[i, 3] = -dAdN / cc
-            out[i, 4] = -dBdN / cc
+            out[i, 3] = -tscA[i, 5] / cc
+            out[i, 4] = -tscB[i, 5] / cc
         else:
-            # gross slip of the weak contact at T = ±f N_weak; the weak one
-            # takes the rest of the target
+            # gross slip of the weak contact at T = ±f N_weak (both legs to
+            # ±Tmax are stored); the weak one takes the rest of the target
             if nA <= nB:
                 _gross_slip_store(i, nA, slip, tgt - tscB[i, 2], f, tA[0], tA[1], tA[2], tA[3], tA[4], tscA)
                 out[i, 3] = slip * f
@@ -746,3 +781,5 @@ def series_shear(A, B, NA, NB, target, k, f, cH, capacity, tol, root_tol, tA, tB
                 out[i, 4] = slip * f
             out[i, 0] = slip * f * Nw
             out[i, 1] = slip
+        _bound_stored(i, tA, f, capacity, tol)
+        _bound_stored(i, tB, f, capacity, tol)

@@ -134,7 +134,8 @@ class LineState:
     line, in the storage of the compiled kernel (:mod:`.kernel`).
 
     Q, m, lo, hi (n, W): the groups C(K) = Q − K m on K ∈ [lo, hi] (index 0
-    outermost), ng (n,) their number; sc (n, 4): N, T, δ, gross-slip flag;
+    outermost), ng (n,) their number; sc (n, 6): N, T, δ, gross-slip flag,
+    and ∂δ/∂T, ∂δ/∂N at the end of the last leg (the next step's predictor);
     st (n, 3): merges so far, the sum of their errors (relative, in δ; an
     upper bound of this state's deviation from the unmerged history) and the
     largest single merge error."""
@@ -149,7 +150,7 @@ class LineState:
         """Storage for n contacts of width W; slots at or past ng are never
         read (left uninitialised)."""
         e = lambda *sh: np.empty(sh)
-        return cls(e(n, W), e(n, W), e(n, W), e(n, W), np.zeros(n, dtype=np.int64), np.zeros((n, 4)),
+        return cls(e(n, W), e(n, W), e(n, W), e(n, W), np.zeros(n, dtype=np.int64), np.zeros((n, 6)),
                    np.zeros((n, 3)))
 
     @property
@@ -606,11 +607,13 @@ class YieldConeLaw(ContactLaw):
                                f"(width {state.width}); this is a bug, please report it")
         return out, D
 
-    def series_shear(self, A, B, NA, NB, target, root_tol=1e-12):
+    def series_shear(self, A, B, NA, NB, target, root_tol=1e-12, out=None):
         """Compiled :meth:`ContactLaw.series_shear` (per point Newton with a
         bisection safeguard, analytic derivatives, bounded history): A, B
-        are :class:`LineState`.  The numpy version of the base class, run on
-        :class:`YieldConeState`, is its test reference."""
+        are :class:`LineState`.  ``out``: a pair of LineStates of the same
+        shape to write the trial states into (storage reused by the element;
+        their contents are overwritten).  The numpy version of the base
+        class, run on :class:`YieldConeState`, is its test reference."""
         from . import kernel
         if not isinstance(A, LineState):
             return super().series_shear(A, B, NA, NB, target, root_tol)
@@ -618,8 +621,12 @@ class YieldConeLaw(ContactLaw):
         NA = np.ascontiguousarray(NA, dtype=float)
         NB = np.ascontiguousarray(NB, dtype=float)
         target = np.ascontiguousarray(target, dtype=float)
-        tA = LineState.empty(n, A.width)
-        tB = LineState.empty(n, B.width)
+        if (out is not None and all(isinstance(o, LineState) and o.n == n and o.width == A.width
+                                    and o is not A and o is not B for o in out) and out[0] is not out[1]):
+            tA, tB = out
+        else:
+            tA = LineState.empty(n, A.width)
+            tB = LineState.empty(n, B.width)
         out = np.zeros((n, 8))
         f, cH = self._kernel_consts()
         kernel.run_chunks(kernel.series_shear, n, A.arrays(), B.arrays(), NA, NB, target, self.substeps, f, cH,
