@@ -28,4 +28,14 @@ __all__ = [
     "kgf_cm2_to_psi",
     "kgf_cm2_to_kpa",
     "__version__",
+    "sweep",
 ]
+
+
+def __getattr__(name):
+    # skfem_granular.sweep(...) without importing dask at package import:
+    # the submodule is callable (it calls skfem_granular.sweep.sweep)
+    if name == "sweep":
+        import importlib
+        return importlib.import_module(".sweep", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
