@@ -3,6 +3,7 @@
 Subcommands
 -----------
 run       the FE aggregate on a scene (TOML), or the built-in default scene
+sweep     every combination of a scene's list-valued keys on Dask, one table
 contact   the six §4.1.2 verification paths of the contact laws (PNG + table)
 arrays    figures of the regular arrays (Chapter 5)
 scm       figures of the self-consistent model
@@ -112,7 +113,8 @@ def cmd_run(args, parser):
     try:
         sc = default_scene() if args.scene is None else load_scene(args.scene)
     except ValueError as exc:
-        parser.error(str(exc))
+        from .sweep import run_hint
+        parser.error(str(exc) + ("" if args.scene is None else run_hint(args.scene)))
     out = args.out if args.out is not None else sc.output.dir
     _ensure_dir(parser, out)
     what = "built-in default scene (medium 2, σ0 = 1 kgf/cm², pure shear α = 0° to failure)" \
@@ -150,6 +152,40 @@ def cmd_run(args, parser):
     return 0
 
 
+def cmd_sweep(args, parser):
+    """Expand a sweep scene, run it on Dask, print the status counts and the table."""
+    from .sweep import SweepError, expand, sweep
+    if args.scheduler is not None and args.workers is not None:
+        parser.error("--workers applies to the local cluster only; with --scheduler the cluster has its workers")
+    try:
+        runs = expand(args.scene)
+    except SweepError as exc:
+        parser.error(str(exc))
+    raw_out = None
+    if args.out is None:
+        from .scene import load_scene
+        raw_out = load_scene(runs[0].scene).output.dir
+    out = args.out if args.out is not None else raw_out
+    _ensure_dir(parser, out)
+    print(f"skfem-granular sweep: {args.scene}, {len(runs)} runs, output {out}")
+    print("units: stress kgf/cm² (1 kgf/cm² = 14.2233 psi = 98.0665 kPa), strain dimensionless, time s")
+    try:
+        df = sweep(args.scene, client=args.scheduler, out=out, workers=args.workers)
+    except SweepError as exc:
+        parser.error(str(exc))
+    except KeyboardInterrupt:
+        print(f"interrupted: the finished runs are in {os.path.join(out, 'results.parquet')}; "
+              "the same command resumes", file=sys.stderr)
+        return 130
+    n_err = int((df["status"] != "ok").sum())
+    print(f"{len(df)} runs: {len(df) - n_err} ok, {n_err} errors")
+    for _, r in df[df["status"] != "ok"].iterrows():
+        print(f"  {r['key']} {r['label']}: {r['error']}")
+    print(f"wrote {os.path.join(out, 'results.parquet')}, {os.path.join(out, 'results.csv')} "
+          f"and per-run outputs under {os.path.join(out, 'runs')}")
+    return 1 if n_err else 0
+
+
 def build_parser():
     from . import __version__
     p = argparse.ArgumentParser(
@@ -164,6 +200,21 @@ def build_parser():
     r.add_argument("scene", nargs="?", default=None, help="scene file (TOML)")
     r.add_argument("--out", type=_outdir, default=None, help="output directory (default: the scene's output.dir)")
     r.set_defaults(func=cmd_run)
+    w = sub.add_parser("sweep", help="every combination of a scene's list-valued keys, on Dask, into one table",
+                       description="Run every combination of the scene's list-valued keys (medium.name, "
+                                   "medium.cells as a list of [columns, rows] pairs, medium.seed, material.E, "
+                                   "material.nu, material.friction, loading.sigma0, loading.alpha, "
+                                   "loading.amplitudes) as one task each on a Dask cluster; one row per run "
+                                   "in OUT/results.parquet and OUT/results.csv, per-run outputs in "
+                                   "OUT/runs/<key>/. Rerunning into the same OUT skips finished runs. "
+                                   "Exit status 1 when some runs raised (their rows hold the message).")
+    w.add_argument("scene", help="sweep scene file (TOML)")
+    w.add_argument("--out", type=_outdir, default=None, help="output directory (default: the scene's output.dir)")
+    w.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="address of a running Dask scheduler (default: start a local cluster)")
+    w.add_argument("--workers", type=_positive_int("--workers"), default=None,
+                   help="local cluster: worker processes, one thread each (default: the usable cores)")
+    w.set_defaults(func=cmd_sweep)
     c = sub.add_parser("contact", help="verification paths of the contact laws (§4.1.2): PNG and table",
                        description="Draw the six §4.1.2 verification paths (T in kgf against δ in cm) for "
                                    "the yield-cone and mdr laws and print the largest deviations.")
@@ -179,7 +230,7 @@ def build_parser():
     s = sub.add_parser("scm", help="figures of the self-consistent model")
     s.add_argument("--out", type=_outdir, default="out", help="output directory (default: out)")
     s.set_defaults(func=lambda args, parser: _figures(args, parser, "write_scm_figures"))
-    return p, {"run": r, "contact": c, "arrays": a, "scm": s}
+    return p, {"run": r, "sweep": w, "contact": c, "arrays": a, "scm": s}
 
 
 def main(argv=None):

@@ -28,7 +28,7 @@ SHA-256 of its validated, normalised parameters (``Scene.to_dict()`` without
 the key, and a changed default does), and the number of earlier runs of the
 sweep with the same hash (0 for the first).  With ``out`` the table is
 ``out/results.parquet`` and ``out/results.csv``, rewritten atomically after
-every finished run, and each run writes what ``skfem-granular run`` writes
+every finished run (rows of this sweep in expansion order), and each run writes what ``skfem-granular run`` writes
 into ``out/runs/<key>/``.  A rerun into the same ``out`` skips every key whose
 row has ``status == "ok"``; rows with ``status == "error"`` are run again.
 Rows of other sweeps already in the table are kept.
@@ -348,8 +348,9 @@ def read_results(out):
 class _Table:
     """Rows by key, written to parquet + csv after every change (atomically)."""
 
-    def __init__(self, out):
+    def __init__(self, out, order=()):
         self.out = None if out is None else Path(out)
+        self.order = list(order)              # this sweep's keys, in expansion order
         self.rows: dict[str, dict] = {}
         if self.out is not None and (self.out / TABLE).exists():
             df = read_results(self.out)
@@ -367,7 +368,10 @@ class _Table:
 
     def frame(self, keys=None):
         import pandas as pd
-        rows = list(self.rows.values()) if keys is None else [self.rows[k] for k in keys if k in self.rows]
+        if keys is None:                       # rows of other sweeps first, then this one's in order
+            mine = set(self.order)
+            keys = [k for k in self.rows if k not in mine] + self.order
+        rows = [self.rows[k] for k in keys if k in self.rows]
         df = pd.DataFrame(rows)
         if df.empty:
             return df
@@ -458,7 +462,7 @@ def local_cluster(workers=None):
                                              "distributed.worker.daemon": True}))
         cluster = stack.enter_context(LocalCluster(
             n_workers=n, threads_per_worker=1, processes=True, env=dict(PINNED_ENV),
-            dashboard_address=None, silence_logs=logging.ERROR))
+            dashboard_address=":0", silence_logs=logging.ERROR))
         client = stack.enter_context(Client(cluster))
         yield client
 
@@ -471,7 +475,7 @@ def _client(client, workers):
     elif isinstance(client, str):
         from distributed import Client
         try:
-            c = Client(client, timeout="20s")
+            c = Client(client, timeout="10s")
         except (OSError, TimeoutError) as exc:
             raise SweepError(f"cannot connect to the Dask scheduler at {client!r}: {exc}") from None
         with c:
@@ -513,7 +517,7 @@ def sweep(scene, client=None, out=None, *, workers=None, resume=True, progress=T
     runs = expand(scene)
     if not isinstance(progress, bool):
         raise SweepError(f"progress must be true or false, got {progress!r}")
-    table = _Table(out)
+    table = _Table(out, [r.key for r in runs])
     todo = [r for r in runs if not (resume and table.ok(r.key))]
     say = (lambda msg: print(msg, file=sys.stderr, flush=True)) if progress else (lambda msg: None)
     total = len(runs)

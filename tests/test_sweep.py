@@ -1,0 +1,327 @@
+"""Parameter sweeps on Dask (skfem_granular.sweep): the expansion and its keys,
+bad input rejected before any task, numbers identical to sequential
+run_scene, resume, a killed worker, an erroring run, an interrupted sweep,
+the CLI, and a script without a main guard.
+
+Runs use random 2 × 2 media (about 1 s each); one LocalCluster of 2 workers
+serves the module.
+"""
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+import uuid
+from functools import partial
+from pathlib import Path
+
+import pytest
+
+pd = pytest.importorskip("pandas")
+pytest.importorskip("distributed")
+pytest.importorskip("pyarrow")
+import cloudpickle  # noqa: E402  (a dependency of distributed)
+
+import skfem_granular  # noqa: E402
+from skfem_granular.run import run_scene  # noqa: E402
+from skfem_granular.sweep import CSV, TABLE, SweepError, expand, local_cluster, read_results, sweep  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+# the runners below travel to the workers by value (the workers need not import this file)
+cloudpickle.register_pickle_by_value(sys.modules[__name__])
+
+
+def tiny(seeds=(0, 1), alphas=(0.0, 45.0), **medium):
+    return {"medium": {"name": "random", "cells": [2, 2], "rule": "list", "seed": list(seeds), **medium},
+            "loading": {"path": "pure-shear", "sigma0": 1.0, "alpha": list(alphas)},
+            "output": {"plots": False}}
+
+
+@pytest.fixture(scope="module")
+def client():
+    with local_cluster(2) as c:
+        yield c
+
+
+# --------------------------------------------------------------------------
+# runners that count, fail or kill (executed on the workers)
+
+def counting_runner(log_dir, scene, out=None):
+    Path(log_dir, uuid.uuid4().hex).write_text(json.dumps(scene["medium"]))
+    return run_scene(scene, out=out)
+
+
+def failing_runner(bad_seed, scene, out=None):
+    if scene["medium"]["seed"] == bad_seed:
+        raise RuntimeError(f"boom at seed {bad_seed}")
+    return run_scene(scene, out=out)
+
+
+def killing_runner(marker, kill_seed, scene, out=None):
+    """Kill this worker process the first time the run with kill_seed starts."""
+    if scene["medium"]["seed"] == kill_seed and not os.path.exists(marker):
+        Path(marker).write_text(str(os.getpid()))
+        os.kill(os.getpid(), signal.SIGKILL)
+    return run_scene(scene, out=out)
+
+
+def executions(log_dir):
+    return len(list(Path(log_dir).iterdir()))
+
+
+# --------------------------------------------------------------------------
+# expansion (no cluster)
+
+def test_expansion_is_the_product_and_keys_are_unique():
+    sc = tiny(seeds=(3, 1, 1), alphas=(0, 45, 90))
+    sc["medium"]["cells"] = [[2, 2], [2, 3]]
+    sc["material"] = {"friction": [0.3, 0.5]}
+    runs = expand(sc)
+    assert len(runs) == 2 * 3 * 2 * 3
+    # outer to inner: cells, seed, friction, alpha
+    assert [json.loads(r.params["medium.cells"]) for r in runs[:18]] == [[2, 2]] * 18
+    assert [r.params["medium.seed"] for r in runs[:6]] == [3] * 6
+    assert [r.params["loading.alpha"] for r in runs[:3]] == [0.0, 45.0, 90.0]
+    assert [r.params["material.friction"] for r in runs[:6]] == [0.3] * 3 + [0.5] * 3
+    # the repeated seed gives identical runs: same hash, distinct keys
+    keys = [r.key for r in runs]
+    assert len(set(keys)) == len(keys)
+    dup = [r for r in runs if r.params["medium.seed"] == 1]
+    assert len(dup) == 2 * 2 * 2 * 3
+    by_hash = {}
+    for r in dup:
+        by_hash.setdefault(r.hash, []).append(r.occurrence)
+    assert all(sorted(v) == [0, 1] for v in by_hash.values())
+    # every run is one plain scene with one run in it
+    for r in runs:
+        assert isinstance(r.scene["medium"]["seed"], int)
+        assert len(skfem_granular.scene.load_scene(r.scene).runs()) == 1
+
+
+def test_key_is_the_normalised_parameters():
+    a = expand(tiny(seeds=[2], alphas=[0]))[0]
+    b = expand({**tiny(seeds=[2], alphas=[0.0]), "title": "other title",
+                "contact": {"law": "yield-cone"}, "output": {"plots": True, "dir": "x"}})[0]
+    b2 = tiny(seeds=[2], alphas=[0.0])
+    b2["medium"]["subdivide"] = 1                         # the default, spelled out
+    assert a.key == b.key == expand(b2)[0].key
+    c = tiny(seeds=[2], alphas=[0.0])
+    c["material"] = {"nu": 0.2}
+    assert expand(c)[0].hash != a.hash
+
+
+def test_cyclic_amplitudes_are_swept_one_per_run():
+    sc = {"medium": {"name": "medium2"},
+          "loading": {"path": "cyclic-shear", "sigma0": 1.0, "alpha": 0.0, "amplitudes": [0.1, 0.2, 0.3]}}
+    runs = expand(sc)
+    assert [r.scene["loading"]["amplitudes"] for r in runs] == [[0.1], [0.2], [0.3]]
+
+
+class _NoTasks:
+    """A client that fails the test if anything is submitted."""
+
+    def submit(self, *a, **k):
+        raise AssertionError("a task was submitted")
+
+
+@pytest.mark.parametrize("change,key", [
+    (lambda s: s["medium"].update(seed=[]), "medium.seed"),
+    (lambda s: s["loading"].update(alpha=[]), "loading.alpha"),
+    (lambda s: s["medium"].update(colour=[1, 2]), "medium.colour"),
+    (lambda s: s.update(extra={"a": 1}), "extra"),
+    (lambda s: s["medium"].update(subdivide=[1, 2]), "medium.subdivide"),
+    (lambda s: s["medium"].update(cells=[[2, 2], 3]), "medium.cells"),
+    (lambda s: s["material"].update(nu=[0.2, 0.7]), "material.nu"),          # second value out of range
+    (lambda s: s["medium"].update(name=["medium1", "random"]), "medium.cells"),  # a bad combination
+    (lambda s: s["loading"].update(sigma0=[1.0, -1.0]), "loading.sigma0"),
+])
+def test_bad_sweep_input_errors_before_any_task(change, key, tmp_path):
+    sc = tiny()
+    sc["material"] = {}
+    change(sc)
+    with pytest.raises(SweepError, match=key.replace(".", r"\.")):
+        sweep(sc, client=_NoTasks(), out=tmp_path, progress=False)
+    assert not any(tmp_path.iterdir())
+
+
+# --------------------------------------------------------------------------
+# on the cluster
+
+def test_numbers_identical_to_sequential_runs(client, tmp_path):
+    sc = tiny()
+    df = sweep(sc, client=client, out=tmp_path, progress=False)
+    runs = expand(sc)
+    assert list(df["key"]) == [r.key for r in runs] and (df["status"] == "ok").all()
+    for r, (_, row) in zip(runs, df.iterrows()):
+        summary, hists = run_scene(r.scene)
+        e = summary["runs"][0]
+        # same code, same inputs, one BLAS thread or many: bit-identical results
+        assert row["failure.ratio"] == e["failure"]["ratio"]
+        assert row["failure.gamma"] == e["failure"]["gamma"]
+        assert row["G_max"] == e["G_max"]
+        assert row["steps"] == e["steps"] and row["newton_iterations"] == e["newton_iterations"]
+        assert row["max_residual"] == e["max_residual"]
+        assert row["medium.seed"] == r.scene["medium"]["seed"]
+        assert row["loading.alpha"] == r.scene["loading"]["alpha"]
+        # the run's own files, as `run` writes them
+        hist = pd.read_csv(Path(row["dir"]) / "history.csv", comment="#")
+        assert hist["gamma"].tolist() == pytest.approx(hists[e["label"]]["gamma"].tolist(), rel=1e-15)
+        assert (tmp_path / "runs" / row["key"] / "summary.json").exists()
+    # the table on disk is the returned one (parquet and csv)
+    disk = read_results(tmp_path)
+    assert list(disk["key"]) == list(df["key"])
+    assert disk["failure.ratio"].tolist() == df["failure.ratio"].tolist()
+    csv = pd.read_csv(tmp_path / CSV)
+    assert list(csv["key"]) == list(df["key"])
+    assert csv["failure.ratio"].tolist() == pytest.approx(df["failure.ratio"].tolist(), rel=1e-15)
+
+
+def test_resume_recomputes_nothing(client, tmp_path):
+    log = tmp_path / "log"
+    log.mkdir()
+    out = tmp_path / "out"
+    runner = partial(counting_runner, str(log))
+    first = sweep(tiny(seeds=(0, 0)), client=client, out=out, runner=runner, progress=False)
+    assert executions(log) == 4 and len(first) == 4 and first["key"].is_unique
+    again = sweep(tiny(seeds=(0, 0)), client=client, out=out, runner=runner, progress=False)
+    assert executions(log) == 4                      # nothing recomputed
+    pd.testing.assert_frame_equal(again.reset_index(drop=True), first.reset_index(drop=True),
+                                  check_dtype=False)
+    # one more seed: only its two runs are computed; the table keeps every row once
+    more = sweep(tiny(seeds=(0, 0, 5)), client=client, out=out, runner=runner, progress=False)
+    assert executions(log) == 6 and len(more) == 6
+    assert read_results(out)["key"].is_unique and len(read_results(out)) == 6
+
+
+def test_erroring_run_becomes_a_row_and_reruns(client, tmp_path):
+    df = sweep(tiny(), client=client, out=tmp_path, runner=partial(failing_runner, 1), progress=False)
+    assert len(df) == 4
+    bad = df[df["medium.seed"] == 1]
+    assert (bad["status"] == "error").all()
+    assert all(m == "RuntimeError: boom at seed 1" for m in bad["error"])
+    assert (df[df["medium.seed"] == 0]["status"] == "ok").all()
+    assert read_results(tmp_path)["status"].tolist() == df["status"].tolist()
+    # error rows are not "finished": a rerun computes them (and only them)
+    log = tmp_path / "log"
+    log.mkdir()
+    df2 = sweep(tiny(), client=client, out=tmp_path, runner=partial(counting_runner, str(log)), progress=False)
+    assert executions(log) == 2 and (df2["status"] == "ok").all()
+
+
+def test_killed_worker_every_row_exactly_once(client, tmp_path):
+    marker = tmp_path / "killed"
+    df = sweep(tiny(seeds=(0, 1, 2)), client=client, out=tmp_path / "out",
+               runner=partial(killing_runner, str(marker), 1), progress=False)
+    assert marker.exists()                              # a worker did die
+    killed_pid = marker.read_text()
+    assert len(df) == 6 and df["key"].is_unique and (df["status"] == "ok").all()
+    assert all(not w.endswith(":" + killed_pid) for w in df["worker"])   # ran elsewhere
+    disk = read_results(tmp_path / "out")
+    assert sorted(disk["key"]) == sorted(df["key"])
+    # the cluster heals: both workers back for the tests that follow
+    deadline = time.time() + 60
+    while len(client.scheduler_info()["workers"]) < 2 and time.time() < deadline:
+        time.sleep(0.5)
+    assert len(client.scheduler_info()["workers"]) == 2
+
+
+def test_workers_have_one_blas_thread(client):
+    envs = client.run(lambda: {k: os.environ.get(k) for k in
+                               ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")})
+    assert len(envs) == 2
+    for env in envs.values():
+        assert set(env.values()) == {"1"}
+
+
+def test_cli_sweep_on_a_running_scheduler(client, tmp_path, capsys):
+    from skfem_granular.cli import main
+    scene = tmp_path / "s.toml"
+    scene.write_text(textwrap.dedent("""
+        [medium]
+        name = "random"
+        cells = [[2, 2]]
+        seed = [4, 5]
+        rule = "list"
+        [loading]
+        path = "pure-shear"
+        sigma0 = 1.0
+        alpha = 22.5
+        [output]
+        plots = false
+    """))
+    addr = client.scheduler.address
+    assert main(["sweep", str(scene), "--out", str(tmp_path / "o"), "--scheduler", addr]) == 0
+    out = capsys.readouterr().out
+    assert "2 runs: 2 ok, 0 errors" in out
+    assert len(pd.read_csv(tmp_path / "o" / CSV)) == 2
+    with pytest.raises(SystemExit) as e:
+        main(["sweep", str(scene), "--scheduler", addr, "--workers", "2"])
+    assert e.value.code == 2
+
+
+# --------------------------------------------------------------------------
+# in a subprocess: no main guard, an interrupted sweep
+
+def _env():
+    return {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+
+
+def test_script_without_main_guard(tmp_path):
+    script = tmp_path / "plain.py"
+    script.write_text(textwrap.dedent(f"""
+        import os
+        import skfem_granular
+        print("START", flush=True)
+        scene = {{"medium": {{"name": "random", "cells": [2, 2], "rule": "list", "seed": [0, 1]}},
+                  "loading": {{"path": "pure-shear", "sigma0": 1.0, "alpha": 0.0}}, "output": {{"plots": False}}}}
+        omp = os.environ.get("OMP_NUM_THREADS")
+        df = skfem_granular.sweep(scene, workers=2, out={str(tmp_path / 'o')!r}, progress=False)
+        print("ROWS", len(df), sorted(df["status"]), os.path.basename(__file__),
+              os.environ.get("OMP_NUM_THREADS") == omp, flush=True)
+    """))
+    p = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=240,
+                       env=_env(), cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-3000:]
+    # the script ran once (workers did not re-import it), __file__ and the environment restored
+    assert p.stdout.count("START") == 1
+    assert "ROWS 2 ['ok', 'ok'] plain.py True" in p.stdout
+    assert "bootstrapping phase" not in p.stderr
+
+
+def test_interrupted_sweep_leaves_a_table_and_resumes(client, tmp_path):
+    scene = tmp_path / "s.toml"
+    scene.write_text(textwrap.dedent("""
+        [medium]
+        name = "random"
+        cells = [2, 2]
+        rule = "list"
+        seed = [0, 1, 2, 3]
+        [loading]
+        path = "pure-shear"
+        sigma0 = 1.0
+        alpha = [0.0, 45.0]
+        [output]
+        plots = false
+    """))
+    out = tmp_path / "o"
+    p = subprocess.Popen([sys.executable, "-m", "skfem_granular.cli", "sweep", str(scene), "--out", str(out),
+                          "--workers", "1"], env=_env(), cwd=tmp_path, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.time() + 180
+        while not (out / TABLE).exists() and time.time() < deadline and p.poll() is None:
+            time.sleep(0.2)
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=120)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 130, err[-3000:]
+    part = read_results(out)                         # readable, what finished
+    assert 1 <= len(part) < 8 and (part["status"] == "ok").all()
+    df = sweep(scene, client=client, out=out, progress=False)
+    assert len(df) == 8 and df["key"].is_unique and (df["status"] == "ok").all()
+    kept = df.set_index("key").loc[part["key"], "started"]
+    assert kept.tolist() == part["started"].tolist()   # the finished ones were not rerun
