@@ -515,6 +515,8 @@ def sweep(scene, client=None, out=None, *, workers=None, resume=True, progress=T
     Returns a pandas.DataFrame with the rows of this sweep in expansion order.
     """
     runs = expand(scene)
+    if client is not None and workers is not None:
+        raise SweepError("workers applies to the local cluster (client=None) only")
     if not isinstance(progress, bool):
         raise SweepError(f"progress must be true or false, got {progress!r}")
     table = _Table(out, [r.key for r in runs])

@@ -71,6 +71,11 @@ def executions(log_dir):
     return len(list(Path(log_dir).iterdir()))
 
 
+def _env():
+    """Subprocesses import this checkout of skfem_granular."""
+    return {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+
+
 # --------------------------------------------------------------------------
 # expansion (no cluster)
 
@@ -144,6 +149,16 @@ def test_bad_sweep_input_errors_before_any_task(change, key, tmp_path):
     with pytest.raises(SweepError, match=key.replace(".", r"\.")):
         sweep(sc, client=_NoTasks(), out=tmp_path, progress=False)
     assert not any(tmp_path.iterdir())
+
+
+def test_cli_bad_sweep_input_exits_2(tmp_path):
+    scene = tmp_path / "s.toml"
+    scene.write_text('[medium]\nname = "random"\ncells = [2, 2]\nseed = []\n')
+    p = subprocess.run([sys.executable, "-m", "skfem_granular.cli", "sweep", str(scene), "--out",
+                        str(tmp_path / "o")], capture_output=True, text=True, env=_env(), cwd=tmp_path)
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    assert "medium.seed is an empty list" in p.stderr
+    assert not (tmp_path / "o" / TABLE).exists()
 
 
 # --------------------------------------------------------------------------
@@ -263,9 +278,6 @@ def test_cli_sweep_on_a_running_scheduler(client, tmp_path, capsys):
 
 # --------------------------------------------------------------------------
 # in a subprocess: no main guard, an interrupted sweep
-
-def _env():
-    return {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
 
 
 def test_script_without_main_guard(tmp_path):

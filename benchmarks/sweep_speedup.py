@@ -1,0 +1,56 @@
+"""Speed-up of a 20-run sweep on a 2-worker LocalCluster against the same runs
+one after the other in this process.
+
+    python benchmarks/sweep_speedup.py [--workers 2] [--cells 6] [--runs 20]
+
+The runs: random media of cells × cells (rule "list"), seeds 0 … runs/2 − 1,
+pure shear at constant mean stress σ0 = 1 kgf/cm² to failure at α = 0° and
+45° (about 1–3 s each).  Sequential: ``run_scene`` on each expanded scene in
+this process (imports warm).  Sweep: ``skfem_granular.sweep`` on a started
+cluster (the workers' imports and first runs included), and the same with the
+cluster start-up included.  Both give the same numbers (checked).  The target
+is a speed-up >= 1.7 on 2 workers; the machine may be shared, so the load
+average is printed beside the times.
+"""
+import argparse
+import os
+import time
+
+from skfem_granular.run import run_scene
+from skfem_granular.sweep import expand, local_cluster, sweep
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--cells", type=int, default=6)
+    ap.add_argument("--runs", type=int, default=20)
+    a = ap.parse_args(argv)
+    scene = {"medium": {"name": "random", "cells": [a.cells, a.cells], "rule": "list",
+                        "seed": list(range(a.runs // 2))},
+             "loading": {"path": "pure-shear", "sigma0": 1.0, "alpha": [0.0, 45.0]},
+             "output": {"plots": False}}
+    runs = expand(scene)
+    print(f"{len(runs)} runs: random {a.cells}x{a.cells} media, pure shear to failure; "
+          f"load average before {os.getloadavg()[0]:.2f}")
+    t0 = time.perf_counter()
+    seq = [run_scene(r.scene)[0]["runs"][0]["failure"]["ratio"] for r in runs]
+    t_seq = time.perf_counter() - t0
+    print(f"sequential in this process: {t_seq:7.2f} s ({t_seq / len(runs):.2f} s per run)")
+    t0 = time.perf_counter()
+    with local_cluster(a.workers) as client:
+        t_start = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        df = sweep(scene, client=client, progress=False)
+        t_sweep = time.perf_counter() - t1
+    t_all = time.perf_counter() - t0
+    assert (df["status"] == "ok").all(), df["error"].dropna().tolist()
+    same = df["failure.ratio"].tolist() == seq
+    print(f"sweep on {a.workers} workers (cluster started): {t_sweep:7.2f} s   speed-up {t_seq / t_sweep:.2f}x")
+    print(f"sweep including the cluster start ({t_start:.2f} s) and stop: {t_all:7.2f} s   "
+          f"speed-up {t_seq / t_all:.2f}x")
+    print(f"tau_f/sigma0 identical to the sequential runs: {same}; load average after {os.getloadavg()[0]:.2f}")
+
+
+if __name__ == "__main__":
+    main()
