@@ -10,7 +10,9 @@ this process (imports warm).  Sweep: ``skfem_granular.sweep`` on a started
 cluster (the workers' imports and first runs included), and the same with the
 cluster start-up included.  Both give the same numbers (checked).  The target
 is a speed-up >= 1.7 on 2 workers; the machine may be shared, so the load
-average is printed beside the times.
+average and the CPU each side obtained (process CPU time over wall time) are
+printed beside the times: on a machine shared with other jobs the speed-up is
+roughly (cores the sweep obtained) / (cores the sequential run obtained).
 """
 import argparse
 import os
@@ -33,10 +35,11 @@ def main(argv=None):
     runs = expand(scene)
     print(f"{len(runs)} runs: random {a.cells}x{a.cells} media, pure shear to failure; "
           f"load average before {os.getloadavg()[0]:.2f}")
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     seq = [run_scene(r.scene)[0]["runs"][0]["failure"]["ratio"] for r in runs]
-    t_seq = time.perf_counter() - t0
-    print(f"sequential in this process: {t_seq:7.2f} s ({t_seq / len(runs):.2f} s per run)")
+    t_seq, c_seq = time.perf_counter() - t0, time.process_time() - c0
+    print(f"sequential in this process: {t_seq:7.2f} s ({t_seq / len(runs):.2f} s per run; CPU {c_seq:.2f} s = "
+          f"{c_seq / t_seq:.2f} cores)")
     t0 = time.perf_counter()
     with local_cluster(a.workers) as client:
         t_start = time.perf_counter() - t0
@@ -49,6 +52,11 @@ def main(argv=None):
     print(f"sweep on {a.workers} workers (cluster started): {t_sweep:7.2f} s   speed-up {t_seq / t_sweep:.2f}x")
     print(f"sweep including the cluster start ({t_start:.2f} s) and stop: {t_all:7.2f} s   "
           f"speed-up {t_seq / t_all:.2f}x")
+    busy = df["task_wall_s"].sum() / (a.workers * t_sweep)
+    cpu = df["task_cpu_s"].sum()
+    print(f"CPU obtained: sequential {c_seq / t_seq:.2f} cores, sweep {cpu / t_sweep:.2f} cores "
+          f"(of {a.workers} on an idle machine); workers busy {busy:.0%} of the sweep; "
+          f"CPU per run {c_seq / len(runs):.2f} s sequential, {cpu / len(df):.2f} s in the workers")
     print(f"tau_f/sigma0 identical to the sequential runs: {same}; load average after {os.getloadavg()[0]:.2f}")
 
 

@@ -311,7 +311,7 @@ def _entry_columns(entry) -> dict:
 
 def _execute(task: dict) -> dict:
     """Run one sweep run; never raises (an exception becomes the row's error)."""
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     row = {"status": "ok", "error": None, "worker": f"{socket.gethostname()}:{os.getpid()}",
            "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
     try:
@@ -329,6 +329,7 @@ def _execute(task: dict) -> dict:
         row["error"] = f"{type(exc).__name__}: {exc}"
         row["traceback"] = traceback.format_exc()[-4000:]
     row["task_wall_s"] = time.perf_counter() - t0
+    row["task_cpu_s"] = time.process_time() - c0      # < task_wall_s: the core was shared
     return row
 
 
@@ -400,6 +401,10 @@ class _Table:
 # --------------------------------------------------------------------------
 # the cluster
 
+def _warm_up():
+    import skfem_granular.run  # noqa: F401  (numpy, scipy, scikit-fem, the element)
+
+
 @contextlib.contextmanager
 def _main_not_reimported():
     """Hide the ``__main__`` module's file and spec from multiprocessing while
@@ -464,6 +469,7 @@ def local_cluster(workers=None):
             n_workers=n, threads_per_worker=1, processes=True, env=dict(PINNED_ENV),
             dashboard_address=":0", silence_logs=logging.ERROR))
         client = stack.enter_context(Client(cluster))
+        client.run(_warm_up)              # imports before the first task, on every worker
         yield client
 
 
