@@ -159,8 +159,14 @@ def page(out, page_path, seeds, cells_asked):
         ax[k].set_xlabel("cells per side n (n × n medium)")
         ax[k].set_ylabel(lab)
         ax[k].legend(fontsize=7)
-    for k, lab in ((0, "τ_f/σ0"), (1, "G_sec")):
-        ax[2].plot(sizes, [summ[n][k]["cv"] for n in sizes], "o-", label=f"CV of {lab}")
+    def within_alpha_cv(n, col):
+        d = rnd[rnd["n"] == n]
+        return float(np.nanmean([_stats(d[np.isclose(d["loading.alpha"].astype(float), al)][col])["cv"]
+                                 for al in ALPHAS]))
+    for k, (lab, col) in enumerate((("τ_f/σ0", "failure.ratio"), ("G_sec", "G_sec_0.3"))):
+        ax[2].plot(sizes, [summ[n][k]["cv"] for n in sizes], "o-", color=f"C{k}", label=f"CV of {lab}, α pooled")
+        ax[2].plot(sizes, [within_alpha_cv(n, col) for n in sizes], "s--", color=f"C{k}",
+                   label=f"CV of {lab} at one α (mean over α)")
     ns = np.array(sizes, dtype=float)
     if len(sizes) and math.isfinite(summ[sizes[0]][0]["cv"]):
         c0 = summ[sizes[0]][0]["cv"]
@@ -183,10 +189,17 @@ def page(out, page_path, seeds, cells_asked):
     w("")
     w("## Not run (yet)")
     w("")
+    want = seeds * len(ALPHAS)
+    short = [f"{n} × {n} ({int((rnd['n'] == n).sum())} of {want} runs)" for n in cells_asked
+             if n in sizes and (rnd["n"] == n).sum() < want]
     if missing:
         w(f"Sizes asked for but without rows: {', '.join(f'{n} × {n}' for n in missing)}.")
+    if short:
+        w(f"Sizes with fewer runs than asked for: {', '.join(short)}.")
+    if missing or short:
+        w("`python benchmarks/rve_study.py` resumes: it runs only what is missing and rebuilds this page.")
     else:
-        w("Nothing: every size asked for has rows.")
+        w("Nothing: every size asked for has all its runs.")
     w("")
     text = "\n".join(lines)
     old = page_path.read_text() if page_path.exists() else ""
