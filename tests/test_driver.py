@@ -5,23 +5,28 @@ import skfem as fe
 
 from skfem_granular import QUARTZ_1964
 from skfem_granular.contact import hertz
-from skfem_granular.driver import Assembler, Solver, traction_vectors
+from skfem_granular import driver
+from skfem_granular.driver import LINEAR_SOLVERS, Assembler, Solver, pardiso_available, traction_vectors
 from skfem_granular.element import ArrayElementMaterial
 from skfem_granular.loading import StepControl, isotropic, principal_to_fe, pure_shear
 from skfem_granular.media import build_mesh, load_medium
 
 
-def setup(medium="medium2", subdivide=1, L=1.0, shear=True):
+def setup(medium="medium2", subdivide=1, L=1.0, shear=True, linear_solver="auto"):
     mm = build_mesh(load_medium(medium), L=L, subdivide=subdivide)
     b = mm.basis()
     mat = ArrayElementMaterial(mm.beta, b.X.shape[1], shear=shear)
-    return Solver(b, mat, mm.L), mm
+    return Solver(b, mat, mm.L, linear_solver=linear_solver), mm
 
 
 def test_assembler_equals_scikit_fem_forms():
-    """einsum assembly of ∫BᵀDB and ∫Bᵀσ equals scikit-fem's BilinearForm /
-    LinearForm for a point-varying D and σ."""
-    mm = build_mesh(load_medium("medium1"))
+    """Assembly of ∫BᵀDB (batched element matrices summed into the
+    precomputed CSR pattern) and ∫Bᵀσ equals scikit-fem's BilinearForm /
+    LinearForm for a point-varying, non-symmetric D and σ; so does the
+    free-DOF block, also for DOFs kept in an unsorted order.  Tolerance: both
+    sum the same 4 quadrature terms per entry in a different order, so they
+    agree to a few ulps of the largest entry."""
+    mm = build_mesh(load_medium("medium1"), subdivide=2)
     b = mm.basis()
     asm = Assembler(b)
     rng = np.random.default_rng(0)
@@ -43,8 +48,25 @@ def test_assembler_equals_scikit_fem_forms():
 
     K_ref = k.assemble(b, D=D)
     f_ref = f.assemble(b, s=sig)
-    assert abs(asm.stiffness(D) - K_ref).max() < 1e-12 * abs(K_ref).max()
+    scale = abs(K_ref).max()
+    K = asm.stiffness(D)
+    assert K.format == "csr" and K.has_canonical_format
+    assert abs(K - K_ref).max() < 1e-12 * scale
+    # the pattern is that of the mesh: no stored entry outside scikit-fem's
+    assert K.nnz == K_ref.tocsr().nnz
     np.testing.assert_allclose(asm.force(sig), f_ref, atol=1e-12 * abs(f_ref).max())
+    free = np.setdiff1d(np.arange(b.N), [0, 1, 7])
+    Kf = asm.stiffness(D, free)
+    assert Kf.shape == (free.size, free.size)
+    assert abs(Kf - K_ref[free][:, free]).max() < 1e-12 * scale
+    perm = np.random.default_rng(1).permutation(free)
+    Kp = asm.stiffness(D, perm)
+    Kp.sort_indices()                        # our pattern keeps rows sorted; scipy's check
+    assert abs(Kp - K_ref[perm][:, perm]).max() < 1e-12 * scale
+    # the cached pattern is reused: the same index arrays on a second call
+    assert asm.pattern(free) is asm.pattern(free.copy())
+    assert np.shares_memory(asm.stiffness(2.0 * D, free).indices, Kf.indices)
+    assert abs(asm.stiffness(2.0 * D, free) - 2.0 * Kf).max() < 1e-12 * scale
 
 
 def test_tractions_are_sigma_dot_n():
@@ -115,3 +137,127 @@ def test_results_do_not_depend_on_L():
         sol.commit()
         out.append(sol.mean_strain())
     np.testing.assert_allclose(out[0], out[1], rtol=1e-9, atol=1e-15)
+
+
+# --------------------------------------------------------------------------- #
+# linear solvers of the Newton correction
+# --------------------------------------------------------------------------- #
+def _options():
+    """Every linear_solver option that can run here (pardiso only where
+    pypardiso imports; the fallback test below covers the other case)."""
+    return [pytest.param(k, marks=pytest.mark.skipif(k == "pardiso" and not pardiso_available(),
+                                                     reason="pypardiso not importable"))
+            for k in LINEAR_SOLVERS]
+
+
+_STEPS = (1.15, 1.30, 1.44)     # σ1/σ0 at α = 0°: the last one slides (first slip ~0.42)
+
+
+@pytest.fixture(scope="module")
+def reference_path():
+    """Three shear steps on medium 2 with the former solver (SuperLU, COLAMD)."""
+    return _path("splu-colamd")
+
+
+def _path(linear_solver):
+    sol, mm = setup("medium2", linear_solver=linear_solver)
+    u0 = sol.set_isotropic(1.0).copy()
+    out = []
+    for s1 in _STEPS:
+        rec = sol.solve_step(principal_to_fe(s1, 2.0 - s1, 0.0))
+        sol.commit()
+        out.append((sol.u - u0, rec))
+    return out, sol
+
+
+@pytest.mark.parametrize("name", _options())
+def test_every_linear_solver_gives_the_same_steps(name, reference_path):
+    """Each option converges to the same equilibrium, step by step, including a
+    step where contacts slide (non-symmetric tangent).  Tolerance 1e-10 of the
+    displacement increment: each run stops at a relative residual < 1e-8 after
+    a relative correction < 1e-8, past which Newton's contraction (quadratic
+    here, see the residuals) leaves an error of order (1e-8)² — what remains is
+    round-off times the tangent's condition (measured 1e-15 to 5e-15)."""
+    ref, ref_sol = reference_path
+    got, sol = _path(name)
+    assert np.any(ref_sol.material.committed["slip"])       # the last step does slide
+    for (du_ref, rec_ref), (du, rec) in zip(ref, got):
+        assert rec["iterations"] == rec_ref["iterations"]
+        np.testing.assert_allclose(du, du_ref, rtol=0, atol=1e-10 * np.abs(du_ref).max())
+    st = [rec["linear"] for _, rec in got]
+    n_solves = sum(s["solves"] for s in st)
+    n_fact = sum(s["factorizations"] for s in st)
+    assert n_solves == sum(rec["iterations"] for _, rec in got)
+    if name in ("gmres", "bicgstab"):
+        # the point of the Krylov options: earlier factors are reused
+        assert n_fact < n_solves and sum(s["krylov_iterations"] for s in st) > 0
+    else:
+        assert n_fact == n_solves
+
+
+@pytest.mark.parametrize("name", ["auto", "gmres"])
+def test_newton_converges_quadratically_with_reused_factors(name):
+    """Quadratic convergence while nothing slides also when the correction is
+    a Krylov solve preconditioned by stale factors (forcing term η = rn)."""
+    sol, mm = setup("medium2", linear_solver=name)
+    sol.set_isotropic(1.0)
+    sol.solve_step(principal_to_fe(1.05, 0.95, 30.0))       # factors of an earlier step
+    sol.commit()
+    rec = sol.solve_step(principal_to_fe(1.15, 0.85, 30.0))
+    sol.commit()
+    assert not np.any(sol.material.committed["slip"])
+    r = np.array(rec["residuals"])
+    r = r[r > 1e-13]
+    assert len(r) >= 3
+    orders = np.log(r[2:]) / np.log(r[1:-1])
+    assert np.max(orders) > 1.8, r
+    if name == "gmres":
+        assert rec["linear"]["factorizations"] < rec["linear"]["solves"]
+
+
+def test_unknown_linear_solver_is_a_clear_error():
+    mm = build_mesh(load_medium("medium1"))
+    b = mm.basis()
+    mat = ArrayElementMaterial(mm.beta, b.X.shape[1])
+    with pytest.raises(ValueError, match=r"linear_solver must be one of 'auto', 'splu'.*got 'lu'"):
+        Solver(b, mat, mm.L, linear_solver="lu")
+    with pytest.raises(ValueError, match="krylov_maxiter must be an integer >= 1"):
+        driver.LinearSolver("gmres", krylov_maxiter=0)
+
+
+def test_auto_falls_back_to_splu_without_pypardiso(monkeypatch):
+    """With pypardiso not importable, 'auto' (even above the size threshold)
+    resolves to SuperLU and solves; asking for 'pardiso' explicitly is a
+    ValueError that says what to install."""
+    import sys
+    monkeypatch.setitem(sys.modules, "pypardiso", None)      # import pypardiso -> ImportError
+    monkeypatch.setattr(driver, "AUTO_PARDISO_DOFS", 0)
+    assert not pardiso_available()
+    sol, mm = setup("medium1", linear_solver="auto")
+    assert sol.linear_solver == "splu"
+    sol.set_isotropic(1.0)
+    rec = sol.solve_step(principal_to_fe(1.1, 0.9, 0.0))
+    assert rec["residuals"][-1] < 1e-8
+    with pytest.raises(ValueError, match="'pardiso' needs pypardiso"):
+        setup("medium1", linear_solver="pardiso")
+    assert driver.LinearSolver("gmres", n=10**6).name == "gmres+splu"
+
+
+def test_auto_resolves_by_size():
+    """'auto' is SuperLU for small systems (no MKL import), PARDISO above
+    AUTO_PARDISO_DOFS free DOFs where pypardiso imports."""
+    assert driver.LinearSolver("auto", n=driver.AUTO_PARDISO_DOFS).name == "splu"
+    big = driver.LinearSolver("auto", n=driver.AUTO_PARDISO_DOFS + 1).name
+    assert big == ("pardiso" if pardiso_available() else "splu")
+
+
+def test_singular_tangent_is_a_newton_failure():
+    """A tangent with a zero-stiffness mode gives NewtonFailure('singular
+    tangent') from every direct solver, not a NaN step."""
+    from skfem_granular.driver import NewtonFailure, SingularTangent
+    A = driver.sp.csr_matrix(np.array([[2.0, 1.0, 0.0], [1.0, 0.5, 0.0], [0.0, 0.0, 1.0]]))
+    for name in ["splu", "splu-colamd"] + (["pardiso"] if pardiso_available() else []):
+        ls = driver.LinearSolver(name)
+        with pytest.raises(SingularTangent):
+            ls.solve(A, np.ones(3))
+    assert issubclass(SingularTangent, RuntimeError) and not issubclass(SingularTangent, NewtonFailure)
