@@ -53,7 +53,8 @@ class StiffnessPattern:
         c = np.broadcast_to(d[:, None, :], (nel, nloc, nloc)).ravel()
         ok = (r >= 0) & (c >= 0)
         key = r[ok] * m + c[ok]
-        ukey = np.unique(key)
+        ukey = np.sort(key)                 # (np.unique's hash path is ~50x slower here)
+        ukey = ukey[np.concatenate(([True], ukey[1:] != ukey[:-1]))]
         rows = ukey // m
         self.indices = (ukey - rows * m).astype(np.int32)
         self.indptr = np.searchsorted(rows, np.arange(m + 1)).astype(np.int32)
@@ -69,7 +70,7 @@ class StiffnessPattern:
         into the pattern (the index arrays are shared between calls)."""
         data = np.bincount(self.pos, weights=Ke.ravel(), minlength=self.nnz + 1)[:self.nnz]
         K = sp.csr_matrix((data, self.indices, self.indptr), shape=self.shape, copy=False)
-        K.has_sorted_indices = True          # by construction (np.unique)
+        K.has_sorted_indices = True          # by construction (sorted keys)
         return K
 
 
@@ -360,12 +361,14 @@ class LinearSolver:
         m = self.krylov_maxiter
         with np.errstate(all="ignore"):
             if self.requested == "gmres":
-                x, info = spla.gmres(A, b, rtol=rtol, atol=0.0, restart=m, maxiter=1, M=M,
+                # left-preconditioned: the inner loop watches the preconditioned
+                # residual, the true one is tested at a restart, hence 2 cycles
+                x, info = spla.gmres(A, b, rtol=rtol, atol=0.0, restart=m, maxiter=2, M=M,
                                      callback=cb, callback_type="pr_norm")
             else:
                 x, info = spla.bicgstab(A, b, rtol=rtol, atol=0.0, maxiter=m, M=M, callback=cb)
         self.stats["krylov_iterations"] += count[0]
-        if info != 0 or not np.all(np.isfinite(x)):
+        if info != 0 or count[0] > m or not np.all(np.isfinite(x)):
             return None
         # scipy's stopping test may use the preconditioned residual: check the true one
         if np.linalg.norm(A @ x - b) > rtol * np.linalg.norm(b) * (1 + 1e-6):
