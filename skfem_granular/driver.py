@@ -3,19 +3,25 @@ Newton–Raphson solver with adaptive load steps (report Chapters 7–8).
 
 * Assembly uses scikit-fem's basis (shape-function gradients at the quadrature
   points, integration weights ``dx``, element DOF numbering): the strain
-  operator B is taken from ``basis.basis`` once, and the internal force
-  ∫ Bᵀσ dx and the tangent ∫ Bᵀ D B dx are contracted with einsum over arrays
-  shaped (…, n_elements, n_qp), then scattered into a sparse matrix.  It equals
-  scikit-fem's ``BilinearForm`` assembly of the same D (a test checks this).
+  operator B is taken from ``basis.basis`` once; the internal force ∫ Bᵀσ dx
+  is contracted with einsum, the element tangents ∫ Bᵀ D B dx by batched
+  matrix products, and summed by ``np.bincount`` into a CSR pattern of the
+  free-free block built once per mesh (:class:`StiffnessPattern`) — each
+  Newton iteration only fills ``data``.  It equals scikit-fem's
+  ``BilinearForm`` assembly of the same D (a test checks this).
 * Loads: boundary tractions σ⁰·n on all four edges for any macroscopic stress
   σ⁰ (FacetBasis + LinearForm, one vector per stress component, scaled).
 * Rigid-body modes: one corner pinned, the adjacent corner on a roller — a
   statically determinate support, so a self-equilibrated load meets zero
   reactions and no deformation is restrained.
-* Newton–Raphson with the consistent tangent, factored by sparse LU (the
-  tangent is not symmetric once a contact slides); convergence on the relative
-  residual and the relative increment; iteration counts and residual norms of
-  every step recorded.
+* Newton–Raphson with the consistent tangent (not symmetric once a contact
+  slides); the correction K du = −r by the ``linear_solver`` of
+  :data:`LINEAR_SOLVERS` — by default SuperLU (minimum-degree ordering of
+  AᵀA + A) for small systems, MKL PARDISO (pypardiso, analysis once per
+  pattern) above :data:`AUTO_PARDISO_DOFS` free DOFs when it imports;
+  measurements and the reasons in docs/linear_solve.md.  Convergence on the
+  relative residual and the relative increment; iteration counts, residual
+  norms and linear-solver counts of every step recorded.
 
 Signs: tension positive in this module (FE convention); the element material
 converts to the compression-positive contact laws.  Units kgf/cm².
@@ -188,13 +194,13 @@ LINEAR_SOLVERS = {
     "splu": "SuperLU (scipy), minimum-degree ordering of AᵀA + A (MMD_AT_PLUS_A)",
     "splu-colamd": "SuperLU with scipy's default COLAMD ordering (the driver's solver before issue 9)",
     "pardiso": "Intel MKL PARDISO through pypardiso, ordering and symbolic analysis once per pattern",
-    "gmres": "GMRES on the consistent tangent, preconditioned by the LU factors of an earlier "
-             "tangent (the 'auto' direct solver); refactored when GMRES needs too many iterations",
+    "gmres": "GMRES on the consistent tangent, preconditioned by the SuperLU factors of an earlier "
+             "tangent; refactored when GMRES needs more than krylov_maxiter iterations",
     "bicgstab": "BiCGSTAB, otherwise as gmres",
 }
 
 
-_MKL_LOADS = {}
+_MKL_LOADS = []                 # [True] once MKL's runtime has loaded in this process
 
 
 def pardiso_available():
@@ -204,12 +210,12 @@ def pardiso_available():
         import pypardiso
     except ImportError:
         return False
-    if pypardiso not in _MKL_LOADS.values():
+    if not _MKL_LOADS:
         try:
             pypardiso.PyPardisoSolver()
         except Exception:       # OSError/ImportError: mkl_rt not found
             return False
-        _MKL_LOADS["module"] = pypardiso
+        _MKL_LOADS.append(True)
     return True
 
 
@@ -318,17 +324,17 @@ class LinearSolver:
         self.requested = name
         self.krylov = name in ("gmres", "bicgstab")
         self.krylov_maxiter = int(krylov_maxiter)
-        base = "auto" if self.krylov else name
+        # Krylov: SuperLU factors as the preconditioner (its solve phase is
+        # 2-3x cheaper than PARDISO's, which is what a reused factor costs)
+        base = "splu" if self.krylov else name
         if base == "pardiso" and not pardiso_available():
             raise ValueError("linear_solver 'pardiso' needs pypardiso (and MKL), which does not import here: "
-                             "pip install pypardiso, or choose 'auto' or 'splu'")
+                             "pip install 'skfem-granular[pardiso]', or choose 'auto' or 'splu'")
         if base == "auto":
             big = n is None or n > AUTO_PARDISO_DOFS
             base = "pardiso" if big and pardiso_available() else "splu"
         self.direct = _direct(base)
-        self.name = name if not self.krylov else f"{name}+{base}"
-        if name == "auto":
-            self.name = base
+        self.name = f"{name}+{base}" if self.krylov else base
         self._M = None                    # the preconditioner's factors are those of self.direct
         self.stats = dict(factorizations=0, solves=0, krylov_iterations=0, refactorizations=0)
 
@@ -382,6 +388,11 @@ class Solver:
     Holds the committed displacement; :meth:`solve_step` runs Newton for a
     target macroscopic stress and, on success, leaves a trial state that the
     caller commits (:meth:`commit`) or throws away (:meth:`revert`).
+
+    ``linear_solver``: one of :data:`LINEAR_SOLVERS` (``"auto"``, ``"splu"``,
+    ``"splu-colamd"``, ``"pardiso"``, ``"gmres"``, ``"bicgstab"``); an unknown
+    name is a ValueError listing them.  ``linear_solver`` after construction
+    holds what ``"auto"`` resolved to.
     """
 
     def __init__(self, basis, material, L, tol=1e-8, tol_u=1e-8, max_iterations=25,

@@ -240,7 +240,7 @@ def test_auto_falls_back_to_splu_without_pypardiso(monkeypatch):
     assert rec["residuals"][-1] < 1e-8
     with pytest.raises(ValueError, match="'pardiso' needs pypardiso"):
         setup("medium1", linear_solver="pardiso")
-    assert driver.LinearSolver("gmres", n=10**6).name == "gmres+splu"
+    assert driver.LinearSolver("bicgstab", n=10**6).name == "bicgstab+splu"
 
 
 def test_auto_resolves_by_size():
