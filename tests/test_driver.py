@@ -195,7 +195,7 @@ def test_every_linear_solver_gives_the_same_steps(name, reference_path):
         assert n_fact == n_solves
 
 
-@pytest.mark.parametrize("name", ["auto", "gmres"])
+@pytest.mark.parametrize("name", ["auto", "gmres", "bicgstab"])
 def test_newton_converges_quadratically_with_reused_factors(name):
     """Quadratic convergence while nothing slides also when the correction is
     a Krylov solve preconditioned by stale factors (forcing term η = rn)."""
@@ -211,7 +211,7 @@ def test_newton_converges_quadratically_with_reused_factors(name):
     assert len(r) >= 3
     orders = np.log(r[2:]) / np.log(r[1:-1])
     assert np.max(orders) > 1.8, r
-    if name == "gmres":
+    if name != "auto":
         assert rec["linear"]["factorizations"] < rec["linear"]["solves"]
 
 
