@@ -198,6 +198,9 @@ class Stepping(Table):
     max_iterations: integer(1, 1000) = Field(30, description="Newton iterations per load step")
     failure_resolution: real(gt=0.0, le=0.1) = Field(
         1e-3, description="relative bracket on the limit load (τ_f) when bisecting failure")
+    linear_solver: choice("auto", "splu", "splu-colamd", "pardiso", "gmres", "bicgstab") = Field(
+        "auto", description="linear solver of every Newton iteration (docs/linear_solve.md): 'auto' = "
+                            "SuperLU, PARDISO above 20 000 free DOFs when the pardiso extra is installed")
 
     @model_validator(mode="after")
     def _step_order(self):

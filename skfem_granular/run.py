@@ -88,7 +88,8 @@ def run_one(run, out_dir=None, progress=None):
     ld = run.loading
     mat = ArrayElementMaterial(mm.beta, basis.X.shape[1], material=run.material, law=run.contact.law,
                                law_options=run.contact.options, shear=path.shear)
-    solver = Solver(basis, mat, mm.L, tol=ld.tol, max_iterations=ld.max_iterations)
+    solver = Solver(basis, mat, mm.L, tol=ld.tol, max_iterations=ld.max_iterations,
+                    linear_solver=ld.linear_solver)
     ctl = StepControl.of(ld)
     writer = pvd = None
     rdir = None

@@ -180,7 +180,7 @@ def test_every_linear_solver_gives_the_same_steps(name, reference_path):
     round-off times the tangent's condition (measured 1e-15 to 5e-15)."""
     ref, ref_sol = reference_path
     got, sol = _path(name)
-    assert np.any(ref_sol.material.committed["slip"])       # the last step does slide
+    assert np.any(ref_sol.material.committed.slip)       # the last step does slide
     for (du_ref, rec_ref), (du, rec) in zip(ref, got):
         assert rec["iterations"] == rec_ref["iterations"]
         np.testing.assert_allclose(du, du_ref, rtol=0, atol=1e-10 * np.abs(du_ref).max())
@@ -205,7 +205,7 @@ def test_newton_converges_quadratically_with_reused_factors(name):
     sol.commit()
     rec = sol.solve_step(principal_to_fe(1.15, 0.85, 30.0))
     sol.commit()
-    assert not np.any(sol.material.committed["slip"])
+    assert not np.any(sol.material.committed.slip)
     r = np.array(rec["residuals"])
     r = r[r > 1e-13]
     assert len(r) >= 3
