@@ -3,21 +3,38 @@
 limits the load.
 
     python benchmarks/failure_table.py [--media medium1,medium2] [--sigma0 1.0]
+    python benchmarks/failure_table.py --control strain [--alphas 0,45] [--subdivide 1,2,4,8]
 
-For every medium and α it prints τ_f/σ0 (the report: 0.448 for all), γ_f,
-the uniform-stress first-slip estimate f/(|sin θ| + f|cos θ|) minimised over
-the medium's elements, the τ/σ0 at which the first element slid (bracketed by
-the step before), the β of the first elements to slide, the fractions slid and
-opened at failure, and the smallest singular value of the global tangent at
-the last converged step relative to the initial one (→ 0: the tangent turns
-singular, the report's failure mechanism).
+Stress control (default): for every medium and α it prints τ_f/σ0 (the
+report: 0.448 for all), γ_f, the uniform-stress first-slip estimate
+f/(|sin θ| + f|cos θ|) minimised over the medium's elements, the τ/σ0 at
+which the first element slid (bracketed by the step before), the β of the
+first elements to slide, the fractions slid and opened at failure, and the
+smallest singular value of the global tangent at the last converged step
+relative to the initial one (→ 0: the tangent turns singular, the report's
+failure mechanism).
+
+Strain control (``--control strain``, :mod:`skfem_granular.control`): the
+path is followed through the peak of τ to twice γ at the peak; it prints the
+peak τ/σ0 and γ on that path, the stress-control limit found on the same
+path (its first local maximum of τ), how the first sign change of det K_ff
+is classified (limit point / bifurcation by |ψ·g|), the fractions slid and
+opened at the peak and at the end, the band width (slid area at the end / L,
+in element sizes h), and — with ``--compare`` — today's stress-control τ_f/σ0
+of the same mesh.  ``--eig-every`` sets how often the symmetric part's
+eigenvalue nearest zero is computed (0: never; it costs one extra LU).
+Last line: the cost per Newton iteration under strain control relative to
+stress control, measured in the same run on the same meshes (stress control
+below its limit, the same number of steps).
 """
 import argparse
+import json
 import time
 
 import numpy as np
 import scipy.linalg as sla
 
+from skfem_granular.control import shear_strain_path
 from skfem_granular.driver import Solver
 from skfem_granular.element import ArrayElementMaterial
 from skfem_granular.loading import StepControl, pure_shear
@@ -35,24 +52,41 @@ def smallest_sv(sol):
     return sla.svdvals(K)[-1]
 
 
-def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--media", default="medium1,medium2,medium3,medium4,medium5")
-    ap.add_argument("--sigma0", type=float, default=1.0)
-    ap.add_argument("--integration", default="reduced", choices=["reduced", "full"])
-    a = ap.parse_args()
+def make(med, integration, subdivide=1):
+    mm = build_mesh(load_medium(med), subdivide=subdivide)
+    b = mm.basis(reduced=integration == "reduced")
+    mat = ArrayElementMaterial(mm.beta, b.X.shape[1])
+    return Solver(b, mat, mm.L), mm
+
+
+class TimedSolver:
+    """Counts the wall time and iterations of Solver.solve_step (stress control)."""
+
+    def __init__(self, sol):
+        self.sol, self.seconds, self.iterations = sol, 0.0, 0
+        orig = sol.solve_step
+
+        def timed(*a, **k):
+            t = time.perf_counter()
+            try:
+                rec = orig(*a, **k)
+            finally:
+                self.seconds += time.perf_counter() - t
+            self.iterations += rec["iterations"]
+            return rec
+        sol.solve_step = timed
+
+
+def stress_table(a):
     print(f"pure shear at constant mean stress, σ0 = {a.sigma0} kgf/cm², QUARTZ_1964, yield-cone, "
           f"{a.integration} integration; compression positive")
     print(f"{'medium':8} {'α':>5} {'τf/σ0':>7} {'γf':>9} {'pred':>6} {'1st slip in':>15} {'β first':>12} "
           f"{'slid':>5} {'open':>5} {'svmin/sv0':>9} {'steps':>5} {'newton':>6} {'time s':>6}")
     ratios = []
     for med in a.media.split(","):
-        for al in ALPHAS:
+        for al in a.alphas:
             t0 = time.perf_counter()
-            mm = build_mesh(load_medium(med))
-            b = mm.basis(reduced=a.integration == "reduced")
-            mat = ArrayElementMaterial(mm.beta, b.X.shape[1])
-            sol = Solver(b, mat, mm.L)
+            sol, mm = make(med, a.integration)
             sol.set_isotropic(a.sigma0)
             sv0 = smallest_sv(sol)
             r = pure_shear(sol, a.sigma0, al, StepControl(max_step=0.05))
@@ -75,6 +109,82 @@ def main():
     ratios = np.array(ratios)
     print(f"τf/σ0 over {ratios.size} runs: min {ratios.min():.4f}, max {ratios.max():.4f}, "
           f"mean {ratios.mean():.4f} (report 0.448)")
+
+
+def strain_table(a):
+    print(f"pure shear at constant mean stress under STRAIN control, σ0 = {a.sigma0} kgf/cm², QUARTZ_1964, "
+          f"yield-cone, {a.integration} integration, max_step {a.max_step} σ0/G_max in γ, eig every "
+          f"{a.eig_every} steps; compression positive")
+    print(f"{'medium':8} {'α':>5} {'sub':>3} {'peak/σ0':>8} {'γ peak':>9} {'passed':>6} {'scl/σ0':>7} {'γ scl':>9} "
+          f"{'kind':>12} {'|ψ·g|':>7} {'slid pk':>7} {'slid end':>8} {'open':>5} {'band/h':>6} {'uniq':>5} "
+          f"{'stress':>7} {'steps':>5} {'newton':>6} {'time s':>6}")
+    rows = []
+    ratio_cost = []
+    for med in a.media.split(","):
+        for al in a.alphas:
+            for sub in a.subdivide:
+                t0 = time.perf_counter()
+                sol, mm = make(med, a.integration, sub)
+                ctl = StepControl(max_step=a.max_step, initial_step=min(0.02, a.max_step))
+                h, G, f = shear_strain_path(sol, a.sigma0, al, ctl, eig_every=a.eig_every)
+                n_side = int(round(np.sqrt(sol.material.n_el)))
+                last = h.rows[-1]
+                band = last["slid_fraction"] * n_side          # slid area / (L h): band width in h
+                scl = f.get("stress_control_limit") or {}
+                cmp_ = np.nan
+                if a.compare:
+                    s2, _ = make(med, a.integration, sub)
+                    cmp_ = pure_shear(s2, a.sigma0, al, StepControl(max_step=0.05)).failure["ratio"]
+                wall = time.perf_counter() - t0
+                # cost per Newton iteration: stress control over the same number of steps below the limit
+                if a.timing and sub == a.subdivide[0]:
+                    s3, _ = make(med, a.integration, sub)
+                    T = TimedSolver(s3)
+                    pure_shear(s3, a.sigma0, al, StepControl(max_step=a.max_step, initial_step=min(0.02, a.max_step)),
+                               tau_max=0.9 * scl.get("tau", f["tau"]), to_failure=False)
+                    s4, _ = make(med, a.integration, sub)
+                    h4, _, f4 = shear_strain_path(s4, a.sigma0, al, ctl, eig_every=0,
+                                                  gamma_max=h.rows[0]["gamma"] * 0 + 0.9 * scl.get("gamma", f["gamma"]))
+                    ratio_cost.append(f4["newton_seconds_per_iteration"] / (T.seconds / max(T.iterations, 1)))
+                rows.append(dict(medium=med, alpha=al, subdivide=sub, peak_ratio=f["ratio"], gamma_peak=f["gamma"],
+                                 peak_passed=f["peak_passed"], stress_control_limit=scl,
+                                 slid_peak=f["slid_fraction"], slid_end=last["slid_fraction"],
+                                 open_peak=f["opened"], band_h=band, uniqueness_lost_at_step=f["uniqueness_lost_at_step"],
+                                 stress_ratio=cmp_, steps=h.steps, newton=h.newton_iterations, time_s=wall,
+                                 tau=(h.array("tau") / a.sigma0).tolist(), gamma=h.array("gamma").tolist()))
+                print(f"{med:8} {al:5.1f} {sub:3d} {f['ratio']:8.4f} {f['gamma']:9.3e} {str(f['peak_passed']):>6} "
+                      f"{scl.get('ratio', np.nan):7.4f} {scl.get('gamma', np.nan):9.3e} {str(scl.get('kind')):>12} "
+                      f"{scl.get('mode_load') or np.nan:7.3f} {f['slid_fraction']:7.2f} {last['slid_fraction']:8.3f} "
+                      f"{f['opened']:5.2f} {band:6.1f} {str(f['uniqueness_lost_at_step']):>5} {cmp_:7.4f} "
+                      f"{h.steps:5d} {h.newton_iterations:6d} {wall:6.1f}", flush=True)
+    pk = np.array([r["peak_ratio"] for r in rows])
+    print(f"peak τ/σ0 over {pk.size} runs: min {pk.min():.4f}, max {pk.max():.4f}, mean {pk.mean():.4f}")
+    if ratio_cost:
+        print(f"cost per Newton iteration, strain / stress control (same meshes, same run): "
+              f"median {np.median(ratio_cost):.3f}, range {min(ratio_cost):.3f}–{max(ratio_cost):.3f} "
+              f"over {len(ratio_cost)} meshes")
+    if a.json:
+        with open(a.json, "w") as fh:
+            json.dump(dict(rows=rows, cost_ratio=ratio_cost), fh)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--media", default="medium1,medium2,medium3,medium4,medium5")
+    ap.add_argument("--alphas", default=",".join(map(str, ALPHAS)))
+    ap.add_argument("--sigma0", type=float, default=1.0)
+    ap.add_argument("--integration", default="reduced", choices=["reduced", "full"])
+    ap.add_argument("--control", default="stress", choices=["stress", "strain"])
+    ap.add_argument("--subdivide", default="1")
+    ap.add_argument("--max-step", type=float, default=0.02, help="strain control: largest Δγ, in σ0/G_max")
+    ap.add_argument("--eig-every", type=int, default=1)
+    ap.add_argument("--compare", action="store_true", help="strain control: also run stress control")
+    ap.add_argument("--timing", action="store_true", help="strain control: cost per iteration vs stress")
+    ap.add_argument("--json", default=None, help="strain control: write the rows and curves here")
+    a = ap.parse_args()
+    a.alphas = [float(x) for x in a.alphas.split(",")]
+    a.subdivide = [int(x) for x in a.subdivide.split(",")]
+    (strain_table if a.control == "strain" else stress_table)(a)
 
 
 if __name__ == "__main__":

@@ -45,6 +45,37 @@ _cycles = integer(1, 100000)
 _steps_per_cycle = integer(4, 10**6)
 
 
+_CONTROL_DOC = ("what is prescribed: 'stress' — the load factor (failure: no step converges); 'strain' — "
+                "γ = ε1 − ε2 of the mean strain, the load factor an unknown (through and past the peak); "
+                "'arc-length' — Crisfield's cylindrical arc length in the displacement")
+Control = choice("stress", "strain", "arc-length")
+GammaMax = real(gt=0.0, lt=0.1, unit="γ = ε1 − ε2, dimensionless")
+
+
+def _stress_only(model, path):
+    """The check of paths that never shear: control must be 'stress'."""
+    if model.control != "stress":
+        raise key_error("control", f"must be 'stress' on the {path} path (strain and arc-length control "
+                        f"prescribe the shear strain γ = ε1 − ε2, and this path does not shear), got "
+                        f"{model.control!r}", "'stress'")
+    return model
+
+
+class _Controlled(Stepping):
+    """The control keys of the shear paths (pure shear, biaxial, cyclic shear)."""
+    control: Control = Field("stress", description=_CONTROL_DOC)
+    gamma_max: GammaMax | None = Field(None, description="control = 'strain' or 'arc-length' on a monotonic path: "
+                                                         "stop when γ = ε1 − ε2 (measured from the isotropic "
+                                                         "start) reaches it (absent: at twice γ at the peak of τ)")
+
+    @model_validator(mode="after")
+    def _gamma_max_needs_control(self):
+        if self.gamma_max is not None and self.control == "stress":
+            raise key_error("gamma_max", "applies only with loading.control = 'strain' or 'arc-length' "
+                            "(under stress control the path stops at failure or at the last target)")
+        return self
+
+
 def _fmt(x) -> str:
     return f"{x:g}"
 
@@ -155,6 +186,11 @@ class IsotropicLoading(Stepping):
         description="isotropic stresses the medium is taken to in turn, kgf/cm² (Fig. 48: [3, 5])")
     start: _stress | None = Field(None, description="seating stress set exactly before the first target, "
                                                     "kgf/cm² (absent: targets[0]/100)")
+    control: Control = Field("stress", description="must be 'stress' (the path does not shear)")
+
+    @model_validator(mode="after")
+    def _control(self):
+        return _stress_only(self, "isotropic")
 
 
 def _run_isotropic(ctx):
@@ -169,7 +205,7 @@ register(LoadPath(IsotropicLoading, _run_isotropic, expand=(), shear=False,
 
 
 # =============================================================== pure shear
-class PureShearLoading(Stepping):
+class PureShearLoading(_Controlled):
     """Isotropic σ0, then τ at constant mean stress, σ1 at α from the vertical
     (Figs. 50–54)."""
     path: Literal["pure-shear"] = "pure-shear"
@@ -182,6 +218,14 @@ class PureShearLoading(Stepping):
 
     @model_validator(mode="after")
     def _targets_needed(self):
+        if self.control != "stress":
+            if self.targets is not None:
+                raise key_error("targets", "are τ/σ0 levels of stress control; with loading.control = "
+                                f"{self.control!r} stop the path with gamma_max instead")
+            if not self.to_failure:
+                raise key_error("to_failure", "must be true with loading.control = "
+                                f"{self.control!r} (the path runs through the peak; stop it with gamma_max)")
+            return self
         if not self.to_failure and self.targets is None:
             raise key_error("targets", "is required when loading.to_failure = false (the run stops at the "
                             "last target)")
@@ -191,6 +235,10 @@ class PureShearLoading(Stepping):
 def _run_pure_shear(ctx):
     from .loading import pure_shear
     r, ld = ctx.run, ctx.run.loading
+    if ld.control != "stress":
+        from .loading import strain_controlled_shear
+        return strain_controlled_shear(ctx.solver, r.sigma0, r.alpha, ctx.ctl, kind="pure-shear",
+                                       gamma_max=ld.gamma_max, control=ld.control, on_step=ctx.on_step)
     if ld.to_failure:
         return pure_shear(ctx.solver, r.sigma0, r.alpha, ctx.ctl, on_step=ctx.on_step)
     return pure_shear(ctx.solver, r.sigma0, r.alpha, ctx.ctl, tau_max=max(ld.targets) * r.sigma0,
@@ -221,7 +269,7 @@ register(LoadPath(PureShearLoading, _run_pure_shear,
 
 
 # ================================================================== biaxial
-class BiaxialLoading(Stepping):
+class BiaxialLoading(_Controlled):
     """σ2 = σ0 held, σ1 raised to failure (§8.3, Figs. 55–58)."""
     path: Literal["biaxial"] = "biaxial"
     sigma0: Sigma0 = Field(description="σ2, held, kgf/cm²")
@@ -231,7 +279,11 @@ class BiaxialLoading(Stepping):
 
 
 def _run_biaxial(ctx):
-    from .loading import biaxial
+    from .loading import biaxial, strain_controlled_shear
+    ld = ctx.run.loading
+    if ld.control != "stress":
+        return strain_controlled_shear(ctx.solver, ctx.run.sigma0, ctx.run.alpha, ctx.ctl, kind="biaxial",
+                                       gamma_max=ld.gamma_max, control=ld.control, on_step=ctx.on_step)
     return biaxial(ctx.solver, ctx.run.sigma0, ctx.run.alpha, ctx.ctl, on_step=ctx.on_step)
 
 
@@ -265,9 +317,11 @@ class CyclicIsotropicLoading(Stepping):
     amplitude: _stress = Field(description="Δσ of σ0 ± Δσ, kgf/cm² (< every sigma0)")
     cycles: _cycles = Field(3, description="number of full cycles")
     steps_per_cycle: _steps_per_cycle = Field(40, description="load steps per full cycle")
+    control: Control = Field("stress", description="must be 'stress' (the path does not shear)")
 
     @model_validator(mode="after")
     def _compressive(self):
+        _stress_only(self, "cyclic-isotropic")
         for s0 in self.sigma0:
             if not self.amplitude < s0:
                 raise key_error("amplitude", f"must be < loading.sigma0 = {s0} (σ0 − Δσ must stay compressive), "
@@ -299,18 +353,30 @@ register(LoadPath(CyclicIsotropicLoading, _run_cyclic_isotropic, summary_fields=
 
 
 # ============================================================ cyclic shear
-class CyclicShearLoading(Stepping):
+class CyclicShearLoading(_Controlled):
     """Pure shear at constant mean stress cycling ±τ_c (§9.2, Figs. 66–69)."""
     path: Literal["cyclic-shear"] = "cyclic-shear"
     sigma0: Sigma0 = Field(description="mean stress, kgf/cm²")
     alpha: Alpha = Field(description="angle of σ1 from the vertical, degrees")
-    amplitudes: values(_stress, what="one run per value, each < every sigma0") = Field(
-        description="shear stress amplitudes τ_c, kgf/cm²")
+    amplitudes: values(real(gt=0.0), what="one run per value; τ_c < every sigma0, γ_c < 0.01") = Field(
+        description="control = 'stress': shear stress amplitudes τ_c, kgf/cm²; control = 'strain': shear "
+                    "strain amplitudes γ_c (dimensionless, from the isotropic start)")
     cycles: _cycles = Field(3, description="number of full cycles")
     steps_per_cycle: _steps_per_cycle = Field(40, description="load steps per full cycle")
 
     @model_validator(mode="after")
     def _compressive(self):
+        if self.control == "arc-length":
+            raise key_error("control", "must be 'stress' or 'strain' on the cyclic-shear path (its legs "
+                            "reverse at prescribed amplitudes), got 'arc-length'", "'stress' | 'strain'")
+        if self.gamma_max is not None:
+            raise key_error("gamma_max", "does not apply to cyclic-shear (the legs end at the amplitudes)")
+        if self.control == "strain":
+            for i, t in enumerate(self.amplitudes):
+                if not t < 0.01:
+                    raise key_error(f"amplitudes[{i}]", "with loading.control = 'strain' are strain amplitudes "
+                                    f"γ_c and must be < 0.01 (small strain), got {t!r}", "0 < γ_c < 0.01")
+            return self
         for s0 in self.sigma0:
             for i, t in enumerate(self.amplitudes):
                 if not t < s0:
@@ -322,6 +388,10 @@ class CyclicShearLoading(Stepping):
 def _run_cyclic_shear(ctx):
     from .loading import cyclic_shear
     r, ld = ctx.run, ctx.run.loading
+    if ld.control == "strain":
+        from .loading import cyclic_shear_strain
+        return cyclic_shear_strain(ctx.solver, r.sigma0, r.alpha, ld.amplitudes[0], ld.cycles, ld.steps_per_cycle,
+                                   ctx.ctl, on_step=ctx.on_step)
     return cyclic_shear(ctx.solver, r.sigma0, r.alpha, ld.amplitudes[0], ld.cycles, ld.steps_per_cycle, ctx.ctl,
                         on_step=ctx.on_step)
 
@@ -355,6 +425,11 @@ class ModuliLoading(Stepping):
                                "contact reverses, elastic)")
     alpha: Alpha = Field([0.0], description="angle of σ1 from the vertical, degrees (left out of the run "
                                             "label at its default)")
+    control: Control = Field("stress", description="must be 'stress' (stress probes)")
+
+    @model_validator(mode="after")
+    def _control(self):
+        return _stress_only(self, "moduli")
 
 
 def _run_moduli(ctx):
