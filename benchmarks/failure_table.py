@@ -168,8 +168,35 @@ def strain_table(a):
             json.dump(dict(rows=rows, cost_ratio=ratio_cost), fh)
 
 
+def plot(json_path, out, media=("medium1", "medium2", "medium3", "medium4")):
+    """τ/σ0 against γ through and past the peak (strain control), one panel
+    per medium, one curve per α, the peak marked (from a --json file)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    rows = json.load(open(json_path))["rows"]
+    fig, axs = plt.subplots(1, len(media), figsize=(4 * len(media), 3.4), sharey=True)
+    for ax, med in zip(np.atleast_1d(axs), media):
+        for r in rows:
+            if r["medium"] != med or r["subdivide"] != 1:
+                continue
+            (ln,) = ax.plot(np.array(r["gamma"]) * 1e4, r["tau"], lw=1.2, label=f"α = {r['alpha']:g}°")
+            ax.plot(r["gamma_peak"] * 1e4, r["peak_ratio"], "o", color=ln.get_color(), ms=4)
+        ax.set_title(f"{med}: strain control, σ0 = 1 kgf/cm²", fontsize=9)
+        ax.set_xlabel("γ = ε1 − ε2 (1e-4)")
+        ax.grid(alpha=0.3)
+        ax.set_ylim(0.3, 0.5)
+    np.atleast_1d(axs)[0].set_ylabel("τ/σ0")
+    np.atleast_1d(axs)[0].legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    print(f"wrote {out}")
+
+
 def main():
     ap = argparse.ArgumentParser()
+    ap.add_argument("--plot", default=None, help="plot the curves of a --json file (to --out) and exit")
+    ap.add_argument("--out", default="docs/figures/failure_tau_gamma.png")
     ap.add_argument("--media", default="medium1,medium2,medium3,medium4,medium5")
     ap.add_argument("--alphas", default=",".join(map(str, ALPHAS)))
     ap.add_argument("--sigma0", type=float, default=1.0)
@@ -182,6 +209,8 @@ def main():
     ap.add_argument("--timing", action="store_true", help="strain control: cost per iteration vs stress")
     ap.add_argument("--json", default=None, help="strain control: write the rows and curves here")
     a = ap.parse_args()
+    if a.plot:
+        return plot(a.plot, a.out)
     a.alphas = [float(x) for x in a.alphas.split(",")]
     a.subdivide = [int(x) for x in a.subdivide.split(",")]
     (strain_table if a.control == "strain" else stress_table)(a)

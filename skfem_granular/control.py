@@ -303,7 +303,10 @@ def follow_constrained(cp, ctl, scale, gamma_end=None, gamma_to=None, on_step=No
     Stops when γ reaches ``gamma_to`` (a leg's end, landed on exactly;
     γ may decrease), or ``gamma_end`` (monotonic paths), or — with neither
     — once τ has passed its maximum and γ ≥ ``stop_after_peak`` × γ at the
-    peak.  A failed step reverts to the committed state (history included)
+    peak.  On monotonic paths a step in which τ turns from rising to falling
+    is cut (from the committed state) until it is below
+    ``failure_resolution`` × γ: every local maximum — the first is the
+    stress-control limit — is sampled to that resolution.  A failed step reverts to the committed state (history included)
     and is cut in half; below ``min_step`` the path stops with a message.
     Returns a LoadHistory (rows as :func:`skfem_granular.loading.follow`)
     with ``stability`` (one dict per step) in ``extra``."""
@@ -331,6 +334,8 @@ def follow_constrained(cp, ctl, scale, gamma_end=None, gamma_to=None, on_step=No
     step = 0
     peak = None
     du_prev = None
+    refine = fixed_steps is None and gamma_to is None
+    rising = True
     rho = None                  # arc length per unit γ (‖Δu‖/Δγ of the first, strain-controlled step)
     while True:
         g = cp.gamma()
@@ -368,6 +373,16 @@ def follow_constrained(cp, ctl, scale, gamma_end=None, gamma_to=None, on_step=No
                 res.message = f"{label}: step below min_step at γ = {g:.6g}: {exc}"
                 break
             continue
+        tau_new = cp.tau_of(rec["lam"])
+        if refine and rising and tau_new < cp.tau_of(cp.lam) and dd > ctl.failure_resolution * max(abs(g), scale):
+            # τ turned down within this step: a local maximum lies inside it —
+            # restore the committed state and cut the step until it is
+            # below failure_resolution × γ (the peak is sampled to that)
+            sol.revert()
+            res.cut_steps += 1
+            d = 0.5 * dd
+            continue
+        rising = tau_new >= cp.tau_of(cp.lam)
         du_prev = (rec["u"] - sol.u)[sol.free]
         if mode != "strain" and rho is None:
             rho = float(np.linalg.norm(du_prev)) / max(abs(cp.gamma(rec["u"]) - g), 1e-300)

@@ -121,13 +121,16 @@ def test_peak_is_invariant_in_sigma0(strain_path):
     run may cut a step the other does not (measured: σ0 = 8 cuts one at
     step 27).  Past a limit the state carries the slip history of the steps
     taken, so from there the two paths differ by the step error (measured
-    2e-6 at the peak); the peak is compared to 1e-4, which still fails for
+    2e-6 at the peak); the peak τ is compared to 1e-4, which still fails for
     any stress scale in the model (it would shift τ/σ0 by O(1) between
-    σ0 = 1 and 8)."""
+    σ0 = 1 and 8), its γ/σ0^{2/3} to the sampling interval."""
     h, G, f = strain_path
     h8, G8, f8 = shear_strain_path(solver(), 8.0, 0.0, StepControl(**FIXED), eig_every=0)
     assert f8["ratio"] == pytest.approx(f["ratio"], rel=1e-4)
-    assert f8["gamma"] == pytest.approx(4 * f["gamma"], rel=1e-4)
+    # γ at a flat peak is known to its sampling: between the neighbouring steps
+    gam = h.array("gamma")
+    i = int(np.flatnonzero(h.array("step") == f["step"])[0])
+    assert gam[i - 1] <= f8["gamma"] / 4 <= gam[min(i + 1, len(gam) - 1)]
     n = min(len(h.rows), len(h8.rows))
     same = np.flatnonzero(np.abs(h8.array("gamma")[:n] / 4 / h.array("gamma")[:n] - 1) > 1e-9)
     k = same[0] if same.size else n

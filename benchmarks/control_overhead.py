@@ -1,0 +1,79 @@
+"""Cost of one Newton iteration under strain control (bordered system, one
+LU of K_ff and a two-column solve) against stress control (one LU, one
+solve), at the same state, interleaved in one run; and the cost of the
+stability record per converged step (det K sign, the critical mode, the
+symmetric part's eigenvalue nearest zero).
+
+    python benchmarks/control_overhead.py [--media medium2] [--subdivide 1,2] [--repeat 15]
+
+Ratios are medians over the repeats (the machine is shared: absolute times
+are noisy, ratios measured side by side are not).
+"""
+import argparse
+import time
+
+import numpy as np
+import scipy.sparse.linalg as spla
+
+from skfem_granular.control import ConstrainedPath, bordered_solve, stability
+from skfem_granular.driver import Solver
+from skfem_granular.element import ArrayElementMaterial
+from skfem_granular.loading import principal_to_fe
+from skfem_granular.media import build_mesh, load_medium
+
+
+def stress_iteration(sol, u, f_ext):
+    sig, D = sol.material.integrate(sol.asm.strain(u))
+    r = sol.asm.force(sig) - f_ext
+    K = sol.asm.stiffness(D)[sol.free][:, sol.free].tocsc()
+    du = spla.splu(K).solve(-r[sol.free])
+    sol.material.revert()
+    return du
+
+
+def strain_iteration(sol, cp, u, lam, target):
+    fr = sol.free
+    sig, D = sol.material.integrate(sol.asm.strain(u))
+    r = (sol.asm.force(sig) - cp.f0 - lam * cp.g)[fr]
+    h = float(cp.c[fr] @ u[fr]) - target
+    K = sol.asm.stiffness(D)[fr][:, fr]
+    du, dlam, ls = bordered_solve(K, cp.g[fr], cp.c[fr], r, h)
+    sol.material.revert()
+    return ls
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--media", default="medium2")
+    ap.add_argument("--subdivide", default="1,2")
+    ap.add_argument("--repeat", type=int, default=15)
+    a = ap.parse_args()
+    print(f"{'medium':8} {'sub':>3} {'dofs':>7} {'stress it ms':>12} {'strain it ms':>12} {'ratio':>6} "
+          f"{'stab/it (no eig)':>16} {'stab/it (eig)':>13}")
+    for med in a.media.split(","):
+        for sub in map(int, a.subdivide.split(",")):
+            mm = build_mesh(load_medium(med), subdivide=sub)
+            b = mm.basis()
+            sol = Solver(b, ArrayElementMaterial(mm.beta, b.X.shape[1]), mm.L)
+            sol.set_isotropic(1.0)
+            tau = 0.3
+            sol.solve_step(principal_to_fe(1.0 + tau, 1.0 - tau, 0.0))   # a sheared state with slip history
+            sol.commit()
+            cp = ConstrainedPath(sol, principal_to_fe(1.0, 1.0, 0.0), principal_to_fe(1.0, -1.0, 0.0), 0.0)
+            u = sol.u.copy()
+            f_ext = sol.external(principal_to_fe(1.0 + tau, 1.0 - tau, 0.0))
+            g = cp.gamma()
+            ts, tn, tst, tse = [], [], [], []
+            for _ in range(a.repeat):
+                t = time.perf_counter(); stress_iteration(sol, u, f_ext); ts.append(time.perf_counter() - t)
+                t = time.perf_counter(); ls = strain_iteration(sol, cp, u, tau, g); tn.append(time.perf_counter() - t)
+                t = time.perf_counter(); stability(sol, ls, cp.g[sol.free], eig=False); tst.append(time.perf_counter() - t)
+            for _ in range(max(3, a.repeat // 5)):
+                t = time.perf_counter(); stability(sol, ls, cp.g[sol.free], eig=True); tse.append(time.perf_counter() - t)
+            ms, mn = np.median(ts), np.median(tn)
+            print(f"{med:8} {sub:3d} {sol.free.size:7d} {1e3 * ms:12.2f} {1e3 * mn:12.2f} {mn / ms:6.3f} "
+                  f"{np.median(tst) / ms:16.2f} {np.median(tse) / ms:13.2f}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
