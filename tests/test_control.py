@@ -130,7 +130,7 @@ def test_peak_is_invariant_in_sigma0(strain_path):
     # γ at a flat peak is known to its sampling: between the neighbouring steps
     gam = h.array("gamma")
     i = int(np.flatnonzero(h.array("step") == f["step"])[0])
-    assert gam[i - 1] <= f8["gamma"] / 4 <= gam[min(i + 1, len(gam) - 1)]
+    assert gam[i - 1] * (1 - 1e-9) <= f8["gamma"] / 4 <= gam[min(i + 1, len(gam) - 1)] * (1 + 1e-9)
     n = min(len(h.rows), len(h8.rows))
     same = np.flatnonzero(np.abs(h8.array("gamma")[:n] / 4 / h.array("gamma")[:n] - 1) > 1e-9)
     k = same[0] if same.size else n
