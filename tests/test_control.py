@@ -192,3 +192,13 @@ def test_strain_scene_runs_and_records_failure(tmp_path):
     assert e["failure"]["control"] == "strain" and "maximum of τ" in e["failure"]["found_by"]
     lines = (tmp_path / e["label"] / "history.csv").read_text().splitlines()
     assert len([x for x in lines if x and not x.startswith("#")]) == e["steps"] + 1   # header + rows
+
+
+def test_arc_length_reaches_the_same_peak(strain_path):
+    """Crisfield's cylindrical arc length follows the same curve: its peak
+    τ equals the strain-controlled one to the peak sampling
+    (failure_resolution = 1e-3 of γ at a flat top: τ to ≪ 1e-3)."""
+    h, G, f = strain_path
+    ha, Ga, fa = shear_strain_path(solver(), 1.0, 0.0, StepControl(), mode="arc-length", eig_every=0)
+    assert fa["peak_passed"]
+    assert fa["tau"] == pytest.approx(f["tau"], rel=1e-3)
