@@ -45,13 +45,13 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .driver import NewtonFailure
 
 __all__ = ["CONTROLS", "LinearSolve", "bordered_solve", "strain_vector", "gamma_weights", "ConstrainedPath",
-           "stability", "det_sign", "BIFURCATION_THRESHOLD"]
+           "stability", "det_sign", "BIFURCATION_THRESHOLD", "follow_constrained", "classify",
+           "shear_strain_path", "cyclic_strain_legs"]
 
 #: The values of the scene key ``[loading] control``.
 CONTROLS = ("stress", "strain", "arc-length")
@@ -297,8 +297,9 @@ class ConstrainedPath:
 def follow_constrained(cp, ctl, scale, gamma_end=None, gamma_to=None, on_step=None, step0=0, mode="strain",
                        fixed_steps=None, stop_after_peak=2.0, label=""):
     """Step the constrained path with adaptive increments of γ (strain
-    control, scale = the γ scale σ0/G_max) or of the arc length (same
-    scale, in γ units: ds = Δγ·‖c‖⁻¹ … the displacement whose mean γ is Δγ).
+    control; ``scale`` = the γ scale σ0/G_max, step keys are fractions of it)
+    or of the arc length (arc-length control: the first step is
+    strain-controlled and fixes ρ = ‖Δu‖/Δγ; later steps are Δs = ρ·Δγ).
 
     Stops when γ reaches ``gamma_to`` (a leg's end, landed on exactly;
     γ may decrease), or ``gamma_end`` (monotonic paths), or — with neither
@@ -309,7 +310,8 @@ def follow_constrained(cp, ctl, scale, gamma_end=None, gamma_to=None, on_step=No
     stress-control limit — is sampled to that resolution.  A failed step reverts to the committed state (history included)
     and is cut in half; below ``min_step`` the path stops with a message.
     Returns a LoadHistory (rows as :func:`skfem_granular.loading.follow`)
-    with ``stability`` (one dict per step) in ``extra``."""
+    with the attribute ``stability``: one dict per step (det_sign, eig_min,
+    mode_load, step, tau, gamma)."""
     from .loading import LoadHistory, _observe
     sol = cp.solver
     t0 = time.perf_counter()
