@@ -11,6 +11,10 @@ Load steps are adaptive: a step whose Newton iteration fails is cut in half
 and retried from the committed state; easy steps (≤ 4 iterations) grow by
 1.5×.  Under stress control the limit load is where no step converges: it is
 bracketed by cutting until the step is below ``failure_resolution`` × τ.
+Strain and arc-length control (``[loading] control``), which follow the path
+through and past the peak, live in :mod:`skfem_granular.control`; the
+wrappers :func:`strain_controlled_shear` and :func:`cyclic_shear_strain`
+return the same history types as the stress-controlled paths.
 """
 from __future__ import annotations
 
