@@ -73,7 +73,9 @@ class LinearSolve:
 
     def __init__(self, K):
         self.K = K.tocsc()
-        self.lu = spla.splu(self.K)
+        # SuperLU (its factors give sign(det K)), minimum-degree ordering as
+        # the driver's default (docs/linear_solve.md)
+        self.lu = spla.splu(self.K, permc_spec="MMD_AT_PLUS_A")
 
     def solve(self, rhs):
         return self.lu.solve(np.asarray(rhs, dtype=float))
@@ -253,7 +255,7 @@ class ConstrainedPath:
             if it >= 3 and rn > 10 * res[1] and rn > 1e-3:
                 sol.material.revert()
                 raise NewtonFailure(f"diverging after {it} iterations (residual {rn:.3e})")
-            K = sol.asm.stiffness(D)[fr][:, fr]
+            K = sol.asm.stiffness(D, fr)
             if mode == "strain":
                 du, dlam, ls = bordered_solve(K, g, c, r, h)
             else:

@@ -309,6 +309,8 @@ def quad8_geometry(basis):
 _CLOCKS = {
     "isotropic": ("p", False), "pure-shear": ("tau", False), "biaxial": ("tau", False),
     "moduli": ("tau", False), "cyclic-isotropic": ("p", True), "cyclic-shear": ("tau", True),
+    # strain-controlled cyclic shear: the amplitude is γ_c, the measure γ
+    "cyclic-shear-strain": ("gamma", True),
 }
 
 
@@ -317,7 +319,8 @@ class LoadClock:
 
     * pure-shear, biaxial, moduli: τ/σ0 (τ = (σ1 − σ2)/2 of the history row);
     * isotropic: the applied mean stress p = −(σxx + σyy)/2, kgf/cm²;
-    * cyclic-shear, cyclic-isotropic: the cycle time, cycles elapsed since
+    * cyclic-shear (also strain-controlled: key "cyclic-shear-strain", the
+      measure γ and the amplitude γ_c), cyclic-isotropic: the cycle time, cycles elapsed since
       the start of loading (the load measure's path length over 4 × the
       amplitude: the first quarter cycle 0 → +τ_c ends at 0.25).
 
@@ -349,6 +352,8 @@ class LoadClock:
     def _m(self, row):
         if self.measure == "tau":
             return float(row["tau"])
+        if self.measure == "gamma":
+            return float(row["gamma"])
         return -0.5 * (float(row["sxx"]) + float(row["syy"]))
 
     def __call__(self, row) -> float:

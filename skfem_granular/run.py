@@ -103,7 +103,8 @@ def run_one(run, out_dir=None, progress=None):
             amp = getattr(ld, "amplitude", None)
             if amp is None:
                 amp = (list(getattr(ld, "amplitudes", None) or []) or [None])[0]
-            clock = LoadClock(ld.path, run.sigma0, amplitude=amp)
+            strain_cycles = ld.path == "cyclic-shear" and getattr(ld, "control", "stress") == "strain"
+            clock = LoadClock("cyclic-shear-strain" if strain_cycles else ld.path, run.sigma0, amplitude=amp)
 
     def on_step(row, solver_):
         if writer is not None:
