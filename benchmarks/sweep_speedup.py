@@ -1,7 +1,7 @@
 """Speed-up of a 20-run sweep on a 2-worker LocalCluster against the same runs
 one after the other in this process.
 
-    python benchmarks/sweep_speedup.py [--workers 2] [--cells 6] [--runs 20]
+    python benchmarks/sweep_speedup.py [--workers 2] [--cells 16] [--runs 20]
 
 The runs: random media of cells × cells (rule "list"), seeds 0 … runs/2 − 1,
 pure shear at constant mean stress σ0 = 1 kgf/cm² to failure at α = 0° and
@@ -25,7 +25,7 @@ from skfem_granular.sweep import expand, local_cluster, sweep
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--cells", type=int, default=6)
+    ap.add_argument("--cells", type=int, default=16)
     ap.add_argument("--runs", type=int, default=20)
     a = ap.parse_args(argv)
     scene = {"medium": {"name": "random", "cells": [a.cells, a.cells], "rule": "list",
