@@ -537,3 +537,42 @@ def cyclic_strain_legs(solver, sigma0, alpha, gamma_c, cycles, steps_per_cycle, 
                 return out, marks, Gmax
         marks.append(len(out.rows) - 1)
     return out, marks, Gmax
+
+
+# ------------------------------------------------ the paths' entry points
+def strain_controlled_shear(solver, sigma0, alpha, ctl: StepControl, kind="pure-shear", gamma_max=None,
+                            control="strain", on_step=None):
+    """Pure shear or biaxial loading under strain (or arc-length) control
+    (:mod:`skfem_granular.control`): through and past the peak of τ.  The
+    failure record is the peak on the followed path, classified."""
+    from .loading import BiaxialHistory, ShearHistory, hertz_strain
+    mode = "strain" if control == "strain" else "arc-length"
+    r, Gmax, fail = shear_strain_path(solver, sigma0, alpha, ctl, gamma_max=gamma_max, on_step=on_step,
+                                      mode=mode, kind=kind)
+    r.path = kind
+    r.failure = fail
+    if kind == "pure-shear":
+        return r.as_(ShearHistory, G_max=Gmax)
+    e0 = -hertz_strain(solver)
+    poisson = None
+    if r.rows:
+        d1 = r.array("eps1") - e0
+        d2 = r.array("eps2") - e0
+        poisson = -d2 / np.where(d1 != 0, d1, np.nan)
+    if fail is not None:
+        s1 = sigma0 + fail["lam"]
+        fail.update(sigma1=s1, sigma2=sigma0, obliquity=(s1 - sigma0) / (s1 + sigma0))
+        fail["ratio_tau"] = fail["ratio"]
+        fail["ratio"] = s1 / sigma0
+    return r.as_(BiaxialHistory, poisson=poisson)
+
+
+def cyclic_shear_strain(solver, sigma0, alpha, gamma_c, cycles, steps_per_cycle, ctl: StepControl, on_step=None):
+    """Cyclic pure shear at constant mean stress with the STRAIN amplitude
+    γ_c prescribed (what resonant-column and cyclic simple-shear tests
+    control): γ − γ_iso = 0 → γ_c → −γ_c → γ_c …; loop measures as
+    :func:`~skfem_granular.loading.cyclic_shear`."""
+    from .loading import loop_measures
+    out, marks, Gmax = cyclic_strain_legs(solver, sigma0, alpha, gamma_c, cycles, steps_per_cycle, ctl,
+                                          on_step=on_step)
+    return loop_measures(out, marks, Gmax)

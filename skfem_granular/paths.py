@@ -236,7 +236,7 @@ def _run_pure_shear(ctx):
     from .loading import pure_shear
     r, ld = ctx.run, ctx.run.loading
     if ld.control != "stress":
-        from .loading import strain_controlled_shear
+        from .control import strain_controlled_shear
         return strain_controlled_shear(ctx.solver, r.sigma0, r.alpha, ctx.ctl, kind="pure-shear",
                                        gamma_max=ld.gamma_max, control=ld.control, on_step=ctx.on_step)
     if ld.to_failure:
@@ -279,7 +279,8 @@ class BiaxialLoading(_Controlled):
 
 
 def _run_biaxial(ctx):
-    from .loading import biaxial, strain_controlled_shear
+    from .control import strain_controlled_shear
+    from .loading import biaxial
     ld = ctx.run.loading
     if ld.control != "stress":
         return strain_controlled_shear(ctx.solver, ctx.run.sigma0, ctx.run.alpha, ctx.ctl, kind="biaxial",
@@ -389,7 +390,7 @@ def _run_cyclic_shear(ctx):
     from .loading import cyclic_shear
     r, ld = ctx.run, ctx.run.loading
     if ld.control == "strain":
-        from .loading import cyclic_shear_strain
+        from .control import cyclic_shear_strain
         return cyclic_shear_strain(ctx.solver, r.sigma0, r.alpha, ld.amplitudes[0], ld.cycles, ld.steps_per_cycle,
                                    ctx.ctl, on_step=ctx.on_step)
     return cyclic_shear(ctx.solver, r.sigma0, r.alpha, ld.amplitudes[0], ld.cycles, ld.steps_per_cycle, ctx.ctl,

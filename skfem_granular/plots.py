@@ -34,14 +34,6 @@ def _save(fig, path):
     return path
 
 
-def path_figures(out: Path, path: str, entries, hists):
-    """Write the figures of one path's runs into ``out`` (the function its
-    registry entry names); returns the paths."""
-    from .paths import get
-    fn = get(path).figures
-    return [] if fn is None else fn(Path(out), entries, hists)
-
-
 def pure_shear_figures(out, entries, hists):
     """(σ1 − σ2) against γ of every run (like Fig. 50) and the monotonic
     secant G/G_max = (τ/γ)/G_max of each run beside the published sand

@@ -9,7 +9,8 @@ from skfem_granular.control import det_sign, gamma_weights, shear_strain_path, s
 from skfem_granular.driver import Solver
 from skfem_granular.element import ArrayElementMaterial
 from skfem_granular.keys import SceneError
-from skfem_granular.loading import StepControl, cyclic_shear, cyclic_shear_strain, principal_to_fe, pure_shear
+from skfem_granular.control import cyclic_shear_strain
+from skfem_granular.loading import StepControl, cyclic_shear, principal_to_fe, pure_shear
 from skfem_granular.media import build_mesh, load_medium
 from skfem_granular.scene import loads_scene
 
