@@ -27,7 +27,7 @@ scalar Q and m.  The three rules of a step (N0, T0) → (N1, T1) are those of
 
 Analytic derivatives
 --------------------
-Every quantity carries its derivatives along ``nd`` directions (forward mode,
+Every quantity carries its derivatives along two directions (forward mode,
 written out by hand): the seeds are d/dT1 and d/dN1 of the end of the leg, so
 one pass gives δ, ∂δ/∂T and ∂δ/∂N through all substeps.  The discrete
 structure (which groups are dragged) is fixed under an infinitesimal change,
@@ -487,14 +487,14 @@ def bound_history(Q, m, lo, hi, ng, N, f, capacity, tol, stats):
 
 # ----------------------------------------------------------------- legs
 @njit(**_jit)
-def _load(i, cQ, cm, clo, chi, cng, csc, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc, nd):
+def _load(i, cQ, cm, clo, chi, cng, csc, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc):
     ng = cng[i]
     for g in range(ng):
         Q[g] = cQ[i, g]
         m[g] = cm[i, g]
         lo[g] = clo[i, g]
         hi[g] = chi[i, g]
-        for d in range(nd):
+        for d in range(2):
             dQ[g, d] = 0.0
             dm[g, d] = 0.0
             dlo[g, d] = 0.0
@@ -502,20 +502,18 @@ def _load(i, cQ, cm, clo, chi, cng, csc, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc
     for k in range(4):
         sc[k] = csc[i, k]
     for k in range(3):
-        for d in range(nd):
+        for d in range(2):
             dsc[k, d] = 0.0
     return ng
 
 
 @njit(**_jit)
-def leg(i, cQ, cm, clo, chi, cng, csc, N1, T1, k, f, cH, nd,
+def leg(i, cQ, cm, clo, chi, cng, csc, N1, T1, k, f, cH,
         Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc):
     """The leg of contact i from its committed state to (N1, T1) in k equal
-    substeps, into the work arrays, with the derivatives of δ along
-    (d/dT1, d/dN1) in dsc[2] (``nd`` is kept for the callers' clarity: both
-    are always carried, at the cost of a few multiplications).  Returns ng
-    (−1: storage full)."""
-    ng = _load(i, cQ, cm, clo, chi, cng, csc, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc, 2)
+    substeps, into the work arrays (:func:`_scratch`), with the derivatives
+    of δ along (d/dT1, d/dN1) in dsc[2].  Returns ng (−1: storage full)."""
+    ng = _load(i, cQ, cm, clo, chi, cng, csc, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
     N0 = csc[i, 0]
     T0 = csc[i, 1]
     for j in range(1, k + 1):
@@ -543,38 +541,11 @@ def _store(i, Q, m, lo, hi, ng, sc, dsc, tQ, tm, tlo, thi, tng, tsc):
 
 
 @njit(**_jit)
-def force_legs(cQ, cm, clo, chi, cng, csc, cst, N1, T1, k, f, cH, capacity, tol,
-               tQ, tm, tlo, thi, tng, tsc, tst, derivs, i0, i1):
-    """Force legs of the contacts i0 ≤ i < i1 (committed → trial arrays),
-    with δ's derivatives derivs (n, 2) = (∂δ/∂T1, ∂δ/∂N1) and bounded
-    history.  Returns the number of contacts whose storage overflowed (0 on
-    success).  Releases the GIL: :func:`run_chunks` runs ranges in threads."""
-    W = cQ.shape[1]
-    bad = 0
-    if True:
-        Q = np.empty(W)
-        m = np.empty(W)
-        lo = np.empty(W)
-        hi = np.empty(W)
-        dQ = np.empty((W, 2))
-        dm = np.empty((W, 2))
-        dlo = np.empty((W, 2))
-        dhi = np.empty((W, 2))
-        sc = np.empty(4)
-        dsc = np.empty((3, 2))
-        for i in range(i0, i1):
-            ng = leg(i, cQ, cm, clo, chi, cng, csc, N1[i], T1[i], k, f, cH, 2,
-                     Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
-            if ng < 0:
-                bad += 1
-                continue
-            for s in range(3):
-                tst[i, s] = cst[i, s]
-            ng = bound_history(Q, m, lo, hi, ng, sc[0], f, capacity, tol, tst[i])
-            _store(i, Q, m, lo, hi, ng, sc, dsc, tQ, tm, tlo, thi, tng, tsc)
-            derivs[i, 0] = dsc[2, 0]
-            derivs[i, 1] = dsc[2, 1]
-    return bad
+def _scratch(W):
+    """The work arrays of one contact's leg (groups of width W and their
+    derivatives along two directions), allocated once per range of points."""
+    return (np.empty(W), np.empty(W), np.empty(W), np.empty(W), np.empty((W, 2)), np.empty((W, 2)),
+            np.empty((W, 2)), np.empty((W, 2)), np.empty(4), np.empty((3, 2)))
 
 
 # ------------------------------------------------ two contacts in series
@@ -587,12 +558,32 @@ def _final(i, C, tC, N1, T1, k, f, cH, capacity, tol, Q, m, lo, hi, dQ, dm, dlo,
     tQ, tm, tlo, thi, tng, tsc, tst = tC
     for s in range(3):
         tst[i, s] = cst[i, s]
-    ng = leg(i, cQ, cm, clo, chi, cng, csc, N1, T1, k, f, cH, 2, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
+    ng = leg(i, cQ, cm, clo, chi, cng, csc, N1, T1, k, f, cH, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
     if ng < 0:
         return 0.0, 0.0, False
     ng = bound_history(Q, m, lo, hi, ng, sc[0], f, capacity, tol, tst[i])
     _store(i, Q, m, lo, hi, ng, sc, dsc, tQ, tm, tlo, thi, tng, tsc)
     return dsc[2, 0], dsc[2, 1], True
+
+
+@njit(**_jit)
+def force_legs(C, N1, T1, k, f, cH, capacity, tol, tC, derivs, i0, i1):
+    """Force legs of the contacts i0 ≤ i < i1 (committed arrays C → trial
+    arrays tC, tuples (Q, m, lo, hi, ng, sc, st)), with δ's derivatives
+    derivs (n, 2) = (∂δ/∂T1, ∂δ/∂N1) and bounded history.  Returns the
+    number of contacts whose storage overflowed (0 on success).  Releases the
+    GIL: :func:`run_chunks` runs ranges in threads."""
+    Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc = _scratch(C[0].shape[1])
+    bad = 0
+    for i in range(i0, i1):
+        dT, dN, ok = _final(i, C, tC, N1[i], T1[i], k, f, cH, capacity, tol, Q, m, lo, hi, dQ, dm, dlo, dhi,
+                            sc, dsc)
+        if not ok:
+            bad += 1
+            continue
+        derivs[i, 0] = dT
+        derivs[i, 1] = dN
+    return bad
 
 
 @njit(**_jit)
@@ -609,7 +600,7 @@ def _g(i, A, B, tA, tB, NA, NB, T, tgt, k, f, cH, Q, m, lo, hi, dQ, dm, dlo, dhi
         N1 = NA if c == 0 else NB
         cQ, cm, clo, chi, cng, csc, cst = C
         tQ, tm, tlo, thi, tng, tsc, tst = tC
-        ng = leg(i, cQ, cm, clo, chi, cng, csc, N1, T, k, f, cH, 1, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
+        ng = leg(i, cQ, cm, clo, chi, cng, csc, N1, T, k, f, cH, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
         if ng < 0:
             ok = False
             continue
@@ -656,17 +647,7 @@ def series_shear(A, B, NA, NB, target, k, f, cH, capacity, tol, root_tol, tA, tB
     arrays.  out (n, 8): T, slip (0/±1), dT/dtarget, dT/dN_A, dT/dN_B,
     iterations, storage overflow flag, open flag bits (1: A, 2: B).
     Points i0 ≤ i < i1; releases the GIL (see :func:`run_chunks`)."""
-    W = A[0].shape[1]
-    Q = np.empty(W)
-    m = np.empty(W)
-    lo = np.empty(W)
-    hi = np.empty(W)
-    dQ = np.empty((W, 2))
-    dm = np.empty((W, 2))
-    dlo = np.empty((W, 2))
-    dhi = np.empty((W, 2))
-    sc = np.empty(4)
-    dsc = np.empty((3, 2))
+    Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc = _scratch(A[0].shape[1])
     csca = A[5]
     cscb = B[5]
     for i in range(i0, i1):

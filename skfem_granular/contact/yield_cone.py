@@ -600,8 +600,8 @@ class YieldConeLaw(ContactLaw):
         out = LineState.empty(n, state.width)
         D = np.zeros((n, 2))
         f, cH = self._kernel_consts()
-        nbad = kernel.run_chunks(kernel.force_legs, n, *state.arrays(), N1, T1, k, f, cH, self.capacity,
-                                 self.merge_tol, *out.arrays(), D)
+        nbad = kernel.run_chunks(kernel.force_legs, n, state.arrays(), N1, T1, k, f, cH, self.capacity,
+                                 self.merge_tol, out.arrays(), D)
         if nbad:
             raise RuntimeError(f"yield-cone line kernel: group storage overflow at {nbad} contacts "
                                f"(width {state.width}); this is a bug, please report it")
