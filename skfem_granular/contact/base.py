@@ -150,6 +150,21 @@ class ContactLaw:
         return hertz.approach(N, self.material, self.radius)
 
     # ------------------------------------------------------------ force drive
+    def _check_force_targets(self, N1, T1):
+        """Force targets (n,), (n,) or (n, 2): finite, N ≥ 0, |T| ≤ fN (to
+        COULOMB_TOL); ValueError naming the first offending contact."""
+        if not np.all(np.isfinite(N1)) or not np.all(np.isfinite(T1)):
+            raise ValueError("force targets must be finite")
+        if np.any(N1 < 0):
+            raise ValueError("normal force N must be >= 0 (compression positive; contacts carry no tension)")
+        Tm = np.sqrt(np.sum(T1 * T1, axis=1)) if T1.ndim == 2 else np.abs(T1)
+        bad = Tm > self.f * N1 * (1.0 + COULOMB_TOL) + 1e-300
+        if np.any(bad):
+            i = int(np.flatnonzero(bad)[0])
+            raise ValueError(
+                f"tangential force |T| = {Tm[i]:.6g} exceeds the Coulomb limit f·N = {self.f * N1[i]:.6g} "
+                f"at contact {i}: a force-driven path cannot pass gross slip (use the displacement drive)")
+
     def force_step(self, state, N1, T1, substeps=None):
         """Advance from ``state`` along a straight force leg to (N1, T1).
 
@@ -161,18 +176,7 @@ class ContactLaw:
         n = state.n
         N1 = np.asarray(N1, dtype=float).reshape(n)
         T1 = _as_tangential(T1, n)
-        if not np.all(np.isfinite(N1)) or not np.all(np.isfinite(T1)):
-            raise ValueError("force targets must be finite")
-        if np.any(N1 < 0):
-            raise ValueError("normal force N must be >= 0 (compression positive; contacts carry no tension)")
-        lim = self.f * N1 * (1.0 + COULOMB_TOL) + 1e-300
-        Tm = np.sqrt(np.sum(T1 * T1, axis=1))
-        bad = Tm > lim
-        if np.any(bad):
-            i = int(np.flatnonzero(bad)[0])
-            raise ValueError(
-                f"tangential force |T| = {Tm[i]:.6g} exceeds the Coulomb limit f·N = {self.f * N1[i]:.6g} "
-                f"at contact {i}: a force-driven path cannot pass gross slip (use the displacement drive)")
+        self._check_force_targets(N1, T1)
         k = self.substeps if substeps is None else _check_int("substeps", substeps, 1, 10**6)
         N0 = state.N.copy()
         T0 = state.T.copy()

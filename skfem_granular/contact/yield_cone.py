@@ -72,7 +72,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import ContactLaw, ContactState, SeriesShear, COULOMB_TOL, _check_int
+from .base import ContactLaw, ContactState, SeriesShear, _check_int
 from . import hertz
 
 _TINY = 1e-300
@@ -584,16 +584,7 @@ class YieldConeLaw(ContactLaw):
         n = state.n
         N1 = np.ascontiguousarray(np.asarray(N1, dtype=float).reshape(n))
         T1 = np.ascontiguousarray(np.asarray(T1, dtype=float).reshape(n))
-        if not np.all(np.isfinite(N1)) or not np.all(np.isfinite(T1)):
-            raise ValueError("force targets must be finite")
-        if np.any(N1 < 0):
-            raise ValueError("normal force N must be >= 0 (compression positive; contacts carry no tension)")
-        bad = np.abs(T1) > self.f * N1 * (1.0 + COULOMB_TOL) + 1e-300
-        if np.any(bad):
-            i = int(np.flatnonzero(bad)[0])
-            raise ValueError(
-                f"tangential force |T| = {abs(T1[i]):.6g} exceeds the Coulomb limit f·N = {self.f * N1[i]:.6g} "
-                f"at contact {i}: a force-driven path cannot pass gross slip (use the displacement drive)")
+        self._check_force_targets(N1, T1)
         k = self.substeps if substeps is None else _check_int("substeps", substeps, 1, 10**6)
         if state.width < self.capacity + 2 * k + 2:
             state = _widen(state, self.capacity + 2 * k + 2)
