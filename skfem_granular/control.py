@@ -114,19 +114,25 @@ def det_sign(lu):
     return s * _parity(lu.perm_r) * _parity(lu.perm_c)
 
 
-def bordered_solve(K, g, c, r, h):
-    """Newton increment of the bordered system [K −g; cᵀ 0][Δu; Δλ] = −[r; h]
-    with one factorisation of K and one two-column solve.  Returns
-    (Δu, Δλ, the LinearSolve); raises NewtonFailure when K is singular or
-    the constraint is parallel to K⁻¹g's null direction (cᵀK⁻¹g = 0)."""
+def _solves(K, r, g):
+    """One factorisation of K and the two-column solve a = K⁻¹(−r), b = K⁻¹g
+    that both constraints need; returns (a, b, the LinearSolve)."""
     try:
         ls = LinearSolve(K)
         ab = ls.solve(np.column_stack([-r, g]))
     except RuntimeError:
         raise NewtonFailure("singular tangent K_ff (exactly singular pivot)") from None
-    a, b = ab[:, 0], ab[:, 1]
+    return ab[:, 0], ab[:, 1], ls
+
+
+def bordered_solve(K, g, c, r, h):
+    """Newton increment of the bordered system [K −g; cᵀ 0][Δu; Δλ] = −[r; h]
+    with one factorisation of K and one two-column solve.  Returns
+    (Δu, Δλ, the LinearSolve); raises NewtonFailure when K is singular or
+    the constraint is parallel to K⁻¹g's null direction (cᵀK⁻¹g = 0)."""
+    a, b, ls = _solves(K, r, g)
     cb = float(c @ b)
-    if not np.isfinite(cb) or cb == 0.0 or not np.all(np.isfinite(ab)):
+    if not np.isfinite(cb) or cb == 0.0 or not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
         raise NewtonFailure("bordered system singular (cᵀK⁻¹g = 0)")
     dlam = -(h + float(c @ a)) / cb
     return a + dlam * b, dlam, ls
@@ -272,12 +278,7 @@ class ConstrainedPath:
     def _arc_increment(self, K, g, r, Du, ds, du_prev, it):
         """Crisfield's cylindrical arc length ‖Du + δu‖ = ds, δu = a + δλ b;
         the root keeping the increment closest to the previous one."""
-        try:
-            ls = LinearSolve(K)
-            ab = ls.solve(np.column_stack([-r, g]))
-        except RuntimeError:
-            raise NewtonFailure("singular tangent K_ff (exactly singular pivot)") from None
-        a, b = ab[:, 0], ab[:, 1]
+        a, b, ls = _solves(K, r, g)
         if it == 0:
             # predictor: δλ = ±ds/‖b‖, the sign keeping the direction of the previous increment
             s = 1.0
@@ -545,7 +546,7 @@ def strain_controlled_shear(solver, sigma0, alpha, ctl: StepControl, kind="pure-
     """Pure shear or biaxial loading under strain (or arc-length) control
     (:mod:`skfem_granular.control`): through and past the peak of τ.  The
     failure record is the peak on the followed path, classified."""
-    from .loading import BiaxialHistory, ShearHistory, hertz_strain
+    from .loading import BiaxialHistory, ShearHistory, poisson_along
     mode = "strain" if control == "strain" else "arc-length"
     r, Gmax, fail = shear_strain_path(solver, sigma0, alpha, ctl, gamma_max=gamma_max, on_step=on_step,
                                       mode=mode, kind=kind)
@@ -553,12 +554,7 @@ def strain_controlled_shear(solver, sigma0, alpha, ctl: StepControl, kind="pure-
     r.failure = fail
     if kind == "pure-shear":
         return r.as_(ShearHistory, G_max=Gmax)
-    e0 = -hertz_strain(solver)
-    poisson = None
-    if r.rows:
-        d1 = r.array("eps1") - e0
-        d2 = r.array("eps2") - e0
-        poisson = -d2 / np.where(d1 != 0, d1, np.nan)
+    poisson = poisson_along(solver, r)
     if fail is not None:
         s1 = sigma0 + fail["lam"]
         fail.update(sigma1=s1, sigma2=sigma0, obliquity=(s1 - sigma0) / (s1 + sigma0))

@@ -303,6 +303,17 @@ def leg(solver, s_from, s_to, ctl, alpha, steps=None, on_step=None, tau_from=0.0
                   step0=step0)
 
 
+def poisson_along(solver, r):
+    """Poisson's ratio ν = −Δε2/Δε1 along a biaxial history r (strains from
+    the isotropic start; NaN where Δε1 = 0), or None without steps."""
+    if not r.rows:
+        return None
+    e0 = -hertz_strain(solver)
+    d1 = r.array("eps1") - e0
+    d2 = r.array("eps2") - e0
+    return -d2 / np.where(d1 != 0, d1, np.nan)
+
+
 def biaxial(solver, sigma0, alpha, ctl: StepControl, on_step=None):
     """σ2 = σ0 held, σ1 raised from σ0 to failure (report §8.3, Figs. 55–58).
     λ = σ1 − σ0; the history's tau is (σ1 − σ2)/2.  Adds Poisson's ratio
@@ -310,12 +321,7 @@ def biaxial(solver, sigma0, alpha, ctl: StepControl, on_step=None):
     solver.set_isotropic(sigma0)
     r = follow(solver, lambda l: principal_to_fe(sigma0 + l, sigma0, alpha), np.inf, ctl, sigma0, alpha,
                on_step=on_step, to_failure=True, label="biaxial", tau_of=lambda l: 0.5 * l)
-    e0 = -hertz_strain(solver)
-    poisson = None
-    if r.rows:
-        d1 = r.array("eps1") - e0
-        d2 = r.array("eps2") - e0
-        poisson = -d2 / np.where(d1 != 0, d1, np.nan)
+    poisson = poisson_along(solver, r)
     if r.failure is not None:
         lam = r.failure["lam"]
         s1 = sigma0 + lam
