@@ -41,49 +41,9 @@ HERE = Path(__file__).resolve().parent
 
 
 # ----------------------------------------------------------------- cases
-def _elastic_fn(basis, L):
-    import skfem as fe
-    from skfem.models.elasticity import lame_parameters, linear_elasticity
-    from skfem_granular.driver import support_dofs
-
-    lam, mu = lame_parameters(1000.0, 0.2)
-    form = linear_elasticity(lam, mu)
-    fixed = support_dofs(basis, L)
-
-    @fe.LinearForm
-    def traction(v, w):
-        return -(w.n[0] * v[0] + w.n[1] * v[1])
-
-    fb = fe.FacetBasis(basis.mesh, basis.elem, facets=basis.mesh.boundary_facets(), intorder=4)
-
-    def go():
-        K = form.assemble(basis)
-        f = traction.assemble(fb)
-        return fe.solve(*fe.condense(K, f, D=fixed))
-
-    return go
-
-
-def _median(fn, k):
-    ts = []
-    for _ in range(k):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return float(np.median(ts))
-
-
-class _Count:
-    def __init__(self, mat):
-        self.m = mat
-        self.calls = 0
-
-    def integrate(self, e):
-        self.calls += 1
-        return self.m.integrate(e)
-
-    def __getattr__(self, k):
-        return getattr(self.m, k)
+# the elastic reference, its timing and the iteration counter are the FE
+# convergence benchmark's (benchmarks/ is on sys.path: this file's folder)
+from fe_convergence import CountingMaterial as _Count, elastic_solve_fn as _elastic_fn, median_time as _median
 
 
 def case_mesh(N, failure=True):
@@ -218,8 +178,9 @@ def case_steps():
 def case_default(cold):
     env = dict(os.environ)
     if cold:
+        # NUMBA_CACHE_DIR takes precedence over the package's __pycache__:
+        # an empty one is a cold start
         env["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="nbcache-")
-        env["SKFEM_GRANULAR_COLD"] = "1"
     code = ("import time; t0 = time.perf_counter(); from skfem_granular.run import run_scene; "
             "s, _ = run_scene(); import json; print(json.dumps(dict(wall=time.perf_counter() - t0, "
             "run=s['runs'][0]['wall_time_s'] if 'wall_time_s' in s['runs'][0] else None)))")
@@ -228,10 +189,6 @@ def case_default(cold):
     wall = time.perf_counter() - t0
     if p.returncode:
         return dict(error=p.stderr[-400:])
-    if cold:
-        # a cold start compiles into the user's cache; the package's own
-        # __pycache__ must not hold the kernel for this measurement
-        pass
     d = json.loads(p.stdout.strip().splitlines()[-1])
     d["process_wall"] = wall
     return d
