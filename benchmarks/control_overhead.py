@@ -13,7 +13,6 @@ import argparse
 import time
 
 import numpy as np
-import scipy.sparse.linalg as spla
 
 from skfem_granular.control import ConstrainedPath, bordered_solve, stability
 from skfem_granular.driver import Solver
@@ -23,10 +22,12 @@ from skfem_granular.media import build_mesh, load_medium
 
 
 def stress_iteration(sol, u, f_ext):
+    """One Newton iteration of Solver.solve_step (stress control): integrate,
+    residual, tangent on the free DOFs, the driver's linear solve."""
     sig, D = sol.material.integrate(sol.asm.strain(u))
     r = sol.asm.force(sig) - f_ext
-    K = sol.asm.stiffness(D)[sol.free][:, sol.free].tocsc()
-    du = spla.splu(K).solve(-r[sol.free])
+    K = sol.asm.stiffness(D, sol.free)
+    du = sol.linear.solve(K, -r[sol.free])
     sol.material.revert()
     return du
 
@@ -36,7 +37,7 @@ def strain_iteration(sol, cp, u, lam, target):
     sig, D = sol.material.integrate(sol.asm.strain(u))
     r = (sol.asm.force(sig) - cp.f0 - lam * cp.g)[fr]
     h = float(cp.c[fr] @ u[fr]) - target
-    K = sol.asm.stiffness(D)[fr][:, fr]
+    K = sol.asm.stiffness(D, fr)
     du, dlam, ls = bordered_solve(K, cp.g[fr], cp.c[fr], r, h)
     sol.material.revert()
     return ls

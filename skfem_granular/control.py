@@ -63,6 +63,10 @@ CONTROLS = ("stress", "strain", "arc-length")
 #: symmetry zero" from "generic".
 BIFURCATION_THRESHOLD = 1e-2
 
+#: Halvings of a Newton increment that does not lower the merit
+#: (:meth:`ConstrainedPath.step`); the last trial is taken.
+LINE_SEARCH_CUTS = 4
+
 
 # ------------------------------------------------------------ linear solve
 class LinearSolve:
@@ -221,19 +225,27 @@ class ConstrainedPath:
         mode "arc-length": ‖u − u_c‖ = ds on the free dofs, the direction
         of the previous increment ``du_prev`` chosen at the predictor.
         Leaves a trial state (commit()/revert() on the solver); returns a
-        record with λ, iterations, residuals and the last LinearSolve."""
+        record with λ, iterations, residuals, line-search cuts and the last
+        LinearSolve.
+
+        Each Newton increment is taken in full when it lowers the merit
+        m = max(‖r‖/‖f‖, |h|/γ_scale) (r the force residual, h the
+        constraint's); otherwise it is halved up to ``LINE_SEARCH_CUTS``
+        times (backtracking) and the last trial is taken.  Where contacts
+        switch between stick and gross slip from one iterate to the next the
+        tangent jumps and full Newton steps can cycle (seen past the peak:
+        a period-3 cycle of residuals 1e-5…1e-4); a shortened step breaks the
+        cycle.  While the full step lowers m (quadratic convergence) nothing
+        changes and nothing extra is computed."""
         sol = self.solver
         fr = sol.free
         c = self.c[fr]
         g = self.g[fr]
         uc = sol.u.copy()
-        u = uc.copy()
         lam = self.lam
         fnorm = max(float(np.linalg.norm(self.f0[fr]) + abs(lam) * np.linalg.norm(self.g[fr])), 1e-300)
-        res = []
-        ls = None
-        t0 = time.perf_counter()
-        for it in range(sol.max_iterations + 1):
+
+        def evaluate(u, lam):
             try:
                 sig, D = sol.material.integrate(sol.asm.strain(u))
             except RuntimeError as exc:
@@ -246,16 +258,24 @@ class ConstrainedPath:
                 hn = abs(h) / max(abs(target), self.gamma_scale)
             else:
                 h = 0.0
-                hn = 0.0
-            res.append(max(rn, hn))
+                hn = abs(float(np.linalg.norm(u[fr] - uc[fr])) - ds) / ds if ds else 0.0
             if not np.isfinite(rn):
                 sol.material.revert()
                 raise NewtonFailure("residual is not finite")
+            return r, h, rn, hn, D
+
+        u = uc.copy()
+        r, h, rn, hn, D = evaluate(u, lam)
+        res = [max(rn, hn)]
+        cuts = 0
+        ls = None
+        t0 = time.perf_counter()
+        for it in range(sol.max_iterations + 1):
             if it > 0 and rn < sol.tol and hn < sol.tol:
                 sol.u_trial = u
                 self.timing["iterations"] += it
                 self.timing["seconds"] += time.perf_counter() - t0
-                return dict(lam=lam, iterations=it, residuals=res, ls=ls, u=u, D=D)
+                return dict(lam=lam, iterations=it, residuals=res, ls=ls, u=u, D=D, line_search_cuts=cuts)
             if it == sol.max_iterations:
                 break
             if it >= 3 and rn > 10 * res[1] and rn > 1e-3:
@@ -266,14 +286,24 @@ class ConstrainedPath:
                 du, dlam, ls = bordered_solve(K, g, c, r, h)
             else:
                 du, dlam, ls = self._arc_increment(K, g, r, u[fr] - uc[fr], ds, du_prev, it)
-            if not np.all(np.isfinite(du)):
+            if not (np.all(np.isfinite(du)) and np.isfinite(dlam)):
                 sol.material.revert()
                 raise NewtonFailure("non-finite increment")
-            u = u.copy()
-            u[fr] += du
-            lam += dlam
+            merit, s = res[-1], 1.0
+            for k in range(LINE_SEARCH_CUTS + 1):
+                u_new = u.copy()
+                u_new[fr] += s * du
+                lam_new = lam + s * dlam
+                r, h, rn, hn, D = evaluate(u_new, lam_new)
+                if max(rn, hn) < merit or k == LINE_SEARCH_CUTS or it == 0:
+                    break
+                s *= 0.5
+                cuts += 1
+            u, lam = u_new, lam_new
+            res.append(max(rn, hn))
         sol.material.revert()
-        raise NewtonFailure(f"no convergence in {sol.max_iterations} iterations (residual {res[-1]:.3e})")
+        raise NewtonFailure(f"no convergence in {sol.max_iterations} iterations (residual {res[-1]:.3e}, "
+                            f"{cuts} line-search cuts)")
 
     def _arc_increment(self, K, g, r, Du, ds, du_prev, it):
         """Crisfield's cylindrical arc length ‖Du + δu‖ = ds, δu = a + δλ b;
@@ -285,7 +315,7 @@ class ConstrainedPath:
             if du_prev is not None and float(b @ du_prev) < 0:
                 s = -1.0
             dl = s * ds / max(np.linalg.norm(b), 1e-300)
-            return a * 0.0 + dl * b + a, dl, ls
+            return a + dl * b, dl, ls
         q = Du + a
         A2, A1, A0 = b @ b, 2 * (q @ b), q @ q - ds * ds
         disc = A1 * A1 - 4 * A2 * A0
@@ -395,6 +425,7 @@ def follow_constrained(cp, ctl, scale, gamma_end=None, gamma_to=None, on_step=No
         cp.lam = rec["lam"]
         step += 1
         res.newton_iterations += rec["iterations"]
+        res.line_search_cuts += rec["line_search_cuts"]
         tau = cp.tau_of(cp.lam)
         row, slip_el = _observe(sol, step0 + step, tau, cp.stress(cp.lam), cp.alpha, rec["iterations"],
                                 max(rec["residuals"][-1], 0.0))

@@ -94,6 +94,7 @@ class LoadHistory:
     wall_time_s: float = 0.0
     newton_iterations: int = 0
     cut_steps: int = 0
+    line_search_cuts: int = 0     # halved Newton increments (strain / arc-length control)
     message: str = ""
     residual_log: list = field(default_factory=list)   # Newton residual norms of every step
 
@@ -243,6 +244,7 @@ def isotropic(solver, targets, ctl: StepControl, start=None, on_step=None):
             out.residual_log += r.residual_log
             out.newton_iterations += r.newton_iterations
             out.cut_steps += r.cut_steps
+            out.line_search_cuts += r.line_search_cuts
             out.wall_time_s += r.wall_time_s
             if r.message:
                 out.message = r.message
@@ -279,6 +281,7 @@ def _append(out, r):
     out.residual_log += r.residual_log
     out.newton_iterations += r.newton_iterations
     out.cut_steps += r.cut_steps
+    out.line_search_cuts += r.line_search_cuts
     out.wall_time_s += r.wall_time_s
     if r.element_first_slip is not None:
         if out.element_first_slip is None:

@@ -49,7 +49,13 @@ and Numba threads pinned to 1 in the workers; ``client`` may also be a
 ``distributed.Client`` or a scheduler address (``"tcp://host:8786"``).  The
 local cluster is started so that the workers do not re-import the calling
 script: ``sweep()`` works from a script without an
-``if __name__ == "__main__":`` guard.
+``if __name__ == "__main__":`` guard.  Its workers run with Dask's
+statistical profiler off and slower housekeeping timers
+(:data:`WORKER_CONFIG`), and each does one tiny run at start-up (imports and
+the compiled kernel's load) before the first task.  Tasks carry their FE
+element count as Dask priority: the largest meshes run first, so that a long
+run does not become the tail of the sweep (longest-processing-time-first
+scheduling with the element count as the proxy of the cost).
 
 Units of the table: stress kgf/cm², strain dimensionless, time s.
 """
@@ -93,6 +99,8 @@ CSV = "results.csv"
 #: Environment of the workers: one BLAS / OpenMP / Numba thread each.
 PINNED_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
               "NUMBA_NUM_THREADS": "1"}
+#: Environment variables Dask would set in its workers that the local cluster leaves unset.
+UNSET_ENV = ("MALLOC_TRIM_THRESHOLD_",)
 #: Leading columns of the table.
 _LEAD = ("key", "hash", "occurrence", "index", "status", "error", "label")
 #: Per-run summary entries too long for a table cell (they stay in the run's summary.json).
@@ -116,6 +124,9 @@ class SweepRun:
     scene: dict
     swept: dict = field(default_factory=dict)
     params: dict = field(default_factory=dict)
+    #: FE elements of the run (columns × rows × subdivide²): the cost proxy
+    #: that orders the tasks, largest first
+    elements: int = 0
 
 
 # --------------------------------------------------------------------------
@@ -260,7 +271,8 @@ def expand(scene) -> list[SweepRun]:
                              label=sc.runs()[0].label, scene=d,
                              swept={k: (json.dumps(_jsonable(v)) if isinstance(v, (list, tuple)) else v)
                                     for k, v in swept.items()},
-                             params=_flatten(norm)))
+                             params=_flatten(norm),
+                             elements=int(sc.medium.cells[0] * sc.medium.cells[1] * sc.medium.subdivide ** 2)))
     return runs
 
 
@@ -401,8 +413,42 @@ class _Table:
 # --------------------------------------------------------------------------
 # the cluster
 
+#: A run small enough to cost nothing but the first-call costs: the imports
+#: of every module a run touches and the load of the compiled contact kernel
+#: from numba's cache (~1–2 s per process, otherwise paid by its first task).
+_WARM_UP_SCENE = {"title": "sweep worker warm-up",
+                  "medium": {"name": "random", "cells": [2, 2], "seed": 0},
+                  "loading": {"path": "pure-shear", "sigma0": 1.0, "alpha": 0.0},
+                  "output": {"plots": False, "vtu": False}}
+
+#: Dask settings of the local cluster's workers.  The statistical profiler
+#: samples the task thread's stack every 10 ms holding the GIL, the event
+#: loop's tick watchdog runs every 20 ms and the memory monitor every 100 ms;
+#: a sweep task is seconds to minutes of one Python thread's compute, so they
+#: run at 1–2 s here (measured: CPU per run 3–7 % lower, benchmarks/sweep_speedup.py).
+WORKER_CONFIG = {"distributed.worker.profile.enabled": False,
+                 "distributed.admin.tick.interval": "1s",
+                 "distributed.worker.memory.monitor-interval": "1s",
+                 "distributed.admin.system-monitor.interval": "2s"}
+
+
 def _warm_up():
-    import skfem_granular.run  # noqa: F401  (numpy, scipy, scikit-fem, the element)
+    from skfem_granular.run import run_scene
+    run_scene(_WARM_UP_SCENE)
+
+
+def _warm_up_plugin():
+    """A Dask WorkerPlugin that warms every worker of the cluster when it
+    starts — also one restarted by its nanny after a crash."""
+    from distributed import WorkerPlugin
+
+    class WarmUp(WorkerPlugin):
+        name = "skfem-granular-warm-up"
+
+        def setup(self, worker):
+            _warm_up()
+
+    return WarmUp()
 
 
 @contextlib.contextmanager
@@ -459,17 +505,26 @@ def local_cluster(workers=None):
     n = _cores() if workers is None else workers
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise SweepError(f"workers must be an integer >= 1, got {workers!r}")
-    pre = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **PINNED_ENV}
+    # Dask's nanny sets MALLOC_TRIM_THRESHOLD_ = 64 KiB in its workers (to hand
+    # memory back to the OS); setting it switches off glibc's adaptive mmap
+    # threshold, so every large numpy array of every Newton iteration is a
+    # fresh mmap, page-faulted and zeroed by the kernel: +0.5 s of system time
+    # per 16 × 16 run (+20 %, measured: benchmarks/sweep_speedup.py).  A run
+    # allocates the same arrays again and again: the workers keep glibc's default.
+    pre = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ", {}).items()
+           if k not in UNSET_ENV}
+    pre.update(PINNED_ENV)
     with contextlib.ExitStack() as stack:
         stack.enter_context(_main_not_reimported())
         stack.enter_context(_pinned_env())
         stack.enter_context(dask.config.set({"distributed.nanny.pre-spawn-environ": pre,
-                                             "distributed.worker.daemon": True}))
+                                             "distributed.worker.daemon": True, **WORKER_CONFIG}))
         cluster = stack.enter_context(LocalCluster(
             n_workers=n, threads_per_worker=1, processes=True, env=dict(PINNED_ENV),
             dashboard_address=":0", silence_logs=logging.ERROR))
         client = stack.enter_context(Client(cluster))
-        client.run(_warm_up)              # imports before the first task, on every worker
+        # imports and kernel load before the first task, on every worker (restarted ones included)
+        client.register_plugin(_warm_up_plugin())
         yield client
 
 
@@ -538,10 +593,12 @@ def sweep(scene, client=None, out=None, *, workers=None, resume=True, progress=T
         with _client(client, workers) as c:
             from distributed import as_completed
             futs = {}
-            for r in todo:
+            # largest meshes first, in submission order and in Dask priority
+            for r in sorted(todo, key=lambda r: -r.elements):
                 task = dict(scene=r.scene, runner=runner, metrics=metrics,
                             out=None if out is None else str(Path(out) / "runs" / r.key))
-                futs[c.submit(_execute, task, key=f"skfem-sweep-{r.key}-{token}", pure=False)] = r
+                futs[c.submit(_execute, task, key=f"skfem-sweep-{r.key}-{token}", pure=False,
+                              priority=r.elements)] = r
             try:
                 for fut in as_completed(list(futs)):
                     r = futs.pop(fut)

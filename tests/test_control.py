@@ -203,3 +203,30 @@ def test_arc_length_reaches_the_same_peak(strain_path):
     ha, Ga, fa = shear_strain_path(solver(), 1.0, 0.0, StepControl(), mode="arc-length", eig_every=0)
     assert fa["peak_passed"]
     assert fa["tau"] == pytest.approx(f["tau"], rel=1e-3)
+
+
+def test_line_search_carries_the_path_past_a_stick_slip_cycle():
+    """Medium 2 at α = 45° with Δγ up to 0.05 σ0/G_max: past the peak, full
+    Newton steps cycle (points flip between gross slip and stick from one
+    iterate to the next) and without the line search the path stopped at
+    γ = 4.4e-4 (no convergence in 30 iterations, residual 3e-6).  With it the
+    path goes on to twice γ at the peak, every step in equilibrium to the
+    Newton tolerance, τ below the peak after it, and the cuts are counted."""
+    from skfem_granular import control
+    ctl = StepControl(max_step=0.05)
+    h, G, f = shear_strain_path(solver(), 1.0, 45.0, ctl, eig_every=0)
+    assert f["peak_passed"] and f["reason"] == "path followed to its end"
+    g, tau = h.array("gamma"), h.array("tau")
+    assert g[-1] >= 2.0 * f["gamma"] * (1 - 1e-9)
+    assert np.all(tau[g > f["gamma"]] <= f["tau"])
+    assert h.max_residual < 1e-8
+    assert h.line_search_cuts > 0
+    # the full-step Newton (no halving) does not get there: the test shows the line search at work
+    saved = control.LINE_SEARCH_CUTS
+    try:
+        control.LINE_SEARCH_CUTS = 0
+        h0, _, f0 = shear_strain_path(solver(), 1.0, 45.0, ctl, eig_every=0)
+    finally:
+        control.LINE_SEARCH_CUTS = saved
+    assert h0.line_search_cuts == 0
+    assert h0.array("gamma")[-1] < 2.0 * f0["gamma"]

@@ -250,6 +250,61 @@ def test_workers_have_one_blas_thread(client):
         assert set(env.values()) == {"1"}
 
 
+def test_workers_keep_glibc_malloc_defaults(client):
+    """Dask's MALLOC_TRIM_THRESHOLD_ (which makes every large array a fresh,
+    page-faulted mmap) is not set in the local cluster's workers, unless the
+    caller's own environment sets it."""
+    if "MALLOC_TRIM_THRESHOLD_" in os.environ:
+        pytest.skip("MALLOC_TRIM_THRESHOLD_ is set in this environment (the workers inherit it)")
+    envs = client.run(lambda: os.environ.get("MALLOC_TRIM_THRESHOLD_"))
+    assert len(envs) == 2 and set(envs.values()) == {None}
+
+
+def test_workers_run_without_the_profiler_and_warm(client):
+    """The local cluster's workers carry WORKER_CONFIG (the profiler that
+    samples the task thread under the GIL is off) and did the warm-up run
+    (the compiled kernel is loaded before the first task)."""
+    import dask
+
+    from skfem_granular.sweep import WORKER_CONFIG
+
+    def probe():
+        import sys
+
+        import dask
+        kernel = sys.modules.get("skfem_granular.contact.kernel")
+        return ({k: dask.config.get(k) for k in WORKER_CONFIG},
+                kernel is not None and len(kernel.series_shear.signatures) > 0)
+
+    got = client.run(probe)
+    assert len(got) == 2
+    for cfg, warm in got.values():
+        assert cfg == WORKER_CONFIG
+        assert cfg["distributed.worker.profile.enabled"] is False
+        assert warm
+
+
+def start_recording_runner(scene, out=None):
+    t = time.time()
+    summary, hist = run_scene(scene, out=out)
+    summary["runs"][0]["t_start"] = t
+    return summary, hist
+
+
+def test_largest_meshes_run_first(tmp_path):
+    """Tasks carry their FE element count as priority: on one worker the runs
+    start in decreasing mesh size, whatever the expansion order."""
+    scene = tiny(seeds=(0,), alphas=(0.0,))
+    scene["medium"]["cells"] = [[2, 2], [4, 4], [3, 3], [2, 3]]
+    runs = expand(scene)
+    assert [r.elements for r in runs] == [4, 16, 9, 6]
+    with local_cluster(1) as c:
+        df = sweep(scene, client=c, progress=False, runner=start_recording_runner)
+    assert (df["status"] == "ok").all()
+    order = df.sort_values("t_start")["medium.cells"].tolist()
+    assert order == ["[4, 4]", "[3, 3]", "[2, 3]", "[2, 2]"]
+
+
 def test_cli_sweep_on_a_running_scheduler(client, tmp_path, capsys):
     from skfem_granular.cli import main
     scene = tmp_path / "s.toml"
