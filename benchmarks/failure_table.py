@@ -19,8 +19,9 @@ path is followed through the peak of τ to twice γ at the peak; it prints the
 peak τ/σ0 and γ on that path, the stress-control limit found on the same
 path (its first local maximum of τ), how the first sign change of det K_ff
 is classified (limit point / bifurcation by |ψ·g|), the fractions slid and
-opened at the peak and at the end, the band width (slid area at the end / L,
-in element sizes h), and — with ``--compare`` — today's stress-control τ_f/σ0
+opened at the peak and at the end, the slid area at the end / (L h), the
+width of the sliding zone at the end in element sizes h and its direction
+(:func:`sliding_band`), and — with ``--compare`` — today's stress-control τ_f/σ0
 of the same mesh.  ``--eig-every`` sets how often the symmetric part's
 eigenvalue nearest zero is computed (0: never; it costs one extra LU).
 Last line: the cost per Newton iteration under strain control relative to
@@ -50,6 +51,30 @@ def smallest_sv(sol):
     sol.material.revert()
     K = sol.asm.stiffness(D)[sol.free][:, sol.free].toarray()
     return sla.svdvals(K)[-1]
+
+
+def sliding_band(sol):
+    """Width and direction of the zone of elements in gross slip at the
+    committed state: the slid elements' centroids, their principal direction
+    v (largest spread), the zone's length = extent of the centroids along v
+    plus one element size h; width = slid area / length, in units of h.  A
+    straight band one element wide gives ≈ 1 (0.7–1 for a staircase at 45°),
+    sliding spread over the sample gives about the slid area / L.  Returns
+    (width / h, angle of v from the x axis in degrees, elements slid)."""
+    mesh = sol.asm.basis.mesh
+    slid = sol.material.fields()["slip"].any(axis=1)
+    n = int(slid.sum())
+    h = float(np.sqrt(sol.asm.area / sol.material.n_el))
+    if n == 0:
+        return 0.0, float("nan"), 0
+    c = mesh.p[:, mesh.t[:4]].mean(axis=1)[:, slid]           # (2, n) centroids
+    if n == 1:
+        return 1.0, float("nan"), 1
+    w, V = np.linalg.eigh(np.cov(c))
+    v = V[:, -1]
+    proj = v @ c
+    length = proj.max() - proj.min() + h
+    return n * h * h / length / h, float(np.degrees(np.arctan2(v[1], v[0])) % 180.0), n
 
 
 def make(med, integration, subdivide=1):
@@ -116,7 +141,7 @@ def strain_table(a):
           f"yield-cone, {a.integration} integration, max_step {a.max_step} σ0/G_max in γ, eig every "
           f"{a.eig_every} steps; compression positive")
     print(f"{'medium':8} {'α':>5} {'sub':>3} {'peak/σ0':>8} {'γ peak':>9} {'passed':>6} {'scl/σ0':>7} {'γ scl':>9} "
-          f"{'kind':>12} {'|ψ·g|':>7} {'slid pk':>7} {'slid end':>8} {'open':>5} {'band/h':>6} {'uniq':>5} "
+          f"{'kind':>12} {'|ψ·g|':>7} {'slid pk':>7} {'slid end':>8} {'open':>5} {'A/Lh':>6} {'band/h':>6} {'dir':>5} {'uniq':>5} "
           f"{'stress':>7} {'steps':>5} {'newton':>6} {'time s':>6}")
     rows = []
     ratio_cost = []
@@ -130,6 +155,7 @@ def strain_table(a):
                 n_side = int(round(np.sqrt(sol.material.n_el)))
                 last = h.rows[-1]
                 band = last["slid_fraction"] * n_side          # slid area / (L h): band width in h
+                bw, bdir, _ = sliding_band(sol)
                 scl = f.get("stress_control_limit") or {}
                 cmp_ = np.nan
                 if a.compare:
@@ -149,13 +175,13 @@ def strain_table(a):
                 rows.append(dict(medium=med, alpha=al, subdivide=sub, peak_ratio=f["ratio"], gamma_peak=f["gamma"],
                                  peak_passed=f["peak_passed"], stress_control_limit=scl,
                                  slid_peak=f["slid_fraction"], slid_end=last["slid_fraction"],
-                                 open_peak=f["opened"], band_h=band, uniqueness_lost_at_step=f["uniqueness_lost_at_step"],
+                                 open_peak=f["opened"], band_h=band, band_width_h=bw, band_angle=bdir, uniqueness_lost_at_step=f["uniqueness_lost_at_step"],
                                  stress_ratio=cmp_, steps=h.steps, newton=h.newton_iterations, time_s=wall,
                                  tau=(h.array("tau") / a.sigma0).tolist(), gamma=h.array("gamma").tolist()))
                 print(f"{med:8} {al:5.1f} {sub:3d} {f['ratio']:8.4f} {f['gamma']:9.3e} {str(f['peak_passed']):>6} "
                       f"{scl.get('ratio', np.nan):7.4f} {scl.get('gamma', np.nan):9.3e} {str(scl.get('kind')):>12} "
                       f"{scl.get('mode_load') or np.nan:7.3f} {f['slid_fraction']:7.2f} {last['slid_fraction']:8.3f} "
-                      f"{f['opened']:5.2f} {band:6.1f} {str(f['uniqueness_lost_at_step']):>5} {cmp_:7.4f} "
+                      f"{f['opened']:5.2f} {band:6.1f} {bw:6.1f} {bdir:5.0f} {str(f['uniqueness_lost_at_step']):>5} {cmp_:7.4f} "
                       f"{h.steps:5d} {h.newton_iterations:6d} {wall:6.1f}", flush=True)
     pk = np.array([r["peak_ratio"] for r in rows])
     print(f"peak τ/σ0 over {pk.size} runs: min {pk.min():.4f}, max {pk.max():.4f}, mean {pk.mean():.4f}")
@@ -166,6 +192,30 @@ def strain_table(a):
     if a.json:
         with open(a.json, "w") as fh:
             json.dump(dict(rows=rows, cost_ratio=ratio_cost), fh)
+
+
+def markdown(json_path):
+    """The docs' table (docs/failure.md) of a --json file."""
+    rows = json.load(open(json_path))["rows"]
+    sub = len({r["subdivide"] for r in rows}) > 1
+    print("| medium | α (°) |" + (" subdivide |" if sub else "") + " peak τ/σ0 | γ at peak | passed | first local max "
+          "τ/σ0 (det K sign change: kind, \\|ψ·g\\|) | stress control τ_f/σ0 | slid at peak / end | opened | "
+          "slid area/(L h), end | band width/h, direction (°), end |")
+    print("|---|---|" + ("---|" if sub else "") + "---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        scl = r["stress_control_limit"] or {}
+        if scl:
+            kind = scl.get("kind") or "no sign change"
+            first = f"{scl['ratio']:.4f} ({kind}" + (f", {scl['mode_load']:.3f})" if scl.get("mode_load") is not None
+                                                    else ")")
+        else:
+            first = "— (none reached)"
+        bw, bd = r.get("band_width_h"), r.get("band_angle")
+        band = "—" if bw is None else (f"{bw:.1f}, {bd:.0f}" if bd == bd else f"{bw:.1f}")
+        print(f"| {r['medium']} | {r['alpha']:g} |" + (f" {r['subdivide']} |" if sub else "") +
+              f" {r['peak_ratio']:.4f} | {r['gamma_peak']:.3e} | {'yes' if r['peak_passed'] else 'no'} | {first} | "
+              f"{r['stress_ratio']:.4f} | {r['slid_peak']:.2f} / {r['slid_end']:.2f} | {r['open_peak']:.2f} | "
+              f"{r['band_h']:.1f} | {band} |")
 
 
 def plot(json_path, out, media=("medium1", "medium2", "medium3", "medium4")):
@@ -196,6 +246,7 @@ def plot(json_path, out, media=("medium1", "medium2", "medium3", "medium4")):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--plot", default=None, help="plot the curves of a --json file (to --out) and exit")
+    ap.add_argument("--markdown", default=None, help="print the docs' table of a --json file and exit")
     ap.add_argument("--out", default="docs/figures/failure_tau_gamma.png")
     ap.add_argument("--media", default="medium1,medium2,medium3,medium4,medium5")
     ap.add_argument("--alphas", default=",".join(map(str, ALPHAS)))
@@ -211,6 +262,8 @@ def main():
     a = ap.parse_args()
     if a.plot:
         return plot(a.plot, a.out)
+    if a.markdown:
+        return markdown(a.markdown)
     a.alphas = [float(x) for x in a.alphas.split(",")]
     a.subdivide = [int(x) for x in a.subdivide.split(",")]
     (strain_table if a.control == "strain" else stress_table)(a)

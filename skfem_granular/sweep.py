@@ -425,7 +425,8 @@ _WARM_UP_SCENE = {"title": "sweep worker warm-up",
 #: samples the task thread's stack every 10 ms holding the GIL, the event
 #: loop's tick watchdog runs every 20 ms and the memory monitor every 100 ms;
 #: a sweep task is seconds to minutes of one Python thread's compute, so they
-#: run at 1–2 s here (measured: CPU per run 3–7 % lower, benchmarks/sweep_speedup.py).
+#: run at 1–2 s here (one A/B measurement: 2–7 % less CPU per run, about the
+#: machine's noise; the large effect was the allocator, see UNSET_ENV).
 WORKER_CONFIG = {"distributed.worker.profile.enabled": False,
                  "distributed.admin.tick.interval": "1s",
                  "distributed.worker.memory.monitor-interval": "1s",
