@@ -191,6 +191,7 @@ def test_strain_scene_runs_and_records_failure(tmp_path):
     g = hists[e["label"]]["gamma"]
     assert g[-1] == pytest.approx(6e-4, rel=1e-9)
     assert e["failure"]["control"] == "strain" and "maximum of τ" in e["failure"]["found_by"]
+    assert isinstance(e["line_search_cuts"], int) and e["line_search_cuts"] >= 0
     lines = (tmp_path / e["label"] / "history.csv").read_text().splitlines()
     assert len([x for x in lines if x and not x.startswith("#")]) == e["steps"] + 1   # header + rows
 
