@@ -229,8 +229,9 @@ class ConstrainedPath:
         LinearSolve.
 
         Each Newton increment is taken in full when it lowers the merit
-        m = max(‖r‖/‖f‖, |h|/γ_scale) (r the force residual, h the
-        constraint's); otherwise it is halved up to ``LINE_SEARCH_CUTS``
+        m = max(‖r‖/‖f‖, h_rel) (r the force residual; h_rel the
+        constraint's, relative: |cᵀu − γ|/max(|γ|, γ_scale) under strain
+        control, |‖Δu‖ − Δs|/Δs under arc length); otherwise it is halved up to ``LINE_SEARCH_CUTS``
         times (backtracking) and the last trial is taken.  Where contacts
         switch between stick and gross slip from one iterate to the next the
         tangent jumps and full Newton steps can cycle (seen past the peak:
