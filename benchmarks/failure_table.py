@@ -70,11 +70,10 @@ def sliding_band(sol):
     c = mesh.p[:, mesh.t[:4]].mean(axis=1)[:, slid]           # (2, n) centroids
     if n == 1:
         return 1.0, float("nan"), 1
-    w, V = np.linalg.eigh(np.cov(c))
-    v = V[:, -1]
+    v = np.linalg.eigh(np.cov(c))[1][:, -1]
     proj = v @ c
     length = proj.max() - proj.min() + h
-    return n * h * h / length / h, float(np.degrees(np.arctan2(v[1], v[0])) % 180.0), n
+    return n * h / length, float(np.degrees(np.arctan2(v[1], v[0])) % 180.0), n
 
 
 def make(med, integration, subdivide=1):

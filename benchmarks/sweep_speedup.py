@@ -26,11 +26,10 @@ from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 
 from skfem_granular.run import run_scene
-from skfem_granular.sweep import PINNED_ENV, _WARM_UP_SCENE, expand, local_cluster, sweep
+from skfem_granular.sweep import _WARM_UP_SCENE, _pinned_env, expand, local_cluster, sweep
 
 
 def _pool_init():
-    os.environ.update(PINNED_ENV)
     run_scene(_WARM_UP_SCENE)
 
 
@@ -43,8 +42,9 @@ def _pool_run(scene):
 def plain_processes(runs, workers):
     """The runs on ``workers`` plain spawned processes (warmed first), one
     run per task; returns (wall s of the runs, CPU s per run, ratios)."""
-    os.environ.update(PINNED_ENV)                # inherited by the spawned processes
-    with ProcessPoolExecutor(workers, mp_context=get_context("spawn"), initializer=_pool_init) as ex:
+    # the sweep workers' pinned threads, inherited by the spawned processes
+    with _pinned_env(), ProcessPoolExecutor(workers, mp_context=get_context("spawn"),
+                                            initializer=_pool_init) as ex:
         list(ex.map(time.sleep, [1.0] * workers))   # every process started (and warmed) first
         t0 = time.perf_counter()
         out = list(ex.map(_pool_run, [r.scene for r in runs]))

@@ -240,12 +240,7 @@ def isotropic(solver, targets, ctl: StepControl, start=None, on_step=None):
                        abs(lam), 0.0, on_step=on_step, label="isotropic", tau_of=lambda d: 0.0,
                        step0=len(out.rows))
         if r is not None:
-            out.rows += r.rows
-            out.residual_log += r.residual_log
-            out.newton_iterations += r.newton_iterations
-            out.cut_steps += r.cut_steps
-            out.line_search_cuts += r.line_search_cuts
-            out.wall_time_s += r.wall_time_s
+            _add_rows(out, r)
             if r.message:
                 out.message = r.message
                 break
@@ -275,14 +270,20 @@ def pure_shear(solver, sigma0, alpha, ctl: StepControl, tau_max=None, to_failure
 # ---------------------------------------------------------------------------
 # Paths of Chapters 8.3 and 9: biaxial, cyclic isotropic, cyclic shear, moduli
 # ---------------------------------------------------------------------------
-def _append(out, r):
-    """Add a leg's rows (already numbered globally through follow's step0)."""
+def _add_rows(out, r):
+    """Add a leg's rows (already numbered globally through follow's step0),
+    residual log, Newton counters and wall time to ``out``."""
     out.rows += r.rows
     out.residual_log += r.residual_log
     out.newton_iterations += r.newton_iterations
     out.cut_steps += r.cut_steps
     out.line_search_cuts += r.line_search_cuts
     out.wall_time_s += r.wall_time_s
+
+
+def _append(out, r):
+    """Add a leg (:func:`_add_rows`) and merge its elements' first slip."""
+    _add_rows(out, r)
     if r.element_first_slip is not None:
         if out.element_first_slip is None:
             out.element_first_slip = r.element_first_slip.copy()

@@ -264,8 +264,6 @@ def test_workers_run_without_the_profiler_and_warm(client):
     """The local cluster's workers carry WORKER_CONFIG (the profiler that
     samples the task thread under the GIL is off) and did the warm-up run
     (the compiled kernel is loaded before the first task)."""
-    import dask
-
     from skfem_granular.sweep import WORKER_CONFIG
 
     def probe():
