@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from skfem_granular import KPA_PER_KGF_CM2, QUARTZ_1964
-from skfem_granular.dynamic import darendeli, plot_monotonic_and_cyclic, sc_array_pure_shear
-from skfem_granular.run import run_scene
+from skfem_granular.packings.dynamic_curves import darendeli, plot_monotonic_and_cyclic, sc_array_pure_shear
+from skfem_granular.app.run import run_scene
 
 
 def main(argv=None):

@@ -11,7 +11,7 @@ stabilise.  Units kgf/cm²; no asserts — read the table.
 import argparse
 import time
 
-from skfem_granular.run import run_scene
+from skfem_granular.app.run import run_scene
 
 
 def run(tc, spc, cycles=2):

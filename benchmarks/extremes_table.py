@@ -15,7 +15,8 @@ import time
 import traceback
 from pathlib import Path
 
-from skfem_granular.extremes import CASES
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from extreme_cases import CASES  # noqa: E402  (the cases the tests run: tests/extreme_cases.py)
 
 
 def short(msg, n=90):

@@ -35,12 +35,12 @@ import time
 import numpy as np
 import scipy.linalg as sla
 
-from skfem_granular.control import shear_strain_path
-from skfem_granular.driver import Solver
-from skfem_granular.element import ArrayElementMaterial
-from skfem_granular.loading import StepControl, pure_shear
-from skfem_granular.media import build_mesh, load_medium
-from skfem_granular.run import first_slip_prediction
+from skfem_granular.loading.strain_control import shear_strain_path
+from skfem_granular.fe.newton import Solver
+from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
+from skfem_granular.loading.stress_paths import StepControl, pure_shear
+from skfem_granular.fe.media import build_mesh, load_medium
+from skfem_granular.app.run import first_slip_prediction
 
 ALPHAS = [0, 22.5, 45, 67.5, 90]
 

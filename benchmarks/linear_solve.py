@@ -53,11 +53,14 @@ import scipy.sparse.linalg as spla
 import skfem as fe
 from skfem.models.elasticity import lame_parameters, linear_elasticity
 
-from skfem_granular import driver
-from skfem_granular.driver import LinearSolver, Solver, pardiso_available, support_dofs
-from skfem_granular.element import ArrayElementMaterial
-from skfem_granular.loading import principal_to_fe
-from skfem_granular.media import build_mesh, load_medium, random_medium
+from skfem_granular.fe import linear_solve
+from skfem_granular.fe.newton import NewtonFailure
+from skfem_granular.fe.linear_solve import LinearSolver, pardiso_available
+from skfem_granular.fe.newton import Solver
+from skfem_granular.fe.assembly import support_dofs
+from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
+from skfem_granular.loading.stress_paths import principal_to_fe
+from skfem_granular.fe.media import build_mesh, load_medium, random_medium
 
 SIGMA0 = 1.0            # kgf/cm²
 SHEAR_STICK = 0.30      # uniform shear strain increments (× the isotropic strain)
@@ -130,7 +133,7 @@ def tangents(sol):
 def direct_time(name, K, b, repeats):
     """(factor, solve, analysis) seconds; for pardiso the factor time is with
     the analysis of this pattern already done."""
-    ls = driver._direct(name)
+    ls = linear_solve._direct(name)
     t_an = np.nan
     if name == "pardiso":
         t0 = time.perf_counter()
@@ -146,7 +149,7 @@ def direct_time(name, K, b, repeats):
 def krylov_time(method, base, Kprev, K, b, repeats):
     ls = LinearSolver.__new__(LinearSolver)
     LinearSolver.__init__(ls, method, n=K.shape[0])
-    ls.direct = driver._direct(base)
+    ls.direct = linear_solve._direct(base)
     ls.direct.factor(Kprev)
     ls._M = K.shape
 
@@ -205,7 +208,7 @@ def size_row(N, repeats, have_pardiso):
         K = sol.asm.stiffness(T["slide"][0], fr)
         th = {}
         for n_threads in (1, 2):
-            ls = driver._direct("pardiso")
+            ls = linear_solve._direct("pardiso")
             ls._s.libmkl.MKL_Set_Num_Threads(ctypes.c_int(n_threads))
             ls.factor(K)
             th[n_threads] = best(lambda: (ls.factor(K), ls.solve(b)), repeats)[0]
@@ -232,7 +235,7 @@ TAUS = (0.1, 0.2, 0.3, 0.36, 0.4)      # τ/σ0 of the Newton path's load steps
 def newton_path(have_pardiso):
     rows = []
     ref = None
-    for name in driver.LINEAR_SOLVERS:
+    for name in linear_solve.LINEAR_SOLVERS:
         if name == "pardiso" and not have_pardiso:
             continue
         mm = build_mesh(load_medium("medium2"), subdivide=8)
@@ -254,7 +257,7 @@ def newton_path(have_pardiso):
         for tau in TAUS:
             try:
                 rec = sol.solve_step(principal_to_fe(SIGMA0 + tau, SIGMA0 - tau, 0.0))
-            except driver.NewtonFailure as exc:
+            except NewtonFailure as exc:
                 print(f"  {name}: step tau/sigma0 = {tau} failed: {exc}")
                 break
             sol.commit()

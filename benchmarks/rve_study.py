@@ -54,7 +54,7 @@ def scene(medium):
 
 
 def run(cells, seeds, out, workers):
-    from skfem_granular.sweep import local_cluster, sweep
+    from skfem_granular.app.sweep import local_cluster, sweep
     with local_cluster(workers) as client:
         sweep(scene({"name": ["medium1", "medium2", "medium3", "medium4"]}), client=client, out=out / "media",
               metrics=secant_metrics)
@@ -75,7 +75,7 @@ def page(out, page_path, seeds, cells_asked):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from skfem_granular.sweep import read_results
+    from skfem_granular.app.sweep import read_results
 
     rnd = read_results(out / "random")
     med = read_results(out / "media") if (out / "media" / "results.parquet").exists() else None

@@ -49,10 +49,10 @@ from fe_convergence import CountingMaterial as _Count, elastic_solve_fn as _elas
 def case_mesh(N, failure=True):
     import resource
     from skfem_granular import QUARTZ_1964
-    from skfem_granular.driver import Solver
-    from skfem_granular.element import ArrayElementMaterial
-    from skfem_granular.loading import StepControl, principal_to_fe, pure_shear
-    from skfem_granular.media import build_mesh, random_medium
+    from skfem_granular.fe.newton import Solver
+    from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
+    from skfem_granular.loading.stress_paths import StepControl, principal_to_fe, pure_shear
+    from skfem_granular.fe.media import build_mesh, random_medium
 
     mm = build_mesh(random_medium((N, N), seed=2))
     b = mm.basis(reduced=True)
@@ -133,10 +133,10 @@ def case_updates(n=100_000, reps=5):
 
 def case_cycles(cycles=100, spc=40):
     from skfem_granular import QUARTZ_1964
-    from skfem_granular.driver import Solver
-    from skfem_granular.element import ArrayElementMaterial
-    from skfem_granular.loading import StepControl, cyclic_shear
-    from skfem_granular.media import build_mesh, load_medium
+    from skfem_granular.fe.newton import Solver
+    from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
+    from skfem_granular.loading.stress_paths import StepControl, cyclic_shear
+    from skfem_granular.fe.media import build_mesh, load_medium
 
     mm = build_mesh(load_medium("medium1"))
     b = mm.basis(reduced=True)
@@ -155,10 +155,10 @@ def case_cycles(cycles=100, spc=40):
 
 def case_steps():
     from skfem_granular import QUARTZ_1964
-    from skfem_granular.driver import Solver
-    from skfem_granular.element import ArrayElementMaterial
-    from skfem_granular.loading import StepControl, pure_shear
-    from skfem_granular.media import build_mesh, load_medium
+    from skfem_granular.fe.newton import Solver
+    from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
+    from skfem_granular.loading.stress_paths import StepControl, pure_shear
+    from skfem_granular.fe.media import build_mesh, load_medium
 
     out = {}
     for j, h in enumerate((0.1, 0.1, 0.02, 0.005)):   # run 0 warms up (cache load), not reported

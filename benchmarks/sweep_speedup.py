@@ -25,8 +25,8 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 
-from skfem_granular.run import run_scene
-from skfem_granular.sweep import _WARM_UP_SCENE, _pinned_env, expand, local_cluster, sweep
+from skfem_granular.app.run import run_scene
+from skfem_granular.app.sweep import _WARM_UP_SCENE, _pinned_env, expand, local_cluster, sweep
 
 
 def _pool_init():

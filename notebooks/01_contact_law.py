@@ -34,14 +34,14 @@ from pathlib import Path
 import numpy as np
 import matplotlib.pyplot as plt
 
-from skfem_granular.notebook import finish, record, setup, show, show_png, verdict
+from nbhelpers import finish, record, setup, show, show_png, verdict
 
 FULL, OUT = setup("01_contact_law")
 
 # %%
 from skfem_granular import QUARTZ_1964
 from skfem_granular.contact import follow_force_path, closed_forms as cf
-from skfem_granular.contact.figure import verification_figure
+from skfem_granular.figures.contact import verification_figure
 
 MAT, R = QUARTZ_1964, 1.0
 LAW_OPTIONS = {"springs": 4000, "segment": 0.02} if FULL else None

@@ -29,12 +29,14 @@ from pathlib import Path
 import numpy as np
 import matplotlib.pyplot as plt
 
-from skfem_granular.notebook import finish, record, setup, show, show_png, verdict
+from nbhelpers import finish, record, setup, show, show_png, verdict
 
 FULL, OUT = setup("02_regular_arrays")
 
 # %%
-from skfem_granular import arrays, dynamic, figures_arrays, QUARTZ_TABLE3, QUARTZ_1964
+from skfem_granular.packings import regular_arrays as arrays, dynamic_curves as dynamic
+from skfem_granular.figures import arrays as figures_arrays
+from skfem_granular import QUARTZ_TABLE3, QUARTZ_1964
 M = arrays.psi_material(QUARTZ_TABLE3)
 NPTS = 400 if FULL else 80
 print(M)

@@ -30,12 +30,14 @@ from pathlib import Path
 import numpy as np
 import matplotlib.pyplot as plt
 
-from skfem_granular.notebook import finish, record, setup, show, show_png, verdict
+from nbhelpers import finish, record, setup, show, show_png, verdict
 
 FULL, OUT = setup("03_self_consistent")
 
 # %%
-from skfem_granular import scm, arrays, figures_arrays, QUARTZ_TABLE3
+from skfem_granular.packings import self_consistent as scm, regular_arrays as arrays
+from skfem_granular.figures import arrays as figures_arrays
+from skfem_granular import QUARTZ_TABLE3
 M = arrays.psi_material(QUARTZ_TABLE3)
 NPTS = 400 if FULL else 120
 

@@ -32,14 +32,14 @@ from pathlib import Path
 import numpy as np
 import matplotlib.pyplot as plt
 
-from skfem_granular.notebook import finish, record, setup, show, show_png, verdict
+from nbhelpers import finish, record, setup, show, show_png, verdict
 
 FULL, OUT = setup("04_monotonic_aggregate")
 
 # %%
-from skfem_granular.run import run_scene
-from skfem_granular.media import load_medium
-from skfem_granular.viz import read_vtu_cells, resolved_stress
+from skfem_granular.app.run import run_scene
+from skfem_granular.fe.media import load_medium
+from skfem_granular.figures.stress_map import read_vtu_cells, resolved_stress
 from skfem_granular import QUARTZ_1964
 MEDIA = ["medium1", "medium2", "medium3", "medium4"] if FULL else ["medium1", "medium2"]
 ALPHAS = [0, 22.5, 45, 67.5, 90]

@@ -31,13 +31,14 @@ from pathlib import Path
 import numpy as np
 import matplotlib.pyplot as plt
 
-from skfem_granular.notebook import finish, record, setup, show, show_png, verdict
+from nbhelpers import finish, record, setup, show, show_png, verdict
 
 FULL, OUT = setup("05_cyclic_aggregate")
 
 # %%
-from skfem_granular.run import run_scene
-from skfem_granular import dynamic, KPA_PER_KGF_CM2, QUARTZ_1964
+from skfem_granular.app.run import run_scene
+from skfem_granular.packings import dynamic_curves as dynamic
+from skfem_granular import KPA_PER_KGF_CM2, QUARTZ_1964
 if FULL:
     AMPS, CYCLES, SPC = [0.2, 0.3, 0.35, 0.4, 0.43], 3, 40
     MOD_MEDIUM, RATIOS = "medium4", [1.0, 1.25, 1.5, 1.75, 2.0, 2.25, 2.5]

@@ -3,17 +3,7 @@ rough spheres (Petrakis & Dobry 1987, RPI CE-87-02), built on scikit-fem.
 
 Units: stress in kgf/cm², force in kgf, length in cm (as in the report).
 """
-from .materials import (
-    Material,
-    QUARTZ_1964,
-    QUARTZ_TABLE3,
-    PSI_PER_KGF_CM2,
-    KPA_PER_KGF_CM2,
-    KGF_CM2_PER_PSI,
-    psi_to_kgf_cm2,
-    kgf_cm2_to_psi,
-    kgf_cm2_to_kpa,
-)
+from skfem_granular.materials import (Material, QUARTZ_1964, QUARTZ_TABLE3, PSI_PER_KGF_CM2, KPA_PER_KGF_CM2, KGF_CM2_PER_PSI, psi_to_kgf_cm2, kgf_cm2_to_psi, kgf_cm2_to_kpa)
 
 __version__ = "0.1.0"
 
@@ -37,5 +27,5 @@ def __getattr__(name):
     # the submodule is callable (it calls skfem_granular.sweep.sweep)
     if name == "sweep":
         import importlib
-        return importlib.import_module(".sweep", __name__)
+        return importlib.import_module(".app.sweep", __name__)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -6,11 +6,11 @@ import json
 import numpy as np
 import pytest
 
-from skfem_granular.driver import Solver
-from skfem_granular.element import ArrayElementMaterial
-from skfem_granular.loading import StepControl, pure_shear
-from skfem_granular.media import build_mesh, load_medium
-from skfem_granular.run import run_scene
+from skfem_granular.fe.newton import Solver
+from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
+from skfem_granular.loading.stress_paths import StepControl, pure_shear
+from skfem_granular.fe.media import build_mesh, load_medium
+from skfem_granular.app.run import run_scene
 
 ALPHAS = [0, 22.5, 45, 67.5, 90]
 MEDIA = ["medium1", "medium2", "medium3", "medium4"]
@@ -132,7 +132,7 @@ def test_run_scene_writes_summary_history_vtu(tmp_path):
     assert (tmp_path / "shear_curves.png").stat().st_size > 1000
     assert (rdir / "stress_map.png").stat().st_size > 1000
     # the VTU's element-axis stresses are compression positive, like the applied stress
-    from skfem_granular.viz import stress_map_from_vtu
+    from skfem_granular.figures.stress_map import stress_map_from_vtu
     _, _, fields = stress_map_from_vtu(vtus[-1], tmp_path / "m.png", backend="matplotlib")
     assert np.nanmedian(fields["sigma11_ratio"]) == pytest.approx(1.0, abs=0.1)
     # σ12 is mapped as (σ12 − applied)/τ: finite in every element at failure

@@ -7,7 +7,7 @@ from numpy.testing import assert_allclose
 from scipy.integrate import quad
 
 from skfem_granular import QUARTZ_TABLE3, Material
-from skfem_granular import arrays as A
+from skfem_granular.packings import regular_arrays as A
 from skfem_granular.contact import closed_forms as cf, hertz
 
 Q = QUARTZ_TABLE3

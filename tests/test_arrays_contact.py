@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from skfem_granular import QUARTZ_TABLE3
-from skfem_granular.arrays import stiffness
+from skfem_granular.packings.regular_arrays import stiffness
 from skfem_granular.contact import make_law
 
 

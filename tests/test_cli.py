@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from skfem_granular.cli import main
+from skfem_granular.app.cli import main
 
 
 def test_help_lists_subcommands(capsys):
@@ -28,7 +28,7 @@ def test_contact_job_writes_figure_and_deviations(tmp_path, capsys):
 
 def test_contact_figure_deviations():
     import tempfile, os
-    from skfem_granular.contact.figure import verification_figure
+    from skfem_granular.figures.contact import verification_figure
     with tempfile.TemporaryDirectory() as d:
         res = verification_figure(os.path.join(d, "f.png"), law_options={"springs": 400})
     c = res["cases"]
@@ -45,7 +45,7 @@ def test_contact_figure_deviations():
 
 @pytest.mark.parametrize("args", [["contact", "--springs", "1"], ["contact", "--substeps", "x"], ["nope"]])
 def test_bad_arguments_exit_2_without_traceback(args):
-    p = subprocess.run([sys.executable, "-m", "skfem_granular.cli", *args], capture_output=True, text=True)
+    p = subprocess.run([sys.executable, "-m", "skfem_granular", *args], capture_output=True, text=True)
     assert p.returncode == 2
     assert "Traceback" not in p.stderr
 
@@ -68,7 +68,7 @@ def test_run_default_scene(tmp_path, capsys):
 def test_run_bad_scene_file_exits_2(tmp_path):
     p = tmp_path / "bad.toml"
     p.write_text('[medium]\nname = "medium9"\n')
-    proc = subprocess.run([sys.executable, "-m", "skfem_granular.cli", "run", str(p), "--out", str(tmp_path / "o")],
+    proc = subprocess.run([sys.executable, "-m", "skfem_granular", "run", str(p), "--out", str(tmp_path / "o")],
                           capture_output=True, text=True)
     assert proc.returncode == 2 and "medium.name" in proc.stderr and "Traceback" not in proc.stderr
 
@@ -77,7 +77,7 @@ def test_schema_prints_json_schema_and_text(capsys):
     """`skfem-granular schema`: the JSON Schema of scene files (every load
     path a tag of the loading union, the media of meshes/ an enum); --text:
     the key table of scene.schema_text()."""
-    from skfem_granular.scene import path_names, media_names, schema_text
+    from skfem_granular.scene.schema import path_names, media_names, schema_text
     assert main(["schema"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["$schema"].endswith("2020-12/schema") and d["additionalProperties"] is False

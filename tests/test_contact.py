@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 
 from skfem_granular import QUARTZ_1964, Material
-from skfem_granular.contact import (follow_force_path, follow_displacement_path, make_law, hertz,
-                                    closed_forms as cf)
+from skfem_granular.contact import (follow_force_path, follow_displacement_path, make_law, hertz, closed_forms as cf)
 
 M = QUARTZ_1964
 R = 1.0

@@ -5,14 +5,14 @@ keys.  Medium 2 (16 × 16) and medium 1 at the default stepping."""
 import numpy as np
 import pytest
 
-from skfem_granular.control import det_sign, gamma_weights, shear_strain_path, strain_vector
-from skfem_granular.driver import Solver
-from skfem_granular.element import ArrayElementMaterial
-from skfem_granular.keys import SceneError
-from skfem_granular.control import cyclic_shear_strain
-from skfem_granular.loading import StepControl, cyclic_shear, principal_to_fe, pure_shear
-from skfem_granular.media import build_mesh, load_medium
-from skfem_granular.scene import loads_scene
+from skfem_granular.loading.strain_control import det_sign, gamma_weights, shear_strain_path, strain_vector
+from skfem_granular.fe.newton import Solver
+from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
+from skfem_granular.scene.keys import SceneError
+from skfem_granular.loading.strain_control import cyclic_shear_strain
+from skfem_granular.loading.stress_paths import StepControl, cyclic_shear, principal_to_fe, pure_shear
+from skfem_granular.fe.media import build_mesh, load_medium
+from skfem_granular.scene.schema import loads_scene
 
 FIXED = dict(initial_step=0.02, max_step=0.02, grow=1.0)     # Δγ = 0.02 σ0/G_max, never grown
 
@@ -183,7 +183,7 @@ def test_strain_scene_runs_and_records_failure(tmp_path):
     """A scene with control = 'strain' and gamma_max stops at gamma_max, and
     summary.json's failure says how the peak was found; history.csv holds
     every step."""
-    from skfem_granular.run import run_scene
+    from skfem_granular.app.run import run_scene
     sc = loads_scene(BASE.format(path="pure-shear", extra="alpha = [0.0]\ncontrol = 'strain'\n"
                                  "gamma_max = 6e-4\nmax_step = 0.02"))
     summ, hists = run_scene(sc, out=tmp_path)
@@ -213,7 +213,7 @@ def test_line_search_carries_the_path_past_a_stick_slip_cycle():
     γ = 4.4e-4 (no convergence in 30 iterations, residual 3e-6).  With it the
     path goes on to twice γ at the peak, every step in equilibrium to the
     Newton tolerance, τ below the peak after it, and the cuts are counted."""
-    from skfem_granular import control
+    from skfem_granular.loading import strain_control as control
     ctl = StepControl(max_step=0.05)
     h, G, f = shear_strain_path(solver(), 1.0, 45.0, ctl, eig_every=0)
     assert f["peak_passed"] and f["reason"] == "path followed to its end"

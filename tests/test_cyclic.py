@@ -4,7 +4,7 @@ principles (loop closure, energy ≥ 0, symmetry, scale invariance)."""
 import numpy as np
 import pytest
 
-from skfem_granular.run import run_scene
+from skfem_granular.app.run import run_scene
 
 AMPS = [0.2, 0.3, 0.35, 0.4, 0.43]          # τ_c/σ0, report §9.2
 CYC = dict(cycles=2, steps_per_cycle=24)
@@ -114,8 +114,8 @@ def test_unloading_probe_is_the_uniform_stress_elastic_estimate():
     K = 2.5 (measured 13 % and 28 % lower).  At K = 1 there is no shear
     history and the two probes differ only by the Hertz curvature of a
     finite probe, (1/3)·Δσ/σ ≈ 0.33 % at Δσ/σ = 0.01."""
-    from skfem_granular.loading import uniform_stress_moduli
-    from skfem_granular.media import load_medium
+    from skfem_granular.loading.stress_paths import uniform_stress_moduli
+    from skfem_granular.fe.media import load_medium
     K = [1.0, 2.5]
     m = {}
     for sign in ("unload", "load"):

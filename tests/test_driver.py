@@ -1,15 +1,19 @@
 """The FE driver: assembly, tractions, supports, Newton (report Ch. 7–8)."""
 import numpy as np
+import scipy.sparse
 import pytest
 import skfem as fe
 
 from skfem_granular import QUARTZ_1964
 from skfem_granular.contact import hertz
-from skfem_granular import driver
-from skfem_granular.driver import LINEAR_SOLVERS, Assembler, Solver, pardiso_available, traction_vectors
-from skfem_granular.element import ArrayElementMaterial
-from skfem_granular.loading import StepControl, isotropic, principal_to_fe, pure_shear
-from skfem_granular.media import build_mesh, load_medium
+from skfem_granular.fe import linear_solve
+from skfem_granular.fe.newton import NewtonFailure
+from skfem_granular.fe.linear_solve import LINEAR_SOLVERS, pardiso_available
+from skfem_granular.fe.assembly import Assembler, traction_vectors
+from skfem_granular.fe.newton import Solver
+from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
+from skfem_granular.loading.stress_paths import StepControl, isotropic, principal_to_fe, pure_shear
+from skfem_granular.fe.media import build_mesh, load_medium
 
 
 def setup(medium="medium2", subdivide=1, L=1.0, shear=True, linear_solver="auto"):
@@ -222,7 +226,7 @@ def test_unknown_linear_solver_is_a_clear_error():
     with pytest.raises(ValueError, match=r"linear_solver must be one of 'auto', 'splu'.*got 'lu'"):
         Solver(b, mat, mm.L, linear_solver="lu")
     with pytest.raises(ValueError, match="krylov_maxiter must be an integer >= 1"):
-        driver.LinearSolver("gmres", krylov_maxiter=0)
+        linear_solve.LinearSolver("gmres", krylov_maxiter=0)
 
 
 def test_auto_falls_back_to_splu_without_pypardiso(monkeypatch):
@@ -231,7 +235,7 @@ def test_auto_falls_back_to_splu_without_pypardiso(monkeypatch):
     ValueError that says what to install."""
     import sys
     monkeypatch.setitem(sys.modules, "pypardiso", None)      # import pypardiso -> ImportError
-    monkeypatch.setattr(driver, "AUTO_PARDISO_DOFS", 0)
+    monkeypatch.setattr(linear_solve, "AUTO_PARDISO_DOFS", 0)
     assert not pardiso_available()
     sol, mm = setup("medium1", linear_solver="auto")
     assert sol.linear_solver == "splu"
@@ -240,24 +244,25 @@ def test_auto_falls_back_to_splu_without_pypardiso(monkeypatch):
     assert rec["residuals"][-1] < 1e-8
     with pytest.raises(ValueError, match="'pardiso' needs pypardiso"):
         setup("medium1", linear_solver="pardiso")
-    assert driver.LinearSolver("bicgstab", n=10**6).name == "bicgstab+splu"
+    assert linear_solve.LinearSolver("bicgstab", n=10**6).name == "bicgstab+splu"
 
 
 def test_auto_resolves_by_size():
     """'auto' is SuperLU for small systems (no MKL import), PARDISO above
     AUTO_PARDISO_DOFS free DOFs where pypardiso imports."""
-    assert driver.LinearSolver("auto", n=driver.AUTO_PARDISO_DOFS).name == "splu"
-    big = driver.LinearSolver("auto", n=driver.AUTO_PARDISO_DOFS + 1).name
+    assert linear_solve.LinearSolver("auto", n=linear_solve.AUTO_PARDISO_DOFS).name == "splu"
+    big = linear_solve.LinearSolver("auto", n=linear_solve.AUTO_PARDISO_DOFS + 1).name
     assert big == ("pardiso" if pardiso_available() else "splu")
 
 
 def test_singular_tangent_is_a_newton_failure():
     """A tangent with a zero-stiffness mode gives NewtonFailure('singular
     tangent') from every direct solver, not a NaN step."""
-    from skfem_granular.driver import NewtonFailure, SingularTangent
-    A = driver.sp.csr_matrix(np.array([[2.0, 1.0, 0.0], [1.0, 0.5, 0.0], [0.0, 0.0, 1.0]]))
+    from skfem_granular.fe.newton import NewtonFailure
+    from skfem_granular.fe.linear_solve import SingularTangent
+    A = scipy.sparse.csr_matrix(np.array([[2.0, 1.0, 0.0], [1.0, 0.5, 0.0], [0.0, 0.0, 1.0]]))
     for name in ["splu", "splu-colamd"] + (["pardiso"] if pardiso_available() else []):
-        ls = driver.LinearSolver(name)
+        ls = linear_solve.LinearSolver(name)
         with pytest.raises(SingularTangent):
             ls.solve(A, np.ones(3))
     assert issubclass(SingularTangent, RuntimeError) and not issubclass(SingularTangent, NewtonFailure)

@@ -6,7 +6,7 @@ import pytest
 from scipy.integrate import quad
 
 from skfem_granular import QUARTZ_1964, QUARTZ_TABLE3, KGF_CM2_PER_PSI, KPA_PER_KGF_CM2, Material
-from skfem_granular import dynamic as dyn
+from skfem_granular.packings import dynamic_curves as dyn
 from skfem_granular.contact import closed_forms as cf
 
 

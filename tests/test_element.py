@@ -3,9 +3,9 @@ import numpy as np
 import pytest
 
 from skfem_granular import QUARTZ_1964
-from skfem_granular.arrays import stiffness as array_stiffness
+from skfem_granular.packings.regular_arrays import stiffness as array_stiffness
 from skfem_granular.contact import closed_forms as cf, hertz
-from skfem_granular.element import ArrayElementMaterial, rotation
+from skfem_granular.fe.cells.sc_array import ArrayElementMaterial, rotation
 
 M = QUARTZ_1964
 R = 1.0

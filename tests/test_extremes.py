@@ -7,7 +7,7 @@ The long case (100 cycles of cyclic shear on medium 1, ~6 min) is marked
 """
 import pytest
 
-from skfem_granular.extremes import CASES
+from extreme_cases import CASES
 
 
 @pytest.mark.parametrize("name", [pytest.param(k, marks=(pytest.mark.slow,) if slow else (), id=k)

@@ -31,7 +31,7 @@ def test_killed_run_leaves_readable_history_and_pvd(tmp_path):
     scene = tmp_path / "long.toml"
     scene.write_text(SCENE)
     out = tmp_path / "out"
-    p = subprocess.Popen([sys.executable, "-m", "skfem_granular.cli", "run", str(scene), "--out", str(out)],
+    p = subprocess.Popen([sys.executable, "-m", "skfem_granular", "run", str(scene), "--out", str(out)],
                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     hist = out / "cyclic-shear_s1_a45_tc0.3" / "history.csv"
     pvd = hist.parent / "solution.pvd"

@@ -8,7 +8,7 @@ import pytest
 
 from skfem_granular import QUARTZ_1964 as MAT
 from skfem_granular.contact import kernel, hertz
-from skfem_granular.contact.base import ContactLaw
+from skfem_granular.contact.law import ContactLaw
 from skfem_granular.contact.yield_cone import YieldConeLaw, LineState
 
 F = MAT.friction

@@ -3,14 +3,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from skfem_granular.media import (
-    REPORT_ANGLES,
-    Medium,
-    available_media,
-    build_mesh,
-    load_medium,
-    random_medium,
-)
+from skfem_granular.fe.media import (REPORT_ANGLES, Medium, available_media, build_mesh, load_medium, random_medium)
 
 # Appendix D of the report: rows listed top to bottom (docs/conventions.md, Media).
 REPORT_ROWS = {

@@ -1,7 +1,7 @@
 """The chapter notebooks: ``notebooks/NN_*.py`` (jupytext percent scripts)
 are turned into notebooks with jupytext, executed top to bottom (default
 resolution) and the key numbers each one records (``results.json``, through
-``skfem_granular.notebook.record``) are asserted against the statements of
+``nbhelpers.record``, notebooks/nbhelpers.py) are asserted against the statements of
 its text: the "agrees / differs" verdicts it prints beside the report's
 numbers.  The .ipynb files are not kept in git (they are built from the
 scripts: ``jupytext --to ipynb notebooks/NN_*.py``), so nothing can drift.
@@ -48,7 +48,8 @@ def _execute(path, tmp_path, monkeypatch):
     # inherits the environment (and imports this checkout's package)
     monkeypatch.setenv("SKFEM_GRANULAR_NB_OUT", str(out))
     monkeypatch.setenv("MPLBACKEND", "Agg")
-    root = str(NB_DIR.parent)
+    # this checkout's package and the notebooks' helpers (notebooks/nbhelpers.py)
+    root = os.pathsep.join([str(NB_DIR.parent), str(NB_DIR)])
     monkeypatch.setenv("PYTHONPATH", root + os.pathsep + os.environ.get("PYTHONPATH", "") if
                        os.environ.get("PYTHONPATH") else root)
     nb = jupytext.read(str(path))

@@ -7,10 +7,10 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from skfem_granular.output import (
-    HISTORY_COLUMNS, HistoryWriter, PVDWriter, Progress, plot_shear_curves,
-    print_progress, to_jsonable, write_summary,
-)
+from skfem_granular.io.history import HISTORY_COLUMNS, HistoryWriter, to_jsonable, write_summary
+from skfem_granular.io.vtk import PVDWriter
+from skfem_granular.io.progress import Progress, print_progress
+from skfem_granular.figures.aggregate_curves import plot_shear_curves
 
 
 def _read_history(path):
@@ -133,7 +133,7 @@ def test_summary_round_trip(tmp_path):
 
 
 def test_summary_accepts_scene(tmp_path):
-    from skfem_granular.scene import default_scene
+    from skfem_granular.scene.schema import default_scene
     s = default_scene()
     write_summary(tmp_path / "s.json", {"scene": s.to_dict(), "runs": [r.to_dict() for r in s.runs()]})
     d = json.loads((tmp_path / "s.json").read_text(encoding="utf-8"))

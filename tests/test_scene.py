@@ -5,9 +5,7 @@ import json
 import pytest
 
 from skfem_granular.materials import QUARTZ_1964, QUARTZ_TABLE3
-from skfem_granular.scene import (
-    DEFAULT_SCENE, default_scene, load_scene, loads_scene, path_names, schema_text,
-)
+from skfem_granular.scene.schema import (DEFAULT_SCENE, default_scene, load_scene, loads_scene, path_names, schema_text)
 
 
 def test_default_scene():
@@ -249,9 +247,9 @@ def test_a_path_is_added_by_one_registry_entry():
     schema, schema_text and the JSON Schema pick it up."""
     from typing import Literal
     from pydantic import Field
-    from skfem_granular import paths
-    from skfem_granular.keys import Stepping, integer
-    from skfem_granular.scene import json_schema
+    from skfem_granular.loading import registry as paths
+    from skfem_granular.scene.keys import Stepping, integer
+    from skfem_granular.scene.schema import json_schema
 
     class Demo(Stepping):
         path: Literal["demo-path"] = "demo-path"
@@ -294,20 +292,20 @@ def test_media_are_discovered_from_the_meshes_dir(tmp_path, monkeypatch):
     """A mediumN.toml dropped into the media directory is usable at once;
     cells of a named medium are filled in from the file as [columns, rows]."""
     import shutil
-    from skfem_granular import media
-    from skfem_granular.run import _medium
+    from skfem_granular.fe import media
+    from skfem_granular.app.run import _medium
     for p in media.media_dir().glob("*.toml"):
         shutil.copy(p, tmp_path / p.name)
     (tmp_path / "medium9.toml").write_text(
         'name = "medium9"\nrows = [[0, 10, 20], [30, 40, 50]]\n', encoding="utf-8")
-    from skfem_granular.scene import schema_markdown
+    from skfem_granular.scene.schema import schema_markdown
     doc = schema_markdown()
     monkeypatch.setattr(media, "_MEDIA_DIRS", (tmp_path,))
     assert schema_markdown() == doc          # docs/scenes.md holds: media are described by rule
     s = load_scene({"medium": {"name": "medium9"}})
     assert s.medium.cells == (3, 2) and (s.medium.n_cols, s.medium.n_rows) == (3, 2)
     assert _medium(s.medium).shape == (2, 3)
-    from skfem_granular.scene import json_schema
+    from skfem_granular.scene.schema import json_schema
     assert "medium9" in json.dumps(json_schema()) and "'medium9'" in schema_text()
     with pytest.raises(ValueError, match=r"medium\.name.*allowed: .*'medium9'"):
         load_scene({"medium": {"name": "medium10"}})
@@ -316,7 +314,7 @@ def test_media_are_discovered_from_the_meshes_dir(tmp_path, monkeypatch):
 def test_random_cells_are_columns_then_rows():
     """cells = [columns, rows]: a 3 × 2 random medium is 3 elements wide and
     2 high (media.random_medium takes (n_rows, n_cols))."""
-    from skfem_granular.run import _medium
+    from skfem_granular.app.run import _medium
     s = load_scene({"medium": {"name": "random", "cells": [3, 2], "seed": 1}})
     med = _medium(s.medium)
     assert med.shape == (2, 3) and (med.n_rows, med.n_cols) == (2, 3)
@@ -326,7 +324,7 @@ def test_random_cells_are_columns_then_rows():
 
 def test_errors_name_key_and_allowed_range():
     """Every problem is reported, one line each, as 'key: message (allowed: …)'."""
-    from skfem_granular.keys import SceneError
+    from skfem_granular.scene.keys import SceneError
     with pytest.raises(SceneError) as e:
         load_scene({"material": {"nu": 0.7}, "output": {"every": 0}})
     lines = str(e.value).splitlines()
@@ -337,8 +335,8 @@ def test_errors_name_key_and_allowed_range():
 
 def test_defaults_have_one_source():
     """StepControl's defaults are the scene's (they used to disagree)."""
-    from skfem_granular.keys import Stepping
-    from skfem_granular.loading import StepControl
+    from skfem_granular.scene.keys import Stepping
+    from skfem_granular.loading.stress_paths import StepControl
     c, d = StepControl(), default_scene().loading
     for k in ("initial_step", "max_step", "min_step", "failure_resolution", "max_steps"):
         assert getattr(c, k) == getattr(d, k) == Stepping.model_fields[k].default
@@ -347,7 +345,7 @@ def test_defaults_have_one_source():
 def test_json_schema_accepts_scenes_and_rejects_bad_ones():
     """The JSON Schema (for editors) agrees with the validator on examples."""
     jsonschema = pytest.importorskip("jsonschema")
-    from skfem_granular.scene import json_schema
+    from skfem_granular.scene.schema import json_schema
     schema = json_schema()
     jsonschema.Draft202012Validator.check_schema(schema)
     v = jsonschema.Draft202012Validator(schema)
@@ -373,7 +371,7 @@ def _toml_dict(text):
 def test_schema_markdown_is_docs_scenes_md():
     """docs/scenes.md carries the generated key tables verbatim."""
     from pathlib import Path
-    from skfem_granular.scene import schema_markdown
+    from skfem_granular.scene.schema import schema_markdown
     doc = (Path(__file__).resolve().parent.parent / "docs" / "scenes.md").read_text(encoding="utf-8")
     begin, end = "<!-- BEGIN GENERATED: python -m skfem_granular.scene --markdown -->", "<!-- END GENERATED -->"
     assert doc[doc.index(begin) + len(begin):doc.index(end)].strip() == schema_markdown().strip()

@@ -7,8 +7,8 @@ from numpy.testing import assert_allclose
 from scipy.integrate import quad
 
 from skfem_granular import QUARTZ_TABLE3, Material
-from skfem_granular import arrays as A
-from skfem_granular import scm
+from skfem_granular.packings import regular_arrays as A
+from skfem_granular.packings import self_consistent as scm
 from skfem_granular.materials import KPA_PER_KGF_CM2, PSI_PER_KGF_CM2
 
 QP = A.psi_material(QUARTZ_TABLE3)
@@ -126,7 +126,7 @@ def test_model_stiffer_than_uncycled_sand_as_reported():
     # §6.3: the model is "up to 3.5 times stiffer" than virgin sand (Hardin–Black /
     # Hardin–Richart).  In the range of practical interest (5–15 psi, §5.1) the
     # ratio must be of that order: we accept 2.5–4.5 at 10 psi for the three e.
-    from skfem_granular.figures_arrays import model_to_correlation_ratio
+    from skfem_granular.figures.arrays import model_to_correlation_ratio
     for e in (0.46, 0.54, 0.58):
         assert 2.5 < model_to_correlation_ratio(e, 10.0) < 4.5
 
@@ -148,7 +148,7 @@ def test_bad_input(call, match):
 
 
 def test_figures_written(tmp_path):
-    from skfem_granular.figures_arrays import write_array_figures, write_scm_figures
+    from skfem_granular.figures.arrays import write_array_figures, write_scm_figures
     paths = write_array_figures(tmp_path / "a")
     p2, info = write_scm_figures(tmp_path / "b", verbose=False)
     for p in paths + p2:

@@ -25,8 +25,8 @@ pytest.importorskip("pyarrow")
 import cloudpickle  # noqa: E402  (a dependency of distributed)
 
 import skfem_granular  # noqa: E402
-from skfem_granular.run import run_scene  # noqa: E402
-from skfem_granular.sweep import CSV, TABLE, SweepError, expand, local_cluster, read_results, sweep  # noqa: E402
+from skfem_granular.app.run import run_scene  # noqa: E402
+from skfem_granular.app.sweep import CSV, TABLE, SweepError, expand, local_cluster, read_results, sweep  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 # the runners below travel to the workers by value (the workers need not import this file)
@@ -154,7 +154,7 @@ def test_bad_sweep_input_errors_before_any_task(change, key, tmp_path):
 def test_cli_bad_sweep_input_exits_2(tmp_path):
     scene = tmp_path / "s.toml"
     scene.write_text('[medium]\nname = "random"\ncells = [2, 2]\nseed = []\n')
-    p = subprocess.run([sys.executable, "-m", "skfem_granular.cli", "sweep", str(scene), "--out",
+    p = subprocess.run([sys.executable, "-m", "skfem_granular", "sweep", str(scene), "--out",
                         str(tmp_path / "o")], capture_output=True, text=True, env=_env(), cwd=tmp_path)
     assert p.returncode == 2 and "Traceback" not in p.stderr
     assert "medium.seed is an empty list" in p.stderr
@@ -264,7 +264,7 @@ def test_workers_run_without_the_profiler_and_warm(client):
     """The local cluster's workers carry WORKER_CONFIG (the profiler that
     samples the task thread under the GIL is off) and did the warm-up run
     (the compiled kernel is loaded before the first task)."""
-    from skfem_granular.sweep import WORKER_CONFIG
+    from skfem_granular.app.sweep import WORKER_CONFIG
 
     def probe():
         import sys
@@ -304,7 +304,7 @@ def test_largest_meshes_run_first(tmp_path):
 
 
 def test_cli_sweep_on_a_running_scheduler(client, tmp_path, capsys):
-    from skfem_granular.cli import main
+    from skfem_granular.app.cli import main
     scene = tmp_path / "s.toml"
     scene.write_text(textwrap.dedent("""
         [medium]
@@ -371,7 +371,7 @@ def test_interrupted_sweep_leaves_a_table_and_resumes(client, tmp_path):
         plots = false
     """))
     out = tmp_path / "o"
-    p = subprocess.Popen([sys.executable, "-m", "skfem_granular.cli", "sweep", str(scene), "--out", str(out),
+    p = subprocess.Popen([sys.executable, "-m", "skfem_granular", "sweep", str(scene), "--out", str(out),
                           "--workers", "1"], env=_env(), cwd=tmp_path, stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True)
     try:

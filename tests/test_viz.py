@@ -2,14 +2,8 @@
 import numpy as np
 import pytest
 
-from skfem_granular.viz import (
-    pyvista_offscreen_available,
-    resolved_stress,
-    stress_map_from_vtu,
-    stress_map_png,
-    stress_ratio_fields,
-)
-from skfem_granular.viz import FIELD_CENTRES
+from skfem_granular.figures.stress_map import (pyvista_offscreen_available, resolved_stress, stress_map_from_vtu, stress_map_png, stress_ratio_fields)
+from skfem_granular.figures.stress_map import FIELD_CENTRES
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

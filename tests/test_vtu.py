@@ -7,9 +7,10 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from skfem_granular.media import build_mesh, random_medium
-from skfem_granular.output import LoadClock, SolutionWriter, quad8_geometry, write_summary
-from skfem_granular.run import run_scene
+from skfem_granular.fe.media import build_mesh, random_medium
+from skfem_granular.io.vtk import LoadClock, SolutionWriter, quad8_geometry
+from skfem_granular.io.history import write_summary
+from skfem_granular.app.run import run_scene
 
 meshio = pytest.importorskip("meshio")
 

@@ -11,11 +11,11 @@ Two laws behind one interface (:class:`~.base.ContactLaw`):
 Entry points for scripts: :func:`follow_force_path`,
 :func:`follow_displacement_path`.  Units: kgf, cm.
 """
-from .base import ContactLaw
-from .yield_cone import YieldConeLaw, YieldConeState
-from .mdr import MDRLaw, MDRState
-from .paths import follow_force_path, follow_displacement_path, make_law, PathResult, LAWS
-from . import hertz
+from skfem_granular.contact.law import ContactLaw
+from skfem_granular.contact.yield_cone import YieldConeLaw, YieldConeState
+from skfem_granular.contact.mdr import MDRLaw, MDRState
+from skfem_granular.contact.drives import (follow_force_path, follow_displacement_path, make_law, PathResult, LAWS)
+from skfem_granular.contact import hertz
 
 __all__ = [
     "ContactLaw", "YieldConeLaw", "YieldConeState", "MDRLaw", "MDRState",

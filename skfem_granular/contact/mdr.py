@@ -33,8 +33,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import ContactLaw, ContactState, _check_int
-from . import hertz
+from skfem_granular.contact.law import ContactLaw, ContactState, _check_int
+from skfem_granular.contact import hertz
 
 
 def _re(x):
@@ -72,7 +72,7 @@ class MDRLaw(ContactLaw):
 
     def __init__(self, material=None, radius=1.0, substeps=20, springs=2000,
                  newton_tol=1e-12, max_newton=100):
-        from ..materials import QUARTZ_1964
+        from skfem_granular.materials import QUARTZ_1964
         super().__init__(QUARTZ_1964 if material is None else material, radius, substeps)
         self.springs = _check_int("springs", springs, 2, 10**7)
         self.newton_tol = float(newton_tol)

@@ -72,8 +72,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import ContactLaw, ContactState, SeriesShear, _check_int
-from . import hertz
+from skfem_granular.contact.law import ContactLaw, ContactState, SeriesShear, _check_int
+from skfem_granular.contact import hertz
 
 _TINY = 1e-300
 #: Default per-contact capacity and merge tolerance of the line kernel
@@ -222,7 +222,7 @@ class YieldConeLaw(ContactLaw):
     def __init__(self, material=None, radius=1.0, substeps=20, max_groups=None,
                  newton_tol=1e-13, max_newton=60, initial_capacity=8,
                  capacity=DEFAULT_CAPACITY, merge_tol=DEFAULT_MERGE_TOL):
-        from ..materials import QUARTZ_1964
+        from skfem_granular.materials import QUARTZ_1964
         super().__init__(QUARTZ_1964 if material is None else material, radius, substeps)
         if max_groups is not None:
             max_groups = _check_int("max_groups", max_groups, 2, 10**7)
@@ -580,7 +580,7 @@ class YieldConeLaw(ContactLaw):
         substeps.  Returns (new state, D) with D (n, 2) = (∂δ/∂T1, ∂δ/∂N1),
         the analytic derivatives of the end displacement.  Same checks as
         :meth:`force_step`."""
-        from . import kernel
+        from skfem_granular.contact import kernel
         n = state.n
         N1 = np.ascontiguousarray(np.asarray(N1, dtype=float).reshape(n))
         T1 = np.ascontiguousarray(np.asarray(T1, dtype=float).reshape(n))
@@ -605,7 +605,7 @@ class YieldConeLaw(ContactLaw):
         shape to write the trial states into (storage reused by the element;
         their contents are overwritten).  The numpy version of the base
         class, run on :class:`YieldConeState`, is its test reference."""
-        from . import kernel
+        from skfem_granular.contact import kernel
         if not isinstance(A, LineState):
             return super().series_shear(A, B, NA, NB, target, root_tol)
         n = A.n

@@ -22,9 +22,9 @@ import time
 
 import numpy as np
 
-from ..materials import QUARTZ_1964
-from . import closed_forms
-from .paths import follow_force_path, LAWS
+from skfem_granular.materials import QUARTZ_1964
+from skfem_granular.contact import closed_forms
+from skfem_granular.contact.drives import follow_force_path, LAWS
 
 #: Default options: springs for mdr, substeps per plotted segment, the
 #: largest tangential (or f × normal) force change per plotted segment (kgf).

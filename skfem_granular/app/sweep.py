@@ -76,7 +76,7 @@ import types
 import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Callable, Mapping
 
 try:  # Python >= 3.11
     import tomllib as _toml
@@ -234,7 +234,7 @@ def expand(scene) -> list[SweepRun]:
     key, a list at a key that takes one value, or a combination the scene
     rules reject (the first bad run is named with its swept values).
     """
-    from .scene import load_scene
+    from skfem_granular.scene.schema import load_scene
     raw = _raw(scene)
     if not isinstance(raw, Mapping) or not raw:
         raise SweepError("a sweep scene must be a non-empty table")
@@ -329,7 +329,7 @@ def _execute(task: dict) -> dict:
     try:
         runner = task.get("runner")
         if runner is None:
-            from .run import run_scene as runner
+            from skfem_granular.app.run import run_scene as runner
         summary, hists = runner(task["scene"], out=task.get("out"))
         entry = summary["runs"][0]
         row.update(_entry_columns(entry))
@@ -434,7 +434,7 @@ WORKER_CONFIG = {"distributed.worker.profile.enabled": False,
 
 
 def _warm_up():
-    from skfem_granular.run import run_scene
+    from skfem_granular.app.run import run_scene
     run_scene(_WARM_UP_SCENE)
 
 

@@ -35,9 +35,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .materials import Material, QUARTZ_1964, check_radius
-from .contact import hertz
-from .contact.paths import make_law
+from skfem_granular.materials import Material, QUARTZ_1964, check_radius
+from skfem_granular.contact import hertz
+from skfem_granular.contact.drives import make_law
 
 
 @dataclass

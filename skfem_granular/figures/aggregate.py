@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .materials import KPA_PER_KGF_CM2
+from skfem_granular.materials import KPA_PER_KGF_CM2
 
 
 def _fig(n=1, w=5.2, h=4.0):
@@ -38,8 +38,8 @@ def pure_shear_figures(out, entries, hists):
     """(σ1 − σ2) against γ of every run (like Fig. 50) and the monotonic
     secant G/G_max = (τ/γ)/G_max of each run beside the published sand
     curves (:func:`skfem_granular.dynamic.plot_dynamic`)."""
-    from .dynamic import plot_dynamic
-    from .output import plot_shear_curves
+    from skfem_granular.packings.dynamic_curves import plot_dynamic
+    from skfem_granular.figures.aggregate_curves import plot_shear_curves
     out = Path(out)
     curves = []
     for e in entries:
@@ -123,8 +123,8 @@ def cyclic_shear_figures(out, entries, hists):
         o = np.argsort(g)
         g, G, D = np.array(g)[o], np.array(G)[o], np.array(D)[o]
         p2 = out / "dynamic_properties.png"
-        from .dynamic import plot_dynamic
-        from .materials import KPA_PER_KGF_CM2
+        from skfem_granular.packings.dynamic_curves import plot_dynamic
+        from skfem_granular.materials import KPA_PER_KGF_CM2
         s0 = entries[0]["parameters"]["sigma0"]
         plot_dynamic(p2, [dict(label="aggregate (last cycle)", gamma=g, G_ratio=G, damping=D, style="o-")],
                      mean_stress_kpa=s0 * KPA_PER_KGF_CM2)

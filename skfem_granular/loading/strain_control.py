@@ -47,7 +47,7 @@ import time
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from .driver import NewtonFailure
+from skfem_granular.fe.newton import NewtonFailure
 
 __all__ = ["CONTROLS", "LinearSolve", "bordered_solve", "strain_vector", "gamma_weights", "ConstrainedPath",
            "stability", "det_sign", "BIFURCATION_THRESHOLD", "follow_constrained", "classify",
@@ -346,7 +346,7 @@ def follow_constrained(cp, ctl, scale, gamma_end=None, gamma_to=None, on_step=No
     Returns a LoadHistory (rows as :func:`skfem_granular.loading.follow`)
     with the attribute ``stability``: one dict per step (det_sign, eig_min,
     mode_load, step, tau, gamma)."""
-    from .loading import LoadHistory, _observe
+    from skfem_granular.loading.stress_paths import LoadHistory, _observe
     sol = cp.solver
     t0 = time.perf_counter()
     res = LoadHistory(label)
@@ -506,7 +506,7 @@ def classify(stab, rows, sigma0):
 
 # ----------------------------------------------------------------- paths
 def _start(solver, sigma0, alpha):
-    from .loading import small_strain_shear_modulus
+    from skfem_granular.loading.stress_paths import small_strain_shear_modulus
     solver.set_isotropic(sigma0)
     Gmax = small_strain_shear_modulus(solver, sigma0, alpha)
     return Gmax, sigma0 / (Gmax if Gmax else 1e3 * sigma0)
@@ -518,7 +518,7 @@ def shear_strain_path(solver, sigma0, alpha, ctl, gamma_max=None, on_step=None, 
     σ2 = σ0, τ = λ/2) from the isotropic σ0 under strain (or arc-length)
     control, to ``gamma_max`` or, without it, through the peak of τ to
     ``stop_after_peak`` × γ_peak.  Returns (history, G_max, failure dict)."""
-    from .loading import principal_to_fe
+    from skfem_granular.loading.stress_paths import principal_to_fe
     Gmax, gref = _start(solver, sigma0, alpha)
     base = principal_to_fe(sigma0, sigma0, alpha)
     if kind == "pure-shear":
@@ -544,7 +544,7 @@ def cyclic_strain_legs(solver, sigma0, alpha, gamma_c, cycles, steps_per_cycle, 
     isotropic start 0 → γ_c, then ``cycles`` × (γ_c → −γ_c → γ_c), γ measured
     from the isotropic start.  Returns (history, marks, G_max): marks are
     the row indices closing each cycle (as the stress-controlled loop)."""
-    from .loading import CyclicShearHistory, _append, principal_to_fe
+    from skfem_granular.loading.stress_paths import CyclicShearHistory, _append, principal_to_fe
     Gmax, gref = _start(solver, sigma0, alpha)
     cp = ConstrainedPath(solver, principal_to_fe(sigma0, sigma0, alpha), principal_to_fe(1.0, -1.0, alpha), alpha,
                          eig_every=0)
@@ -578,7 +578,7 @@ def strain_controlled_shear(solver, sigma0, alpha, ctl: StepControl, kind="pure-
     """Pure shear or biaxial loading under strain (or arc-length) control
     (:mod:`skfem_granular.control`): through and past the peak of τ.  The
     failure record is the peak on the followed path, classified."""
-    from .loading import BiaxialHistory, ShearHistory, poisson_along
+    from skfem_granular.loading.stress_paths import BiaxialHistory, ShearHistory, poisson_along
     mode = "strain" if control == "strain" else "arc-length"
     r, Gmax, fail = shear_strain_path(solver, sigma0, alpha, ctl, gamma_max=gamma_max, on_step=on_step,
                                       mode=mode, kind=kind)
@@ -600,7 +600,7 @@ def cyclic_shear_strain(solver, sigma0, alpha, gamma_c, cycles, steps_per_cycle,
     γ_c prescribed (what resonant-column and cyclic simple-shear tests
     control): γ − γ_iso = 0 → γ_c → −γ_c → γ_c …; loop measures as
     :func:`~skfem_granular.loading.cyclic_shear`."""
-    from .loading import loop_measures
+    from skfem_granular.loading.stress_paths import loop_measures
     out, marks, Gmax = cyclic_strain_legs(solver, sigma0, alpha, gamma_c, cycles, steps_per_cycle, ctl,
                                           on_step=on_step)
     return loop_measures(out, marks, Gmax)

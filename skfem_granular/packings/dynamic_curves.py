@@ -36,8 +36,8 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import brentq
 
-from .materials import QUARTZ_1964, KPA_PER_KGF_CM2
-from .contact import closed_forms as cf
+from skfem_granular.materials import QUARTZ_1964, KPA_PER_KGF_CM2
+from skfem_granular.contact import closed_forms as cf
 
 try:  # Python ≥ 3.11
     import tomllib as _toml
@@ -183,7 +183,7 @@ _SI_NAMES = {
 }
 _SI_REFERENCE = ("Seed, H.B. & Idriss, I.M. (1970), Soil moduli and damping factors for "
                  "dynamic response analyses, Report EERC 70-10, UC Berkeley")
-_LOCAL_DATA = Path(__file__).parent / "data" / "published_curves.toml"
+_LOCAL_DATA = Path(__file__).resolve().parents[1] / "data" / "published_curves.toml"
 
 
 def _pystrata_curves():

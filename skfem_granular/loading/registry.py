@@ -31,7 +31,7 @@ from typing import Any, Callable, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from .keys import Stepping, boolean, choice, default_of, integer, key_error, real, values
+from skfem_granular.scene.keys import Stepping, boolean, choice, default_of, integer, key_error, real, values
 
 __all__ = ["LoadPath", "PathContext", "REGISTRY", "register", "unregister", "on_change", "get", "names",
            "IsotropicLoading", "PureShearLoading", "BiaxialLoading", "CyclicIsotropicLoading",
@@ -194,7 +194,7 @@ class IsotropicLoading(Stepping):
 
 
 def _run_isotropic(ctx):
-    from .loading import isotropic
+    from skfem_granular.loading.stress_paths import isotropic
     ld = ctx.run.loading
     return isotropic(ctx.solver, ld.targets, ctx.ctl, start=ld.start, on_step=ctx.on_step)
 
@@ -233,10 +233,10 @@ class PureShearLoading(_Controlled):
 
 
 def _run_pure_shear(ctx):
-    from .loading import pure_shear
+    from skfem_granular.loading.stress_paths import pure_shear
     r, ld = ctx.run, ctx.run.loading
     if ld.control != "stress":
-        from .control import strain_controlled_shear
+        from skfem_granular.loading.strain_control import strain_controlled_shear
         return strain_controlled_shear(ctx.solver, r.sigma0, r.alpha, ctx.ctl, kind="pure-shear",
                                        gamma_max=ld.gamma_max, control=ld.control, on_step=ctx.on_step)
     if ld.to_failure:
@@ -246,7 +246,7 @@ def _run_pure_shear(ctx):
 
 
 def _summary_pure_shear(ctx, res, hist):
-    from .loading import first_slip_prediction
+    from skfem_granular.loading.stress_paths import first_slip_prediction
     r = ctx.run
     out = dict(G_max=res.G_max, first_slip_tau_ratio=None, first_slip_uniform_prediction=None)
     if res.rows:
@@ -258,7 +258,7 @@ def _summary_pure_shear(ctx, res, hist):
 
 
 def _figures_pure_shear(out, entries, hists):
-    from .plots import pure_shear_figures
+    from skfem_granular.figures.aggregate import pure_shear_figures
     return pure_shear_figures(out, entries, hists)
 
 
@@ -279,8 +279,8 @@ class BiaxialLoading(_Controlled):
 
 
 def _run_biaxial(ctx):
-    from .control import strain_controlled_shear
-    from .loading import biaxial
+    from skfem_granular.loading.strain_control import strain_controlled_shear
+    from skfem_granular.loading.stress_paths import biaxial
     ld = ctx.run.loading
     if ld.control != "stress":
         return strain_controlled_shear(ctx.solver, ctx.run.sigma0, ctx.run.alpha, ctx.ctl, kind="biaxial",
@@ -301,7 +301,7 @@ def _summary_biaxial(ctx, res, hist):
 
 
 def _figures_biaxial(out, entries, hists):
-    from .plots import biaxial_figures
+    from skfem_granular.figures.aggregate import biaxial_figures
     return biaxial_figures(out, entries, hists)
 
 
@@ -331,7 +331,7 @@ class CyclicIsotropicLoading(Stepping):
 
 
 def _run_cyclic_isotropic(ctx):
-    from .loading import cyclic_isotropic
+    from skfem_granular.loading.stress_paths import cyclic_isotropic
     ld = ctx.run.loading
     return cyclic_isotropic(ctx.solver, ctx.run.sigma0, ld.amplitude, ld.cycles, ld.steps_per_cycle, ctx.ctl,
                             on_step=ctx.on_step)
@@ -344,7 +344,7 @@ def _summary_cyclic_isotropic(ctx, res, hist):
 
 
 def _figures_cyclic_isotropic(out, entries, hists):
-    from .plots import cyclic_isotropic_figures
+    from skfem_granular.figures.aggregate import cyclic_isotropic_figures
     return cyclic_isotropic_figures(out, entries, hists)
 
 
@@ -387,10 +387,10 @@ class CyclicShearLoading(_Controlled):
 
 
 def _run_cyclic_shear(ctx):
-    from .loading import cyclic_shear
+    from skfem_granular.loading.stress_paths import cyclic_shear
     r, ld = ctx.run, ctx.run.loading
     if ld.control == "strain":
-        from .control import cyclic_shear_strain
+        from skfem_granular.loading.strain_control import cyclic_shear_strain
         return cyclic_shear_strain(ctx.solver, r.sigma0, r.alpha, ld.amplitudes[0], ld.cycles, ld.steps_per_cycle,
                                    ctx.ctl, on_step=ctx.on_step)
     return cyclic_shear(ctx.solver, r.sigma0, r.alpha, ld.amplitudes[0], ld.cycles, ld.steps_per_cycle, ctx.ctl,
@@ -402,7 +402,7 @@ def _summary_cyclic_shear(ctx, res, hist):
 
 
 def _figures_cyclic_shear(out, entries, hists):
-    from .plots import cyclic_shear_figures
+    from skfem_granular.figures.aggregate import cyclic_shear_figures
     return cyclic_shear_figures(out, entries, hists)
 
 
@@ -434,7 +434,7 @@ class ModuliLoading(Stepping):
 
 
 def _run_moduli(ctx):
-    from .loading import moduli
+    from skfem_granular.loading.stress_paths import moduli
     r, ld = ctx.run, ctx.run.loading
     return moduli(ctx.solver, r.sigma0, ld.ratios, ld.probe, ctx.ctl, alpha=r.alpha, on_step=ctx.on_step,
                   probe_sign=ld.probe_sign)
@@ -443,7 +443,7 @@ def _run_moduli(ctx):
 def _summary_moduli(ctx, res, hist):
     """The moduli per K, each with the uniform-stress elastic estimate of
     its ratio to K = 1 (what the unloading probe should give)."""
-    from .loading import uniform_stress_moduli
+    from skfem_granular.loading.stress_paths import uniform_stress_moduli
     m = [dict(x) for x in res.moduli]
     if m:
         K = [1.0] + [x["K"] for x in m]
@@ -455,7 +455,7 @@ def _summary_moduli(ctx, res, hist):
 
 
 def _figures_moduli(out, entries, hists):
-    from .plots import moduli_figures
+    from skfem_granular.figures.aggregate import moduli_figures
     return moduli_figures(out, entries, hists)
 
 

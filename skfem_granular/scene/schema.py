@@ -39,10 +39,9 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
 
 from pydantic import Field, PrivateAttr, ValidationError, field_validator, model_validator
 
-from . import paths as _paths
-from .keys import (Allowed, SceneError, Stepping, Table, allowed_of, boolean, choice, default_of, integer,
-                   key_error, real, text, values)
-from .materials import Material, QUARTZ_1964, QUARTZ_TABLE3
+from skfem_granular.loading import registry as _paths
+from skfem_granular.scene.keys import (Allowed, SceneError, Stepping, Table, allowed_of, boolean, choice, default_of, integer, key_error, real, text, values)
+from skfem_granular.materials import Material, QUARTZ_1964, QUARTZ_TABLE3
 
 __all__ = [
     "DEFAULT_SCENE", "DEFAULT_LOADING", "default_scene", "load_scene", "loads_scene", "validate_scene",
@@ -60,7 +59,7 @@ RANDOM_ONLY = ("cells", "seed", "rule", "angles")
 def media_names() -> tuple:
     """Media a scene may name: every ``*.toml`` in meshes/ (discovered when
     called, so a new mediumN.toml there is usable at once) and "random"."""
-    from .media import available_media
+    from skfem_granular.fe.media import available_media
     return tuple(m for m in available_media() if m != "random") + ("random",)
 
 
@@ -149,7 +148,7 @@ class MediumTable(Table):
 
     @model_validator(mode="after")
     def _resolve(self):
-        from .media import REPORT_ANGLES, load_medium
+        from skfem_granular.fe.media import REPORT_ANGLES, load_medium
         if self.name != "random":
             for k in RANDOM_ONLY:
                 if k in self.model_fields_set:
@@ -658,23 +657,3 @@ def json_schema() -> dict:
     s = Scene.model_json_schema()
     return {"$schema": "https://json-schema.org/draft/2020-12/schema", "title": "skfem-granular scene",
             **{k: v for k, v in s.items() if k != "title"}}
-
-
-def __getattr__(name):
-    # derived views kept for callers of the former tables
-    if name == "PATHS":
-        return path_names()
-    if name == "MEDIA":
-        return media_names()
-    if name == "PATH_KEYS":
-        return {n: {k: ("REQUIRED" if fi.is_required() else fi.get_default(call_default_factory=True))
-                    for k, fi in e.keys.model_fields.items() if k not in Stepping.model_fields and k != "path"}
-                for n, e in _paths.REGISTRY.items()}
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-if __name__ == "__main__":  # python -m skfem_granular.scene [--markdown | --json]
-    import sys
-    arg = sys.argv[1] if len(sys.argv) > 1 else ""
-    print(schema_markdown() if arg == "--markdown" else json.dumps(json_schema(), indent=2, ensure_ascii=False)
-          if arg == "--json" else schema_text())

@@ -15,8 +15,8 @@ import numpy as np
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
-from . import arrays
-from .materials import QUARTZ_TABLE3, Material, kgf_cm2_to_psi, psi_to_kgf_cm2, KPA_PER_KGF_CM2
+from skfem_granular.packings import regular_arrays as arrays
+from skfem_granular.materials import QUARTZ_TABLE3, Material, kgf_cm2_to_psi, KPA_PER_KGF_CM2
 
 PHASES = ("sc", "bcc", "fcc")
 #: Porosities the report assigns to the three phases (§6.2).

@@ -8,8 +8,9 @@ hang, crash or return NaN.
 The cases are plain functions ``case_<name>() -> CaseResult`` listed in
 :data:`CASES`; ``tests/test_extremes.py`` runs each one and asserts its checks,
 and ``benchmarks/extremes_table.py`` runs the same functions and prints the
-table (docs/accuracy.md).  They live in the package so that both import them
-the ordinary way.
+table (docs/accuracy.md).  They live beside the tests
+(test cases are not part of the package); the benchmark puts tests/ on its
+path.
 
 Physics asserted (Hertz–Mindlin has no length or stress scale of its own:
 forces go with σ, displacements with (σ/G)^{2/3}):
@@ -34,12 +35,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from skfem_granular.driver import NewtonFailure, Solver
-from skfem_granular.element import ArrayElementMaterial
-from skfem_granular.loading import StepControl, pure_shear
+from skfem_granular.fe.newton import Solver
+from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
+from skfem_granular.loading.stress_paths import StepControl, pure_shear
 from skfem_granular.materials import QUARTZ_1964
-from skfem_granular.media import build_mesh, load_medium, random_medium
-from skfem_granular.run import first_slip_prediction, run_scene
+from skfem_granular.fe.media import build_mesh, load_medium, random_medium
+from skfem_granular.app.run import first_slip_prediction, run_scene
 
 M1 = {"name": "medium1"}
 M5 = {"name": "medium5"}

@@ -45,7 +45,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -79,8 +79,8 @@ REPORT_ANGLES = (10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0, 80.0)
 
 #: Where the medium files are looked for, in order.
 _MEDIA_DIRS = (
-    Path(__file__).resolve().parent.parent / "meshes",  # source tree / editable
-    Path(__file__).resolve().parent / "data" / "meshes",  # installed package
+    Path(__file__).resolve().parents[2] / "meshes",  # source tree / editable
+    Path(__file__).resolve().parents[1] / "data" / "meshes",  # installed package
 )
 
 

@@ -15,11 +15,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..materials import Material, QUARTZ_1964, check_radius
-from . import hertz
-from .yield_cone import YieldConeLaw
-from .mdr import MDRLaw
-from .base import _check_int
+from skfem_granular.materials import QUARTZ_1964, check_radius
+from skfem_granular.contact import hertz
+from skfem_granular.contact.yield_cone import YieldConeLaw
+from skfem_granular.contact.mdr import MDRLaw
+from skfem_granular.contact.law import _check_int
 
 LAWS = {"yield-cone": YieldConeLaw, "mdr": MDRLaw}
 

@@ -26,8 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..materials import Material, QUARTZ_1964, check_radius
-from . import hertz
+from skfem_granular.materials import Material, QUARTZ_1964, check_radius
+from skfem_granular.contact import hertz
 
 #: Relative slack on the Coulomb limit |T| ≤ fN accepted in a force drive.
 COULOMB_TOL = 1e-9

@@ -24,8 +24,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .driver import NewtonFailure
-from .keys import Stepping, default_of
+from skfem_granular.fe.newton import NewtonFailure
+from skfem_granular.scene.keys import Stepping, default_of
 
 HISTORY_COLUMNS = ["step", "tau", "sxx", "syy", "sxy", "exx", "eyy", "gxy", "sigma1", "sigma2",
                    "eps1", "eps2", "gamma", "slid_fraction", "open_fraction", "iterations", "residual"]
@@ -534,8 +534,8 @@ def uniform_stress_moduli(beta, sigma0, ratios, alpha=0.0, material=None):
     series, report Eqs. 19–21); the element compliances (global axes) are
     averaged over the elements, and D11 = 1/S_11,11, D22 = 1/S_22,22 in the
     principal axes (kgf/cm²).  Returns (D11, D22), arrays over ``ratios``."""
-    from .arrays import sc_moduli
-    from .materials import QUARTZ_1964
+    from skfem_granular.packings.regular_arrays import sc_moduli
+    from skfem_granular.materials import QUARTZ_1964
     material = QUARTZ_1964 if material is None else material
     d1, d2 = directions(alpha)
     u1 = np.array([d1[0] ** 2, d1[1] ** 2, d1[0] * d1[1]])   # unit σ1: (σxx, σyy, σxy)

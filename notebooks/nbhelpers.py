@@ -42,7 +42,7 @@ def setup(tag: str):
 
 def _out() -> Path:
     if _state["out"] is None:
-        raise RuntimeError("call skfem_granular.notebook.setup(tag) first")
+        raise RuntimeError("call nbhelpers.setup(tag) first")
     return _state["out"]
 
 

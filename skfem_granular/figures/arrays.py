@@ -10,8 +10,8 @@ import os
 
 import numpy as np
 
-from . import arrays, scm
-from .materials import QUARTZ_TABLE3
+from skfem_granular.packings import regular_arrays as arrays, self_consistent as scm
+from skfem_granular.materials import QUARTZ_TABLE3
 
 SCM_VOID_RATIOS = (0.46, 0.54, 0.58)
 #: σ0 (psi) at which the model/correlation ratio is reported.

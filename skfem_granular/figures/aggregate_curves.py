@@ -1,0 +1,68 @@
+"""The (σ1 − σ2)–γ figure of a set of runs (like the report's Fig. 50).
+
+Units: stress kgf/cm².
+"""
+from __future__ import annotations
+
+from pathlib import Path
+import numpy as np
+
+
+def _failure_point(f):
+    """(γ, q) of a failure marker: a dict with gamma and q (or tau, q = 2τ),
+    or a (γ, q) pair; None if absent."""
+    if f is None:
+        return None
+    if isinstance(f, dict):
+        g = f.get("gamma")
+        q = f.get("q")
+        if q is None and f.get("tau") is not None:
+            q = 2.0 * float(f["tau"])
+        if g is None or q is None:
+            return None
+        return float(g), float(q)
+    g, q = f
+    return float(g), float(q)
+
+
+def plot_shear_curves(path, runs, title: str | None = None, dpi: int = 150) -> Path:
+    """(σ1 − σ2) against γ = ε1 − ε2 for every run, like the report's Fig. 50.
+
+    runs : list of dicts with ``label``, ``gamma`` (array), ``q`` (array,
+        σ1 − σ2 in kgf/cm²) and optionally ``failure`` (dict with gamma and q
+        or tau, or a (γ, q) pair) marked with a cross.
+    """
+    # Figure + the Agg canvas directly: no pyplot, no global backend change
+    from matplotlib.figure import Figure
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    fig = Figure(figsize=(6.4, 4.8))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    markers_done = False
+    for i, r in enumerate(runs):
+        g = np.asarray(r["gamma"], dtype=float)
+        q = np.asarray(r["q"], dtype=float)
+        if g.shape != q.shape:
+            raise ValueError(f"run {r.get('label', i)!r}: gamma and q differ in shape {g.shape} vs {q.shape}")
+        (line,) = ax.plot(g, q, "-", lw=1.2, label=str(r.get("label", f"run {i}")))
+        fp = _failure_point(r.get("failure"))
+        if fp is not None:
+            ax.plot([fp[0]], [fp[1]], "x", color=line.get_color(), ms=8, mew=1.5,
+                    label=None if markers_done else "failure")
+            markers_done = True
+    ax.set_xlabel("γ = ε1 − ε2")
+    ax.set_ylabel("σ1 − σ2 (kgf/cm²)")
+    ax.set_xlim(left=0)
+    ax.set_ylim(bottom=0)
+    ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 3))
+    ax.grid(True, alpha=0.3)
+    if runs:
+        ax.legend(fontsize="small", loc="lower right")
+    if title:
+        ax.set_title(title)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    return path

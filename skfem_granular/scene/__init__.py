@@ -1,0 +1,17 @@
+"""Scenes: the TOML description of a job, its pydantic schema and its errors
+(docs/scenes.md).
+
+:mod:`.keys` holds the key types every table is built from (and
+:class:`SceneError`); :mod:`.schema` the tables, the scene and its loaders.
+``load_scene``, ``validate_scene``, ``default_scene``, ``schema_text`` … are
+reached from here; the schema is imported on first use, because the load
+paths that build its [loading] union import :mod:`.keys` themselves.
+"""
+from skfem_granular.scene.keys import SceneError
+
+
+def __getattr__(name):
+    from skfem_granular.scene import schema
+    if name in schema.__all__:
+        return getattr(schema, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
