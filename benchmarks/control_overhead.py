@@ -17,7 +17,7 @@ import numpy as np
 from skfem_granular.loading.strain_control import ConstrainedPath, bordered_solve, stability
 from skfem_granular.fe.newton import Solver
 from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
-from skfem_granular.loading.stress_paths import principal_to_fe
+from skfem_granular.loading import principal_to_fe
 from skfem_granular.fe.media import build_mesh, load_medium
 
 

@@ -38,7 +38,7 @@ import scipy.linalg as sla
 from skfem_granular.loading.strain_control import shear_strain_path
 from skfem_granular.fe.newton import Solver
 from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
-from skfem_granular.loading.stress_paths import StepControl, pure_shear
+from skfem_granular.loading import StepControl, pure_shear
 from skfem_granular.fe.media import build_mesh, load_medium
 from skfem_granular.app.run import first_slip_prediction
 

@@ -47,7 +47,7 @@ from skfem_granular.app.run import run_scene
 from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
 from skfem_granular.fe.newton import Solver
 from skfem_granular.fe.assembly import support_dofs
-from skfem_granular.loading.stress_paths import StepControl, pure_shear
+from skfem_granular.loading import StepControl, pure_shear
 from skfem_granular.fe.media import build_mesh, load_medium
 from skfem_granular.materials import QUARTZ_1964
 
@@ -331,7 +331,7 @@ def part4(repeats, subs):
         mm, basis, solver = build_solver(sub)
         ctl2 = StepControl(initial_step=0.02, max_step=0.05, min_step=1e-5, max_steps=10000)
         pure_shear(solver, SIGMA0, 0.0, ctl2, tau_max=0.8 * tau_f, to_failure=False)
-        from skfem_granular.loading.stress_paths import principal_to_fe
+        from skfem_granular.loading import principal_to_fe
         sig0 = principal_to_fe(SIGMA0 + 0.82 * tau_f, SIGMA0 - 0.82 * tau_f, 0.0)
         f_ext = solver.external(sig0)
         u = solver.u.copy()

@@ -22,7 +22,7 @@ import numpy as np
 from skfem_granular import QUARTZ_1964
 from skfem_granular.fe.newton import Solver
 from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
-from skfem_granular.loading.stress_paths import StepControl, cyclic_shear, pure_shear
+from skfem_granular.loading import StepControl, cyclic_shear, pure_shear
 from skfem_granular.fe.media import build_mesh, load_medium
 
 SETTINGS = [(1000, 0.0), (64, 1e-10), (32, 1e-8), (16, 1e-8), (16, 1e-6), (8, 1e-6), (4, 1e-4)]

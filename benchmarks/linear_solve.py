@@ -59,7 +59,7 @@ from skfem_granular.fe.linear_solve import LinearSolver, pardiso_available
 from skfem_granular.fe.newton import Solver
 from skfem_granular.fe.assembly import support_dofs
 from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
-from skfem_granular.loading.stress_paths import principal_to_fe
+from skfem_granular.loading import principal_to_fe
 from skfem_granular.fe.media import build_mesh, load_medium, random_medium
 
 SIGMA0 = 1.0            # kgf/cm²

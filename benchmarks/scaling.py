@@ -51,7 +51,7 @@ def case_mesh(N, failure=True):
     from skfem_granular import QUARTZ_1964
     from skfem_granular.fe.newton import Solver
     from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
-    from skfem_granular.loading.stress_paths import StepControl, principal_to_fe, pure_shear
+    from skfem_granular.loading import StepControl, principal_to_fe, pure_shear
     from skfem_granular.fe.media import build_mesh, random_medium
 
     mm = build_mesh(random_medium((N, N), seed=2))
@@ -135,7 +135,7 @@ def case_cycles(cycles=100, spc=40):
     from skfem_granular import QUARTZ_1964
     from skfem_granular.fe.newton import Solver
     from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
-    from skfem_granular.loading.stress_paths import StepControl, cyclic_shear
+    from skfem_granular.loading import StepControl, cyclic_shear
     from skfem_granular.fe.media import build_mesh, load_medium
 
     mm = build_mesh(load_medium("medium1"))
@@ -157,7 +157,7 @@ def case_steps():
     from skfem_granular import QUARTZ_1964
     from skfem_granular.fe.newton import Solver
     from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
-    from skfem_granular.loading.stress_paths import StepControl, pure_shear
+    from skfem_granular.loading import StepControl, pure_shear
     from skfem_granular.fe.media import build_mesh, load_medium
 
     out = {}

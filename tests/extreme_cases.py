@@ -37,7 +37,7 @@ import numpy as np
 
 from skfem_granular.fe.newton import Solver
 from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
-from skfem_granular.loading.stress_paths import StepControl, pure_shear
+from skfem_granular.loading import StepControl, pure_shear
 from skfem_granular.materials import QUARTZ_1964
 from skfem_granular.fe.media import build_mesh, load_medium, random_medium
 from skfem_granular.app.run import first_slip_prediction, run_scene

@@ -8,7 +8,7 @@ import pytest
 
 from skfem_granular.fe.newton import Solver
 from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
-from skfem_granular.loading.stress_paths import StepControl, pure_shear
+from skfem_granular.loading import StepControl, pure_shear
 from skfem_granular.fe.media import build_mesh, load_medium
 from skfem_granular.app.run import run_scene
 

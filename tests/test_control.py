@@ -1,20 +1,28 @@
-"""Strain control through and past the peak (skfem_granular.control):
+"""Strain control through and past the peak (skfem_granular.fe.stepping, skfem_granular.loading):
 retracing the stress-controlled curve, the peak and the stress-control limit,
 work ≥ 0, homogeneity in σ0, strain- vs stress-controlled cyclic loops, bad
 keys.  Medium 2 (16 × 16) and medium 1 at the default stepping."""
 import numpy as np
 import pytest
 
-from skfem_granular.loading.strain_control import det_sign, gamma_weights, shear_strain_path, strain_vector
+from skfem_granular.fe.stability import det_sign
+from skfem_granular.fe.stepping import StrainControl
+from skfem_granular.loading.axes import gamma_weights, strain_vector
 from skfem_granular.fe.newton import Solver
 from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
 from skfem_granular.scene.keys import SceneError
-from skfem_granular.loading.strain_control import cyclic_shear_strain
-from skfem_granular.loading.stress_paths import StepControl, cyclic_shear, principal_to_fe, pure_shear
+from skfem_granular.loading import (StepControl, cyclic_shear, cyclic_shear_strain, principal_to_fe, pure_shear,
+                                   strain_controlled_pure_shear)
 from skfem_granular.fe.media import build_mesh, load_medium
 from skfem_granular.scene.schema import loads_scene
 
 FIXED = dict(initial_step=0.02, max_step=0.02, grow=1.0)     # Δγ = 0.02 σ0/G_max, never grown
+
+
+def shear_strain_path(sol, sigma0, alpha, ctl, mode="strain", **kw):
+    """(history, G_max, failure) of strain (or arc-length) controlled pure shear."""
+    h = strain_controlled_pure_shear(sol, sigma0, alpha, ctl, control=mode, **kw)
+    return h, h.G_max, h.failure
 
 
 def solver(medium="medium2"):
@@ -213,7 +221,6 @@ def test_line_search_carries_the_path_past_a_stick_slip_cycle():
     γ = 4.4e-4 (no convergence in 30 iterations, residual 3e-6).  With it the
     path goes on to twice γ at the peak, every step in equilibrium to the
     Newton tolerance, τ below the peak after it, and the cuts are counted."""
-    from skfem_granular.loading import strain_control as control
     ctl = StepControl(max_step=0.05)
     h, G, f = shear_strain_path(solver(), 1.0, 45.0, ctl, eig_every=0)
     assert f["peak_passed"] and f["reason"] == "path followed to its end"
@@ -223,11 +230,11 @@ def test_line_search_carries_the_path_past_a_stick_slip_cycle():
     assert h.max_residual < 1e-8
     assert h.line_search_cuts > 0
     # the full-step Newton (no halving) does not get there: the test shows the line search at work
-    saved = control.LINE_SEARCH_CUTS
+    saved = StrainControl.line_search
     try:
-        control.LINE_SEARCH_CUTS = 0
+        StrainControl.line_search = 0
         h0, _, f0 = shear_strain_path(solver(), 1.0, 45.0, ctl, eig_every=0)
     finally:
-        control.LINE_SEARCH_CUTS = saved
+        StrainControl.line_search = saved
     assert h0.line_search_cuts == 0
     assert h0.array("gamma")[-1] < 2.0 * f0["gamma"]

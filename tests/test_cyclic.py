@@ -114,7 +114,7 @@ def test_unloading_probe_is_the_uniform_stress_elastic_estimate():
     K = 2.5 (measured 13 % and 28 % lower).  At K = 1 there is no shear
     history and the two probes differ only by the Hertz curvature of a
     finite probe, (1/3)·Δσ/σ ≈ 0.33 % at Δσ/σ = 0.01."""
-    from skfem_granular.loading.stress_paths import uniform_stress_moduli
+    from skfem_granular.loading import uniform_stress_moduli
     from skfem_granular.fe.media import load_medium
     K = [1.0, 2.5]
     m = {}

@@ -12,7 +12,7 @@ from skfem_granular.fe.linear_solve import LINEAR_SOLVERS, pardiso_available
 from skfem_granular.fe.assembly import Assembler, traction_vectors
 from skfem_granular.fe.newton import Solver
 from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
-from skfem_granular.loading.stress_paths import StepControl, isotropic, principal_to_fe, pure_shear
+from skfem_granular.loading import StepControl, isotropic, principal_to_fe, pure_shear
 from skfem_granular.fe.media import build_mesh, load_medium
 
 
@@ -264,5 +264,5 @@ def test_singular_tangent_is_a_newton_failure():
     for name in ["splu", "splu-colamd"] + (["pardiso"] if pardiso_available() else []):
         ls = linear_solve.LinearSolver(name)
         with pytest.raises(SingularTangent):
-            ls.solve(A, np.ones(3))
+            ls.factor(A)
     assert issubclass(SingularTangent, RuntimeError) and not issubclass(SingularTangent, NewtonFailure)

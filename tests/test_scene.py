@@ -336,7 +336,7 @@ def test_errors_name_key_and_allowed_range():
 def test_defaults_have_one_source():
     """StepControl's defaults are the scene's (they used to disagree)."""
     from skfem_granular.scene.keys import Stepping
-    from skfem_granular.loading.stress_paths import StepControl
+    from skfem_granular.loading import StepControl
     c, d = StepControl(), default_scene().loading
     for k in ("initial_step", "max_step", "min_step", "failure_resolution", "max_steps"):
         assert getattr(c, k) == getattr(d, k) == Stepping.model_fields[k].default

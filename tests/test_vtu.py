@@ -90,23 +90,38 @@ def test_writer_every_keeps_and_writes_the_last_state(tmp_path):
         SolutionWriter(tmp_path / "x", b).write(1, 0.0, {}, np.zeros(3))
 
 
+def _clock(path, **loading):
+    """The PVD clock a path's registry entry builds for a run of these keys."""
+    from types import SimpleNamespace
+    from skfem_granular.loading import registry
+    ld = SimpleNamespace(control="stress", **loading)
+    return registry.get(path).clock(SimpleNamespace(sigma0=loading.get("sigma0_run", 1.0), loading=ld))
+
+
 def test_load_clock():
-    rows = lambda taus: [{"tau": t, "sxx": -1.0, "syy": -1.0} for t in taus]  # noqa: E731
-    c = LoadClock("pure-shear", sigma0=2.0)
+    rows = lambda taus: [{"tau": t, "sxx": -1.0, "syy": -1.0, "gamma": 0.0} for t in taus]  # noqa: E731
+    c = _clock("pure-shear", sigma0_run=2.0)
     assert [c(r) for r in rows([0.1, 0.4, 0.9])] == pytest.approx([0.05, 0.2, 0.45])     # τ/σ0
     # cyclic shear ±0.2: a quarter cycle up, then full cycles (time in cycles)
-    c = LoadClock("cyclic-shear", sigma0=1.0, amplitude=0.2)
+    c = _clock("cyclic-shear", amplitudes=[0.2])
     t = [c(r) for r in rows([0.1, 0.2, 0.0, -0.2, 0.0, 0.2])]
     assert t == pytest.approx([0.125, 0.25, 0.5, 0.75, 1.0, 1.25])
+    # strain-controlled cycles: the measure is γ, the amplitude γ_c
+    from types import SimpleNamespace
+    from skfem_granular.loading import registry
+    c = registry.get("cyclic-shear").clock(SimpleNamespace(sigma0=1.0, loading=SimpleNamespace(
+        control="strain", amplitudes=[1e-4])))
+    g = [c({"gamma": x, "tau": 0.0}) for x in (5e-5, 1e-4, -1e-4)]
+    assert g == pytest.approx([0.125, 0.25, 0.75])
     # cyclic isotropic 3 ± 2 (p from σ0 = 3); isotropic 3 → 5 → 2: still increasing
-    c = LoadClock("cyclic-isotropic", sigma0=3.0, amplitude=2.0)
+    c = _clock("cyclic-isotropic", amplitude=2.0, sigma0_run=3.0)
     iso = lambda ps: [{"tau": 0.0, "sxx": -p, "syy": -p} for p in ps]  # noqa: E731
     assert [c(r) for r in iso([5.0, 1.0, 5.0])] == pytest.approx([0.25, 0.75, 1.25])
-    c = LoadClock("isotropic")
+    c = _clock("isotropic")
     assert [c(r) for r in iso([3.0, 5.0, 2.0])] == pytest.approx([3.0, 5.0, 8.0])
-    for bad, kw in (("walk", {}), ("pure-shear", {}), ("cyclic-shear", {"sigma0": 1.0})):
+    for bad in (0.0, -1.0, float("nan")):
         with pytest.raises(ValueError):
-            LoadClock(bad, **kw)
+            LoadClock(lambda r: r["tau"], bad)
 
 
 def test_run_vtu_last_state_time_and_average_stress(tmp_path):

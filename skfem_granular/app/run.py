@@ -16,8 +16,9 @@ import numpy as np
 
 from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
 from skfem_granular.fe.newton import Solver
+from skfem_granular.fe.stepping import StepControl
 from skfem_granular.loading import registry as paths
-from skfem_granular.loading.stress_paths import HISTORY_COLUMNS, StepControl, first_slip_prediction  # noqa: F401 (re-exported)
+from skfem_granular.loading.history import HISTORY_COLUMNS
 from skfem_granular.materials import KPA_PER_KGF_CM2, PSI_PER_KGF_CM2
 from skfem_granular.fe.media import build_mesh, load_medium, random_medium
 from skfem_granular.scene.schema import load_scene
@@ -95,17 +96,13 @@ def run_one(run, out_dir=None, progress=None):
     rdir = None
     if out_dir is not None:
         from skfem_granular.io.history import HistoryWriter
-        from skfem_granular.io.vtk import LoadClock, SolutionWriter
+        from skfem_granular.io.vtk import SolutionWriter
         rdir = Path(out_dir) / run.label
         rdir.mkdir(parents=True, exist_ok=True)
         writer = HistoryWriter(rdir / "history.csv", columns=HISTORY_COLUMNS, units=HISTORY_UNITS_LINE)
         if run.output.vtu:
             pvd = SolutionWriter(rdir, basis, basename="solution", every=run.output.every)
-            amp = getattr(ld, "amplitude", None)
-            if amp is None:
-                amp = (list(getattr(ld, "amplitudes", None) or []) or [None])[0]
-            strain_cycles = ld.path == "cyclic-shear" and getattr(ld, "control", "stress") == "strain"
-            clock = LoadClock("cyclic-shear-strain" if strain_cycles else ld.path, run.sigma0, amplitude=amp)
+            clock = path.clock(run) if path.clock is not None else (lambda row: float(row["step"]))
 
     def on_step(row, solver_):
         if writer is not None:

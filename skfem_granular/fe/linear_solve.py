@@ -136,15 +136,26 @@ def _direct(name):
 
 
 class LinearSolver:
-    """K du = b on the free DOFs, for :class:`Solver`.
+    """K x = b on the free DOFs: the one linear-solve stack of every control
+    (stress, strain, arc length) and every dimension.
 
-    ``name`` is one of :data:`LINEAR_SOLVERS`.  Direct methods factor every
-    tangent.  The Krylov methods keep the factors of an earlier tangent as a
-    preconditioner for the current consistent tangent and solve to the
-    relative residual ``rtol`` the caller gives (Newton passes a forcing term
-    that keeps its convergence quadratic); they refactor when the Krylov
-    solve needs more than ``krylov_maxiter`` iterations or stops short.
-    ``stats`` counts factorisations, solves and Krylov iterations.
+    ``name`` is one of :data:`LINEAR_SOLVERS`.  :meth:`factor` takes the
+    current tangent; :meth:`solve` then solves for one right-hand side or
+    several (columns of an (n, k) array: the bordered system of strain and
+    arc-length control needs K⁻¹(−r) and K⁻¹g).  Direct methods factor
+    every tangent.  The Krylov methods keep the factors of an earlier
+    tangent as a preconditioner for the current consistent tangent and solve
+    to the relative residual ``rtol`` the caller gives (Newton passes a
+    forcing term that keeps its convergence quadratic); they refactor when
+    the Krylov solve needs more than ``krylov_maxiter`` iterations or stops
+    short.  ``stats`` counts factorisations, solves and Krylov iterations.
+
+    Stability monitors (:mod:`skfem_granular.fe.stability`) need sign(det K)
+    and solves with Kᵀ of the *current* tangent: :meth:`lu_of_current`
+    returns a SuperLU factorisation of it when this solver holds one
+    (``splu``, ``splu-colamd``, and Krylov right after a refactorisation),
+    else None; the monitors then factor the tangent themselves (once per
+    converged step, not per iteration).
     """
 
     def __init__(self, name="auto", n=None, krylov_maxiter=10):
@@ -167,7 +178,9 @@ class LinearSolver:
             base = "pardiso" if big and pardiso_available() else "splu"
         self.direct = _direct(base)
         self.name = f"{name}+{base}" if self.krylov else base
-        self._M = None                    # the preconditioner's factors are those of self.direct
+        self._M = None                    # shape of the factored tangent (the preconditioner's, Krylov)
+        self._A = None                    # the current tangent
+        self._current = False             # the factors are those of the current tangent
         self.stats = dict(factorizations=0, solves=0, krylov_iterations=0, refactorizations=0)
 
     def _factor(self, A):
@@ -175,19 +188,39 @@ class LinearSolver:
         self._M = None
         self.direct.factor(A)
         self._M = A.shape
+        self._current = True
 
-    def solve(self, A, b, rtol=1e-10):
-        """x with ‖A x − b‖ ≤ rtol ‖b‖ (Krylov) or the direct solution."""
-        self.stats["solves"] += 1
+    def factor(self, A):
+        """Take the tangent A for the next solves: direct methods factor it;
+        Krylov methods factor only the first one (or one of a new shape)."""
+        self._A = A
         if not self.krylov or self._M != A.shape:
             self._factor(A)
+        else:
+            self._current = False
+
+    def solve(self, b, rtol=1e-10):
+        """x with ‖A x − b‖ ≤ rtol ‖b‖ (Krylov; each column) or the direct
+        solution, for the tangent of the last :meth:`factor`; b (n,) or (n, k)."""
+        b = np.asarray(b, dtype=float)
+        self.stats["solves"] += 1
+        if self._current:
             return self.direct.solve(b)
-        x = self._krylov(A, b, rtol)
-        if x is None:                     # too many iterations: refactor on this tangent
-            self.stats["refactorizations"] += 1
-            self._factor(A)
-            x = self.direct.solve(b)
-        return x
+        cols = b.reshape(b.shape[0], -1)
+        xs = []
+        for j in range(cols.shape[1]):
+            x = self._krylov(self._A, cols[:, j], rtol)
+            if x is None:                 # too many iterations: refactor on this tangent
+                self.stats["refactorizations"] += 1
+                self._factor(self._A)
+                return self.direct.solve(b)
+            xs.append(x)
+        return xs[0] if b.ndim == 1 else np.column_stack(xs)
+
+    def lu_of_current(self):
+        """The SuperLU factorisation of the current tangent, or None."""
+        lu = getattr(self.direct, "_lu", None)
+        return lu if self._current else None
 
     def _krylov(self, A, b, rtol):
         M = spla.LinearOperator(A.shape, matvec=self.direct.solve, dtype=float)

@@ -1,30 +1,152 @@
-"""Newton–Raphson with the consistent tangent (report Chapters 7–8).
+"""Static equilibrium of the aggregate and the one Newton–Raphson loop that
+finds it, under every control (report Chapters 7–8).
 
-Signs: tension positive (FE convention).  Units kgf/cm².
+The discrete problem (:class:`Solver`): internal force f_int(u) = ∫ Bᵀσ(ε(u)) dx
+from the cells (:mod:`skfem_granular.fe.cells`, the cell protocol), the
+applied load f(λ) = f0 + λ g (boundary tractions of the macroscopic FE
+stress σ⁰(λ) = σ⁰_base + λ Δσ⁰), and the statically determinate supports.
+One Newton loop (:meth:`Solver.newton`) serves every control; what is
+prescribed is a *constraint* object that closes the system:
+
+* :class:`LoadControl` — λ given (stress control): Δu = K⁻¹(−r);
+* :class:`LinearConstraint` — cᵀu = target with λ unknown (strain control:
+  c measures γ = ε1 − ε2 of the mean strain): the bordered system
+  [K −g; cᵀ 0][Δu; Δλ] = −[r; h] with one factorisation of K and the two
+  columns a = K⁻¹(−r), b = K⁻¹g: Δλ = −(h + cᵀa)/(cᵀb), Δu = a + Δλ b;
+* :class:`ArcLength` — Crisfield's cylindrical arc length ‖u − u_c‖ = Δs on
+  the free DOFs, λ unknown (the root keeping the increment closest to the
+  previous one; the predictor's sign follows the previous increment).
+
+Each iteration: strain of the iterate → the cells' stress and consistent
+tangent (``integrate``) → residual r = f_int − f(λ) → tangent K_ff assembled
+into its fixed CSR pattern → one factorisation by the run's linear solver
+(:class:`~skfem_granular.fe.linear_solve.LinearSolver`, whatever its name) →
+the constraint's increment → optionally a backtracking line search on the
+merit max(‖r‖/‖f‖, h_rel) → the next iterate.  Converged: ‖r‖/‖f‖ < tol and
+h_rel < tol after at least one iteration (and, under load control, a
+relative increment below ``tol_u`` or ‖r‖/‖f‖ < 10⁻³ tol).  A failed
+integration, a non-finite residual, a singular tangent, divergence or the
+iteration cap raise :class:`NewtonFailure` with the cells reverted to their
+committed state; success leaves a trial state that the caller commits or
+reverts (integrate / commit / revert of the cell protocol).
+
+Signs: tension positive (FE convention).  Units kgf/cm², cm.
 """
 from __future__ import annotations
+
+import time
+
+import numpy as np
 
 from skfem_granular.fe.assembly import Assembler, support_dofs, traction_vectors
 from skfem_granular.fe.linear_solve import LinearSolver, SingularTangent
 
-import numpy as np
+__all__ = ["NewtonFailure", "Solver", "LoadControl", "LinearConstraint", "ArcLength", "LINE_SEARCH_CUTS"]
+
+#: Halvings of a Newton increment that does not lower the merit (strain and
+#: arc-length control); the last trial is taken.
+LINE_SEARCH_CUTS = 4
 
 
 class NewtonFailure(RuntimeError):
     """A load step whose Newton iteration did not converge."""
 
 
+# ------------------------------------------------------------ constraints
+class LoadControl:
+    """λ prescribed (stress control): the increment is K⁻¹(−r); convergence
+    also asks for a small relative displacement increment."""
+
+    needs_small_increment = True
+
+    def residual(self, u_free, Du):
+        return 0.0, 0.0
+
+    def increment(self, linear, r, h, g, Du, it, rtol):
+        return linear.solve(-r, rtol=rtol), 0.0
+
+
+class LinearConstraint:
+    """cᵀu = target with λ unknown; h_rel = |cᵀu − target| / max(|target|,
+    scale) (``scale``: the constraint's natural size, σ0/G_max for γ)."""
+
+    needs_small_increment = False
+
+    def __init__(self, c, target, scale=1e-300):
+        self.c = c
+        self.target = float(target)
+        self.scale = float(scale)
+
+    def residual(self, u_free, Du):
+        h = float(self.c @ u_free) - self.target
+        return h, abs(h) / max(abs(self.target), self.scale)
+
+    def increment(self, linear, r, h, g, Du, it, rtol):
+        a, b = _two_columns(linear, r, g, rtol)
+        cb = float(self.c @ b)
+        if not np.isfinite(cb) or cb == 0.0:
+            raise NewtonFailure("bordered system singular (cᵀK⁻¹g = 0)")
+        dlam = -(h + float(self.c @ a)) / cb
+        return a + dlam * b, dlam
+
+
+class ArcLength:
+    """‖u − u_c‖ = ds on the free DOFs (Crisfield's cylindrical form, no
+    load term), λ unknown; ``du_prev`` orients the predictor."""
+
+    needs_small_increment = False
+
+    def __init__(self, ds, du_prev=None):
+        self.ds = float(ds)
+        self.du_prev = du_prev
+
+    def residual(self, u_free, Du):
+        return 0.0, abs(float(np.linalg.norm(Du)) - self.ds) / self.ds
+
+    def increment(self, linear, r, h, g, Du, it, rtol):
+        a, b = _two_columns(linear, r, g, rtol)
+        ds = self.ds
+        if it == 0:
+            # predictor: δλ = ±ds/‖b‖, the sign keeping the direction of the previous increment
+            s = -1.0 if (self.du_prev is not None and float(b @ self.du_prev) < 0) else 1.0
+            dl = s * ds / max(np.linalg.norm(b), 1e-300)
+            return a + dl * b, dl
+        q = Du + a
+        A2, A1, A0 = b @ b, 2 * (q @ b), q @ q - ds * ds
+        disc = A1 * A1 - 4 * A2 * A0
+        if disc < 0:
+            raise NewtonFailure("arc length: no real root (cut the step)")
+        roots = [(-A1 + np.sqrt(disc)) / (2 * A2), (-A1 - np.sqrt(disc)) / (2 * A2)]
+        best = max(roots, key=lambda x: float((q + x * b) @ Du))
+        return a + best * b, best
+
+
+def _two_columns(linear, r, g, rtol):
+    """a = K⁻¹(−r), b = K⁻¹g from the factorisation already taken."""
+    ab = linear.solve(np.column_stack([-r, g]), rtol=rtol)
+    a, b = ab[:, 0], ab[:, 1]
+    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+        raise NewtonFailure("bordered system singular (non-finite K⁻¹g)")
+    return a, b
+
+
+# ---------------------------------------------------------------- problem
 class Solver:
     """Static equilibrium of the aggregate under boundary tractions.
 
-    Holds the committed displacement; :meth:`solve_step` runs Newton for a
-    target macroscopic stress and, on success, leaves a trial state that the
-    caller commits (:meth:`commit`) or throws away (:meth:`revert`).
+    Holds the committed displacement ``u``; :meth:`newton` runs the one
+    Newton loop for a load f(λ) = f0 + λ g and a constraint and, on success,
+    leaves a trial state that the caller commits (:meth:`commit`) or throws
+    away (:meth:`revert`).  :meth:`solve_step` is stress control (λ = 0,
+    f0 = the load of the given FE stress).
 
-    ``linear_solver``: one of :data:`LINEAR_SOLVERS` (``"auto"``, ``"splu"``,
-    ``"splu-colamd"``, ``"pardiso"``, ``"gmres"``, ``"bicgstab"``); an unknown
-    name is a ValueError listing them.  ``linear_solver`` after construction
-    holds what ``"auto"`` resolved to.
+    ``material`` is any cell of the cell protocol (n_voigt, set_isotropic,
+    integrate, commit, revert, fields, history); the dimension and the
+    Voigt size follow from the basis.  ``linear_solver``: one of
+    :data:`~skfem_granular.fe.linear_solve.LINEAR_SOLVERS`; an unknown name
+    is a ValueError listing them; after construction ``linear_solver`` holds
+    the solver actually used (e.g. "splu", "gmres+splu": what "auto"
+    resolved to), reported in each run's summary.
     """
 
     def __init__(self, basis, material, L, tol=1e-8, tol_u=1e-8, max_iterations=25,
@@ -43,6 +165,8 @@ class Solver:
         self.max_iterations = int(max_iterations)
         self.u = np.zeros(basis.N)
         self.u_trial = None
+        self.last_tangent = None                    # K_ff of the last Newton iteration (stability monitors)
+        self.timing = dict(iterations=0, seconds=0.0)
 
     def set_isotropic(self, sigma0):
         """Exact initial state under isotropic compression σ0 (kgf/cm²):
@@ -59,59 +183,102 @@ class Solver:
         return self.u
 
     def external(self, sig0):
-        """Load vector of the FE stress σ⁰ = (σxx, σyy, σxy) (tension positive)."""
-        return sig0[0] * self.F[0] + sig0[1] * self.F[1] + sig0[2] * self.F[2]
+        """Load vector of the FE stress σ⁰ in Voigt order (tension positive)."""
+        return sum(s * F for s, F in zip(np.asarray(sig0, dtype=float), self.F))
 
+    # ------------------------------------------------------------ Newton
     def solve_step(self, sig0, u0=None):
-        """Newton for the FE stress σ⁰.  Returns a record dict; raises
-        NewtonFailure when it does not converge."""
-        f_ext = self.external(np.asarray(sig0, dtype=float))
+        """Stress control: Newton for the FE stress σ⁰.  Returns the record
+        of :meth:`newton`; raises NewtonFailure when it does not converge."""
+        return self.newton(self.external(sig0), None, 0.0, LoadControl(), u0=u0)
+
+    def newton(self, f0, g, lam, constraint, line_search=0, u0=None):
+        """The Newton loop: equilibrium under f(λ) = f0 + λ g closed by
+        ``constraint`` (see the module docstring), from the committed state
+        (or ``u0``) and the load factor ``lam``.  ``line_search``: halvings
+        allowed per iteration (0: full steps).  Returns a record dict:
+        lam, iterations, residuals (merit per iteration), du (relative
+        increments), line_search_cuts, linear (solver counters), u, D."""
         fr = self.free
-        fnorm = max(np.linalg.norm(f_ext[fr]), 1e-300)
-        u = (self.u if u0 is None else u0).copy()
-        res = []
-        du_norms = []
-        st0 = dict(self.linear.stats)
-        for it in range(self.max_iterations + 1):
-            eps = self.asm.strain(u)
+        mat = self.material
+        gf = None if g is None else g[fr]
+        scale_g = 0.0 if g is None else abs(lam) * np.linalg.norm(gf)
+        fnorm = max(float(np.linalg.norm(f0[fr]) + scale_g), 1e-300)
+        uc = self.u
+        u = (uc if u0 is None else u0).copy()
+
+        def evaluate(u, lam):
             try:
-                sig, D = self.material.integrate(eps)
+                sig, D = mat.integrate(self.asm.strain(u))
             except RuntimeError as exc:
-                self.material.revert()
+                mat.revert()
                 raise NewtonFailure(f"material: {exc}") from None
-            r = self.asm.force(sig) - f_ext
-            rn = float(np.linalg.norm(r[fr]) / fnorm)
-            res.append(rn)
+            fi = self.asm.force(sig)
+            r = (fi - f0 if g is None else fi - f0 - lam * g)[fr]
+            rn = float(np.linalg.norm(r) / fnorm)
+            h, hn = constraint.residual(u[fr], u[fr] - uc[fr])
             if not np.isfinite(rn):
-                self.material.revert()
+                mat.revert()
                 raise NewtonFailure("residual is not finite")
-            if rn < self.tol and (it > 0 or rn == 0.0):
-                if not du_norms or du_norms[-1] < self.tol_u or rn < 1e-3 * self.tol:
+            return r, rn, h, hn, D
+
+        t0 = time.perf_counter()
+        st0 = dict(self.linear.stats)
+        r, rn, h, hn, D = evaluate(u, lam)
+        res = [max(rn, hn)]
+        du_norms = []
+        cuts = 0
+        for it in range(self.max_iterations + 1):
+            if rn < self.tol and hn < self.tol and (it > 0 or rn == 0.0):
+                small = (not constraint.needs_small_increment or not du_norms or du_norms[-1] < self.tol_u
+                         or rn < 1e-3 * self.tol)
+                if small:
                     self.u_trial = u
+                    self.timing["iterations"] += it
+                    self.timing["seconds"] += time.perf_counter() - t0
                     st = {k: v - st0[k] for k, v in self.linear.stats.items()}
-                    return dict(iterations=it, residuals=res, du=du_norms, linear=st)
+                    return dict(lam=lam, iterations=it, residuals=res, du=du_norms, line_search_cuts=cuts,
+                                linear=st, u=u, D=D)
             if it == self.max_iterations:
                 break
             if it >= 3 and rn > 10 * res[1] and rn > 1e-3:
-                self.material.revert()
-                raise NewtonFailure(f"diverging after {it} iterations (residual {rn:.3e}, "
-                                    f"first {res[1]:.3e})")
-            Kff = self.asm.stiffness(D, fr)
+                mat.revert()
+                raise NewtonFailure(f"diverging after {it} iterations (residual {rn:.3e}, first {res[1]:.3e})")
+            K = self.asm.stiffness(D, fr)
+            self.last_tangent = K
             try:
+                self.linear.factor(K)
                 # inexact Newton with forcing term η = min(1e-3, rn) keeps the
                 # convergence quadratic (direct solvers ignore it)
-                du = self.linear.solve(Kff, -r[fr], rtol=min(1e-3, max(rn, 1e-12)))
+                du, dlam = constraint.increment(self.linear, r, h, gf, u[fr] - uc[fr], it,
+                                                rtol=min(1e-3, max(rn, 1e-12)))
             except SingularTangent:
-                self.material.revert()
+                mat.revert()
                 raise NewtonFailure("singular tangent (limit load reached?)") from None
-            if not np.all(np.isfinite(du)):
-                self.material.revert()
+            except NewtonFailure:
+                mat.revert()
+                raise
+            if not (np.all(np.isfinite(du)) and np.isfinite(dlam)):
+                mat.revert()
                 raise NewtonFailure("singular tangent (limit load reached?)")
-            u[fr] += du
-            du_norms.append(float(np.linalg.norm(du) / max(np.linalg.norm(u[fr] - self.u[fr]), 1e-300)))
-        self.material.revert()
-        raise NewtonFailure(f"no convergence in {self.max_iterations} iterations (residual {res[-1]:.3e})")
+            merit, s = res[-1], 1.0
+            for k in range(line_search + 1):
+                u_new = u.copy()
+                u_new[fr] += s * du
+                lam_new = lam + s * dlam
+                r, rn, h, hn, D = evaluate(u_new, lam_new)
+                if max(rn, hn) < merit or k == line_search or it == 0:
+                    break
+                s *= 0.5
+                cuts += 1
+            u, lam = u_new, lam_new
+            res.append(max(rn, hn))
+            du_norms.append(float(s * np.linalg.norm(du) / max(np.linalg.norm(u[fr] - uc[fr]), 1e-300)))
+        mat.revert()
+        tail = f", {cuts} line-search cuts" if line_search else ""
+        raise NewtonFailure(f"no convergence in {self.max_iterations} iterations (residual {res[-1]:.3e}{tail})")
 
+    # -------------------------------------------------------------- state
     def commit(self):
         self.u = self.u_trial
         self.u_trial = None
@@ -122,5 +289,5 @@ class Solver:
         self.material.revert()
 
     def mean_strain(self, which="committed"):
-        """Area-averaged FE strain (εxx, εyy, γxy) of the committed state."""
+        """Volume-averaged FE strain (Voigt) of the committed (or trial) state."""
         return self.asm.average(self.material.fields(which)["strain"])

@@ -173,61 +173,43 @@ def quad8_geometry(basis):
 #: The PVD time of each path (see :class:`LoadClock`): the load measure m
 #: ("tau" = τ from the history row, "p" = the mean applied stress
 #: −(σxx + σyy)/2), and whether its time counts cycles.
-_CLOCKS = {
-    "isotropic": ("p", False), "pure-shear": ("tau", False), "biaxial": ("tau", False),
-    "moduli": ("tau", False), "cyclic-isotropic": ("p", True), "cyclic-shear": ("tau", True),
-    # strain-controlled cyclic shear: the amplitude is γ_c, the measure γ
-    "cyclic-shear-strain": ("gamma", True),
-}
-
-
 class LoadClock:
-    """The PVD time of a run's steps: the path's load parameter.
+    """The PVD time of a run's steps: the accumulated |Δm|/scale of a load
+    measure m(row) of the history row, so that it equals the load parameter
+    on monotonic paths and still increases (as ParaView needs) where the
+    load reverses.  Each load path builds its clock (its registry entry's
+    ``clock``): τ/σ0 on monotonic shear paths, the mean stress p on
+    isotropic ones, cycles elapsed (scale 4 × the amplitude) on cyclic ones.
+    Call it with every accepted step's history row, written or not."""
 
-    * pure-shear, biaxial, moduli: τ/σ0 (τ = (σ1 − σ2)/2 of the history row);
-    * isotropic: the applied mean stress p = −(σxx + σyy)/2, kgf/cm²;
-    * cyclic-shear (also strain-controlled: key "cyclic-shear-strain", the
-      measure γ and the amplitude γ_c), cyclic-isotropic: the cycle time, cycles elapsed since
-      the start of loading (the load measure's path length over 4 × the
-      amplitude: the first quarter cycle 0 → +τ_c ends at 0.25).
-
-    Time is the accumulated |Δm| of the load measure m (divided by the scale),
-    so it equals the load parameter on monotonic paths and still increases
-    (as ParaView needs) where the load reverses.  Call it with every
-    accepted step's history row, written or not.
-    """
-
-    def __init__(self, path, sigma0=None, amplitude=None):
-        if path not in _CLOCKS:
-            raise ValueError(f"no load clock for path {path!r} (known: {', '.join(_CLOCKS)})")
-        self.path = path
-        self.measure, cyclic = _CLOCKS[path]
-        if cyclic:
-            if amplitude is None or not float(amplitude) > 0:
-                raise ValueError(f"path {path!r}: the load clock needs the cycle amplitude > 0, got {amplitude!r}")
-            self.scale = 4.0 * float(amplitude)
-        elif self.measure == "tau":
-            if sigma0 is None or not float(sigma0) > 0:
-                raise ValueError(f"path {path!r}: the load clock needs sigma0 > 0, got {sigma0!r}")
-            self.scale = float(sigma0)
-        else:
-            self.scale = 1.0
-        # the load measure before the first step: τ = 0, or p = σ0 for a cyclic-isotropic path
-        self._last = float(sigma0) if (path == "cyclic-isotropic" and sigma0 is not None) else 0.0
+    def __init__(self, measure, scale=1.0, start=0.0):
+        if not (np.isfinite(scale) and scale > 0):
+            raise ValueError(f"the load clock's scale must be > 0, got {scale!r}")
+        self.measure = measure
+        self.scale = float(scale)
+        self._last = float(start)
         self.time = 0.0
 
-    def _m(self, row):
-        if self.measure == "tau":
-            return float(row["tau"])
-        if self.measure == "gamma":
-            return float(row["gamma"])
-        return -0.5 * (float(row["sxx"]) + float(row["syy"]))
-
     def __call__(self, row) -> float:
-        m = self._m(row)
+        m = float(self.measure(row))
         self.time += abs(m - self._last) / self.scale
         self._last = m
         return self.time
+
+
+def tau_of_row(row):
+    """τ = (σ1 − σ2)/2 of a history row (kgf/cm²)."""
+    return row["tau"]
+
+
+def gamma_of_row(row):
+    """γ = ε1 − ε2 of a history row."""
+    return row["gamma"]
+
+
+def mean_stress_of_row(row):
+    """The applied mean stress p = −(σxx + σyy)/2 of a history row (kgf/cm²)."""
+    return -0.5 * (float(row["sxx"]) + float(row["syy"]))
 
 
 class SolutionWriter:

@@ -7,11 +7,13 @@
 reached from here; the schema is imported on first use, because the load
 paths that build its [loading] union import :mod:`.keys` themselves.
 """
+import importlib
+
 from skfem_granular.scene.keys import SceneError
 
 
 def __getattr__(name):
-    from skfem_granular.scene import schema
+    schema = importlib.import_module("skfem_granular.scene.schema")
     if name in schema.__all__:
         return getattr(schema, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,0 +1,171 @@
+"""Cyclic pure shear at constant mean stress (report §9.2, Figs. 66–69):
+±τ_c under stress control or ±γ_c under strain control — keys, runners,
+loop measures (G_sec, damping), summary, figures, PVD clock (cycles elapsed).
+
+Per cycle: loop area ΔW = ∮ τ dγ, τ_c and γ_c = half the peak-to-peak τ and
+γ, G_sec = τ_c/γ_c and the damping ratio λ = ΔW/(2π τ_c γ_c); G_max from a
+probe of 1e-4 σ0 at the start.  Stress kgf/cm², strain dimensionless.
+"""
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from skfem_granular.fe.stepping import StepControl, StrainControl
+from skfem_granular.io.vtk import LoadClock, gamma_of_row, tau_of_row
+from skfem_granular.loading.axes import gamma_weights, principal_to_fe, strain_vector
+from skfem_granular.loading.history import CyclicShearHistory, small_strain_shear_modulus
+from skfem_granular.loading.legs import shear_start, straight_leg, strain_leg
+from skfem_granular.loading.registry import Alpha, Controlled, Cycles, LoadPath, Sigma0, StepsPerCycle, register
+from skfem_granular.scene.keys import key_error, real, values
+
+__all__ = ["CyclicShearLoading", "cyclic_shear", "cyclic_shear_strain", "loop_measures"]
+
+
+class CyclicShearLoading(Controlled):
+    """Pure shear at constant mean stress cycling ±τ_c (§9.2, Figs. 66–69)."""
+    path: Literal["cyclic-shear"] = "cyclic-shear"
+    sigma0: Sigma0 = Field(description="mean stress, kgf/cm²")
+    alpha: Alpha = Field(description="angle of σ1 from the vertical, degrees")
+    amplitudes: values(real(gt=0.0), what="one run per value; τ_c < every sigma0, γ_c < 0.01") = Field(
+        description="control = 'stress': shear stress amplitudes τ_c, kgf/cm²; control = 'strain': shear "
+                    "strain amplitudes γ_c (dimensionless, from the isotropic start)")
+    cycles: Cycles = Field(3, description="number of full cycles")
+    steps_per_cycle: StepsPerCycle = Field(40, description="load steps per full cycle")
+
+    @model_validator(mode="after")
+    def _compressive(self):
+        if self.control == "arc-length":
+            raise key_error("control", "must be 'stress' or 'strain' on the cyclic-shear path (its legs "
+                            "reverse at prescribed amplitudes), got 'arc-length'", "'stress' | 'strain'")
+        if self.gamma_max is not None:
+            raise key_error("gamma_max", "does not apply to cyclic-shear (the legs end at the amplitudes)")
+        if self.control == "strain":
+            for i, t in enumerate(self.amplitudes):
+                if not t < 0.01:
+                    raise key_error(f"amplitudes[{i}]", "with loading.control = 'strain' are strain amplitudes "
+                                    f"γ_c and must be < 0.01 (small strain), got {t!r}", "0 < γ_c < 0.01")
+            return self
+        for s0 in self.sigma0:
+            for i, t in enumerate(self.amplitudes):
+                if not t < s0:
+                    raise key_error(f"amplitudes[{i}]", f"must be < loading.sigma0 = {s0} (σ2 = σ0 − τ_c must "
+                                    f"stay compressive), got {t!r}", f"< {s0}")
+        return self
+
+
+def loop_measures(out, marks, Gmax):
+    """Per-cycle loop measures of a cyclic-shear history between the row
+    indices ``marks`` (stress- or strain-controlled); sets ``cycles``,
+    ``G_max`` and ``stable_from`` (the first cycle whose damping changes by
+    < 1e-3 from the one before) and returns ``out``."""
+    tau = out.array("tau")
+    gam = out.array("gamma")
+    cyc = []
+    for k in range(len(marks) - 1):
+        sl = slice(marks[k], marks[k + 1] + 1)
+        t, g = tau[sl], gam[sl]
+        dW = float(np.sum(0.5 * (t[1:] + t[:-1]) * np.diff(g)))
+        gc = 0.5 * float(g.max() - g.min())
+        tc = 0.5 * float(t.max() - t.min())
+        cyc.append(dict(cycle=k + 1, amplitude=tc, gamma_amplitude=gc, G_secant=tc / gc,
+                        G_ratio=None if Gmax is None else (tc / gc) / Gmax, loop_area=dW,
+                        damping=dW / (2 * np.pi * tc * gc),
+                        gamma_drift=float(g[-1] - g[0]), gamma_center=0.5 * float(g.max() + g.min())))
+    for k in range(1, len(cyc)):
+        cyc[k]["damping_change"] = abs(cyc[k]["damping"] - cyc[k - 1]["damping"]) / max(cyc[k]["damping"], 1e-300)
+    out.cycles = cyc
+    out.G_max = Gmax
+    stable = [c["cycle"] for c in cyc[1:] if c.get("damping_change", 1.0) < 1e-3]
+    out.stable_from = stable[0] if stable else None
+    return out
+
+
+def cyclic_shear(solver, sigma0, alpha, tau_c, cycles, steps_per_cycle, ctl: StepControl, on_step=None):
+    """Stress control: 0 → τ_c, then ``cycles`` × (τ_c → −τ_c → τ_c)."""
+    solver.set_isotropic(sigma0)
+    Gmax = small_strain_shear_modulus(solver, sigma0, alpha)
+    out = CyclicShearHistory("cyclic-shear")
+    st = lambda t: principal_to_fe(sigma0 + t, sigma0 - t, alpha)
+    q = max(1, steps_per_cycle // 4)
+    h = max(1, steps_per_cycle // 2)
+    r = straight_leg(solver, st(0.0), st(tau_c), ctl, alpha, steps=q, on_step=on_step, step0=len(out.rows),
+                     tau_from=0.0, tau_to=tau_c)
+    out.add(r)
+    if r.message:
+        out.message = r.message
+        out.cycles = []
+        out.G_max = Gmax
+        return out
+    marks = [len(out.rows) - 1]
+    for k in range(cycles):
+        for a, b in ((tau_c, -tau_c), (-tau_c, tau_c)):
+            r = straight_leg(solver, st(a), st(b), ctl, alpha, steps=h, on_step=on_step, step0=len(out.rows),
+                             tau_from=a, tau_to=b)
+            out.add(r)
+            if r.message:
+                out.message = r.message
+                break
+        if out.message:
+            break
+        marks.append(len(out.rows) - 1)
+    return loop_measures(out, marks, Gmax)
+
+
+def cyclic_shear_strain(solver, sigma0, alpha, gamma_c, cycles, steps_per_cycle, ctl: StepControl, on_step=None):
+    """Strain control (what resonant-column and cyclic simple-shear tests
+    prescribe): γ − γ_iso = 0 → γ_c → −γ_c → γ_c …, γ measured from the
+    isotropic start; loop measures as :func:`cyclic_shear`."""
+    Gmax, gref = shear_start(solver, sigma0, alpha)
+    c = StrainControl(solver, principal_to_fe(sigma0, sigma0, alpha), principal_to_fe(1.0, -1.0, alpha),
+                      strain_vector(solver, gamma_weights(alpha)), gref, eig_every=0, label="cyclic-shear")
+    g0 = c.gamma()
+    out = CyclicShearHistory("cyclic-shear")
+    q = max(1, steps_per_cycle // 4)
+    h = max(1, steps_per_cycle // 2)
+    r, c = strain_leg(solver, c, g0 + gamma_c, q, ctl, alpha, on_step=on_step, step0=len(out.rows))
+    out.add(r)
+    marks = [len(out.rows) - 1]
+    if r.message:
+        out.message = r.message
+        return loop_measures(out, [], Gmax)
+    for k in range(cycles):
+        for b in (-gamma_c, gamma_c):
+            r, c = strain_leg(solver, c, g0 + b, h, ctl, alpha, on_step=on_step, step0=len(out.rows))
+            out.add(r)
+            if r.message:
+                out.message = r.message
+                return loop_measures(out, marks, Gmax)
+        marks.append(len(out.rows) - 1)
+    return loop_measures(out, marks, Gmax)
+
+
+def _run(ctx):
+    r, ld = ctx.run, ctx.run.loading
+    run = cyclic_shear_strain if ld.control == "strain" else cyclic_shear
+    return run(ctx.solver, r.sigma0, r.alpha, ld.amplitudes[0], ld.cycles, ld.steps_per_cycle, ctx.ctl,
+               on_step=ctx.on_step)
+
+
+def _summary(ctx, res, hist):
+    return dict(cycles=res.cycles, G_max=res.G_max, stable_from_cycle=res.stable_from)
+
+
+def _figures(out, entries, hists):
+    from skfem_granular.figures.aggregate import cyclic_shear_figures   # matplotlib only when drawing
+    return cyclic_shear_figures(out, entries, hists)
+
+
+def _clock(run):
+    """Cycles elapsed: the measure τ (stress control) or γ (strain control),
+    scale 4 × the amplitude (the first quarter cycle ends at 0.25)."""
+    measure = gamma_of_row if run.loading.control == "strain" else tau_of_row
+    return LoadClock(measure, 4.0 * run.loading.amplitudes[0])
+
+
+register(LoadPath(CyclicShearLoading, _run, summary_fields=("cycles", "G_max", "stable_from_cycle"),
+                  summary=_summary, figures=_figures, clock=_clock,
+                  expand=(("sigma0", "s"), ("alpha", "a"), ("amplitudes", "tc")),
+                  doc="cyclic pure shear (§9.2)"))
