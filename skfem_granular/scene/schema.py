@@ -28,9 +28,10 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any, Literal, Mapping, Union
+from typing import Annotated, Any, Literal, Mapping, Union, get_args, get_origin
 
 try:  # Python >= 3.11
     import tomllib as _toml
@@ -382,44 +383,37 @@ class RunSpec:
 
 
 # ============================================================ errors
-_UNIONS = {"loading": ("path", lambda: {n: e.keys for n, e in _paths.REGISTRY.items()}),
-           "contact": ("law", lambda: dict(_CONTACTS))}
-
-
 def _field_allowed(fi) -> str:
-    for m in fi.metadata:
-        if isinstance(m, Allowed):
-            return m.text
-    return allowed_of(fi.annotation)
+    return next((m.text for m in fi.metadata if isinstance(m, Allowed)), None) or allowed_of(fi.annotation)
+
+
+def _members(fi) -> dict:
+    """{tag: model} of a discriminated-union field, {} for any other."""
+    if fi is None or not isinstance(fi.discriminator, str):
+        return {}
+    ann = fi.annotation
+    ann = get_args(ann)[0] if get_origin(ann) is Annotated else ann
+    return {default_of(m, fi.discriminator): m for m in get_args(ann)}
 
 
 def _walk(loc):
-    """(printed key, FieldInfo of the last field or None, model holding it,
-    union tag text) of a pydantic error location."""
-    model, key, fi, holder, tag_txt = Scene, "", None, Scene, ""
-    i = 0
-    while i < len(loc):
-        x = loc[i]
+    """Follow a pydantic error location through the models: (the key as the
+    scene spells it, the last field named or None, the table holding the last
+    name, ``" for loading.path = …"`` when it passed a union's tag, that
+    union's {tag: model})."""
+    key, fi, holder, model, tag, union = "", None, Scene, Scene, "", {}
+    for x in loc:
         if isinstance(x, int):
             key += f"[{x}]"
-        elif model is not None and x in model.model_fields:
-            key = f"{key}.{x}" if key else x
-            fi, holder = model.model_fields[x], model
-            sub = None
-            if model is Scene and x in _UNIONS:
-                disc, models = _UNIONS[x]
-                if i + 1 < len(loc) and isinstance(loc[i + 1], str) and loc[i + 1] in models():
-                    sub = models()[loc[i + 1]]
-                    tag_txt = f" for {x}.{disc} = {loc[i + 1]!r}"
-                    i += 1
-            elif isinstance(fi.annotation, type) and issubclass(fi.annotation, Table):
-                sub = fi.annotation
-            model = sub
+        elif model is None and x in _members(fi):      # the union's tag: it names the model, not a key
+            union = _members(fi)
+            tag, model = f" for {key}.{fi.discriminator} = {x!r}", union[x]
         else:
-            key = f"{key}.{x}" if key else str(x)
-            fi, holder, model = None, model, None
-        i += 1
-    return key, fi, holder, tag_txt
+            key = f"{key}.{x}" if key else x
+            holder, fi = model, model.model_fields.get(x) if model is not None else None
+            ann = fi.annotation if fi is not None else None
+            model = ann if isinstance(ann, type) and issubclass(ann, Table) else None
+    return key, fi, holder, tag, union
 
 
 def _type_name(v):
@@ -432,59 +426,27 @@ def _short(v):
 
 
 def _problem(err) -> tuple:
-    loc, typ, ctx = tuple(err["loc"]), err["type"], err.get("ctx") or {}
-    key, fi, holder, tag_txt = _walk(loc)
+    """(key, message, allowed) of one pydantic error."""
+    typ, ctx, inp = err["type"], err.get("ctx") or {}, err.get("input")
+    loc = tuple(err["loc"])
+    if typ == "scene_key":      # key_error: its key is relative to the table the validator checks
+        loc += tuple(int(p) if p.isdigit() else p for p in re.findall(r"\w+", ctx["key"]))
+    key, fi, holder, tag, union = _walk(loc)
     allowed = _field_allowed(fi) if fi is not None else ""
-    inp = err.get("input")
     if typ == "extra_forbidden":
-        model = _model_at(loc[:-1])
-        names = sorted(model.model_fields) if model is not None else []
-        where = ""
-        if loc[0] in _UNIONS and len(loc) == 3:     # a key of another path / law?
-            disc, models = _UNIONS[loc[0]]
-            if any(loc[-1] in m.model_fields for m in models().values()):
-                where = f" for {loc[0]}.{disc} = {loc[1]!r}"
-        return key, f"unknown key {key!r}{where}", ", ".join(names)
+        other = tag if any(loc[-1] in m.model_fields for m in union.values()) else ""
+        return key, f"unknown key {key!r}{other}", ", ".join(sorted(holder.model_fields))
     if typ == "missing":
-        return key, f"{key} is required{tag_txt}", allowed
-    if typ in ("union_tag_invalid", "union_tag_not_found"):
-        disc, models = _UNIONS.get(loc[0], ("?", dict))
-        return f"{key}.{disc}", f"{key}.{disc} must be one of the registered values, got {ctx.get('tag')!r}", \
-            " | ".join(repr(m) for m in models())
+        return key, f"{key} is required{tag}", allowed
+    if typ.startswith("union_tag_"):
+        key = f"{key}.{fi.discriminator}"
+        return key, f"{key} must be one of the registered values, got {ctx.get('tag')!r}", \
+            " | ".join(map(repr, _members(fi)))
     if typ in ("model_attributes_type", "model_type", "dict_type"):
         return key, f"{key} must be a table ([{key}]), got {_short(inp)} ({_type_name(inp)})", "a table"
     if typ == "scene_key":
-        sub = ctx.get("key", "")
-        if sub:
-            k0 = sub.split("[")[0]
-            model = _model_at(loc)
-            if model is not None and k0 in model.model_fields:
-                allowed = _field_allowed(model.model_fields[k0])
-            key = key + sub if sub.startswith("[") else (f"{key}.{sub}" if key else sub)
-        return key, f"{key}: {ctx.get('message', err['msg'])}", ctx.get("allowed") or allowed
-    msg = err["msg"][0].lower() + err["msg"][1:]
-    return key, f"{key}: {msg}, got {_short(inp)}", allowed
-
-
-def _model_at(loc):
-    """The table model a location points into (None if not a table)."""
-    model = Scene
-    i = 0
-    while i < len(loc) and model is not None:
-        x = loc[i]
-        if isinstance(x, int) or x not in model.model_fields:
-            return None
-        fi = model.model_fields[x]
-        if model is Scene and x in _UNIONS:
-            models = _UNIONS[x][1]()
-            if i + 1 < len(loc) and loc[i + 1] in models:
-                model = models[loc[i + 1]]
-                i += 2
-                continue
-            return None
-        model = fi.annotation if isinstance(fi.annotation, type) and issubclass(fi.annotation, Table) else None
-        i += 1
-    return model
+        return key, f"{key}: {ctx['message']}", ctx["allowed"] or allowed
+    return key, f"{key}: {err['msg'][0].lower()}{err['msg'][1:]}, got {_short(inp)}", allowed
 
 
 def _translate(exc: ValidationError, where: str = "") -> SceneError:
