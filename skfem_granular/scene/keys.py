@@ -18,7 +18,7 @@ from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Fie
 from pydantic_core import PydanticCustomError
 
 __all__ = ["SceneError", "Allowed", "Table", "key_error", "allowed_of", "real", "integer", "boolean",
-           "choice", "text", "values", "Stepping", "STEP_KEYS", "default_of"]
+           "choice", "text", "values", "Stepping", "default_of"]
 
 
 class SceneError(ValueError):
@@ -213,10 +213,6 @@ class Stepping(Table):
                             f"initial_step = {self.initial_step!r} > max_step = {self.max_step!r}",
                             "min_step <= initial_step <= max_step")
         return self
-
-
-#: The stepping keys, in order.
-STEP_KEYS = tuple(Stepping.model_fields)
 
 
 def default_of(model: type[BaseModel], key: str) -> Any:
