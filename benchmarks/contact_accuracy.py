@@ -255,9 +255,9 @@ def section_c(quick):
     reps = 2
     rows = []
     rates = {}
-    for name, opts in [("yield-cone", {}), ("mdr", {"springs": springs})]:
+    for name, opts in [("yield-cone", {}), ("mdr", {"springs": springs, "N_max": 2.2})]:
         law = make_law(name, MAT, R, **opts)
-        s0 = law.initial_state(n, N0, N_max=2.2) if name == "mdr" else law.initial_state(n, N0)
+        s0 = law.initial_state(n, N0)
         if name == "yield-cone":
             s1 = law.force_step(s0, Na, Ta, substeps=1)          # a history
             hist = (s1.alpha, s1.delta)

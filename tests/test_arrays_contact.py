@@ -15,9 +15,8 @@ def test_sc_stiffness_from_contact_law(law, sig):
     S = stiffness("sc", sig, M)
     sig = np.array(sig)
     N = 4 * R * R * sig                  # contact forces along the three axes
-    lw = make_law(law, M, R, substeps=1, **({"springs": 4000} if law == "mdr" else {}))
-    kw = {"N_max": 2 * N} if law == "mdr" else {}
-    s = lw.initial_state(3, N, **kw)
+    lw = make_law(law, M, R, substeps=1, **({"springs": 4000, "N_max": 2 * N} if law == "mdr" else {}))
+    s = lw.initial_state(3, N)
     # normal: a small approach increment (central difference of N(α))
     h = 1e-7 * s.alpha
     sp, _ = lw.displacement_step(s, s.alpha + h, s.delta)

@@ -20,10 +20,13 @@ MDR_TOL = 1e-5
 MDR_OPTS = dict(springs=1000)
 
 
-def opts(law, springs=None, **kw):
-    """Law options: mdr gets its spring count (default MDR_OPTS)."""
+def opts(law, springs=None, N_max=None, **kw):
+    """Law options: mdr gets its spring count (default MDR_OPTS) and, if
+    given, the largest normal force its spring grid covers."""
     if law == "mdr":
-        return dict(MDR_OPTS, **kw) if springs is None else dict(kw, springs=springs)
+        kw = dict(MDR_OPTS, **kw) if springs is None else dict(kw, springs=springs)
+        if N_max is not None:
+            kw["N_max"] = N_max
     return kw
 
 
@@ -293,10 +296,10 @@ def test_consistent_tangent_against_central_differences(law):
     """d(N, T)/d(α, δ) of the (sub-stepped) displacement update: stick,
     partial slip, near gross slip, 2-D, in gross slip and open.  Points sit
     away from the kinks (dN = 0, slip onset) where no derivative exists."""
-    lw = make_law(law, M, R, substeps=3, **({"springs": 400} if law == "mdr" else {}))
     n = 5
+    lw = make_law(law, M, R, substeps=3, **opts(law, springs=400, N_max=np.full(n, 4.0)))
     N0 = np.array([1.61, 1.61, 1.61, 2.0, 1.0])
-    s = lw.initial_state(n, N0, **({"N_max": np.full(n, 4.0)} if law == "mdr" else {}))
+    s = lw.initial_state(n, N0)
     s = lw.force_step(s, np.array([1.61, 1.7, 1.61, 2.0, 1.0]),
                       np.array([[0.05, 0], [0.5, 0.1], [0.7, 0.0], [-0.5, 0.3], [0.2, 0.0]]))
     a1 = s.alpha * np.array([1 + 1e-3, 1 - 2e-3, 1 + 1e-3, 1 + 5e-4, 1.0])

@@ -17,25 +17,8 @@ import numpy as np
 
 from skfem_granular.materials import QUARTZ_1964, check_radius
 from skfem_granular.contact import hertz
-from skfem_granular.contact.yield_cone import YieldConeLaw
-from skfem_granular.contact.mdr import MDRLaw
-from skfem_granular.contact.law import _check_int
-
-LAWS = {"yield-cone": YieldConeLaw, "mdr": MDRLaw}
-
-
-def make_law(law="yield-cone", material=QUARTZ_1964, radius=1.0, **options):
-    """A contact law by name: "yield-cone" (the report's, Eqs. 9–17) or "mdr"."""
-    if isinstance(law, str):
-        if law not in LAWS:
-            raise ValueError(f"law must be one of {sorted(LAWS)}, got {law!r}")
-        cls = LAWS[law]
-    else:
-        raise ValueError(f"law must be one of {sorted(LAWS)}, got {law!r}")
-    try:
-        return cls(material=material, radius=radius, **options)
-    except TypeError as exc:
-        raise ValueError(f"bad option for law {law!r}: {exc}") from None
+from skfem_granular.contact.law import check_substeps
+from skfem_granular.contact.registry import make_law, LAWS  # noqa: F401  (LAWS: re-exported)
 
 
 @dataclass
@@ -90,11 +73,23 @@ def _tangential(name, T, m):
 
 
 def _start(lw, N0, N_max):
-    """One contact under N0 alone; mdr sizes its spring grid for the path's
-    largest normal force N_max."""
-    if lw.name == "mdr":
-        return lw.initial_state(1, N0, N_max=max(N_max, 1e-300))
-    return lw.initial_state(1, N0)
+    """The law sized for the path's largest normal force N_max and one
+    contact under N0 alone."""
+    lw = lw.sized_for(max(N_max, 1e-300))
+    return lw, lw.initial_state(1, N0)
+
+
+def _law(law, material, radius, substeps, options):
+    """The law of a drive: made by name (with ``substeps``, checked by the
+    law) or given; a given law's substeps are overridden per leg, checked by
+    the law's own check."""
+    if isinstance(law, str):
+        if substeps is not None:
+            options = dict(options, substeps=substeps)
+        return make_law(law, material, radius, **options)
+    if substeps is not None:
+        check_substeps(substeps)
+    return law
 
 
 def _n_sub(law, dist, step, substeps):
@@ -111,7 +106,8 @@ def follow_force_path(N, T, *, law="yield-cone", material=QUARTZ_1964, radius=1.
     ----------
     N : (m,) normal forces (kgf), ≥ 0.
     T : (m,) or (m, 2) tangential forces (kgf), |T| ≤ f N.
-    law : "yield-cone" or "mdr";  material, radius (cm): the spheres.
+    law : a registered law name ("yield-cone", "mdr"; :mod:`.registry`) or a
+        law;  material, radius (cm): the spheres.
     substeps : substeps per leg (default: the law's, 20).
     force_step : alternatively, the largest force increment (kgf) per substep.
     law_options : passed to the law (e.g. ``springs`` for mdr).
@@ -129,12 +125,10 @@ def follow_force_path(N, T, *, law="yield-cone", material=QUARTZ_1964, radius=1.
     T2, one_d = _tangential("T", T, m)
     if np.any(N < 0):
         raise ValueError("N must be >= 0 at every point (kgf, compression positive)")
-    if substeps is not None:
-        _check_int("substeps", substeps, 1, 10**6)
     if force_step is not None and not (float(force_step) > 0):
         raise ValueError(f"force_step must be > 0 (kgf), got {force_step!r}")
-    lw = make_law(law, material, radius, **law_options) if isinstance(law, str) else law
-    s = _start(lw, N[0], float(np.max(N)))
+    lw = _law(law, material, radius, substeps, law_options)
+    lw, s = _start(lw, N[0], float(np.max(N)))
     out_a = np.zeros(m)
     out_d = np.zeros((m, 2))
     out_T = np.zeros((m, 2))
@@ -173,13 +167,11 @@ def follow_displacement_path(alpha, delta, *, law="yield-cone", material=QUARTZ_
         raise ValueError(f"alpha must have shape (m,), got {a.shape}")
     m = a.shape[0]
     d2, one_d = _tangential("delta", delta, m)
-    if substeps is not None:
-        _check_int("substeps", substeps, 1, 10**6)
     if displacement_step is not None and not (float(displacement_step) > 0):
         raise ValueError(f"displacement_step must be > 0 (cm), got {displacement_step!r}")
-    lw = make_law(law, material, radius, **law_options) if isinstance(law, str) else law
+    lw = _law(law, material, radius, substeps, law_options)
     N0 = float(hertz.force(max(a[0], 0.0), lw.material, lw.radius))
-    s = _start(lw, N0, float(hertz.force(max(float(np.max(a)), 0.0), lw.material, lw.radius)))
+    lw, s = _start(lw, N0, float(hertz.force(max(float(np.max(a)), 0.0), lw.material, lw.radius)))
     outN = np.zeros(m)
     outT = np.zeros((m, 2))
     slip = np.zeros(m, dtype=bool)

@@ -22,6 +22,7 @@ Two drives:
 """
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,11 +44,46 @@ def _as_tangential(T, n):
 
 
 def _check_int(name, value, lo, hi=None):
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise ValueError(f"{name} must be an integer in [{lo}, {hi if hi else '∞'}), got {value!r}")
-    if value < lo or (hi is not None and value > hi):
-        raise ValueError(f"{name} must be an integer in [{lo}, {hi if hi else '∞'}], got {value!r}")
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo \
+            or (hi is not None and value > hi):
+        rng = f"in [{lo}, {hi}]" if hi is not None else f">= {lo}"
+        raise ValueError(f"{name} must be an integer {rng}, got {value!r}")
     return int(value)
+
+
+def _check_real(name, value, gt=None, ge=None, lt=None):
+    """A finite real option in an interval (open at gt and lt, closed at ge);
+    ValueError naming the key otherwise."""
+    ok = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+    v = float(value) if ok else float("nan")
+    ok = ok and np.isfinite(v) and (gt is None or v > gt) and (ge is None or v >= ge) and (lt is None or v < lt)
+    if not ok:
+        lo = f"({gt}" if gt is not None else (f"[{ge}" if ge is not None else "(-inf")
+        hi = f"{lt})" if lt is not None else "inf)"
+        raise ValueError(f"{name} must be a number in {lo}, {hi}, got {value!r}")
+    return v
+
+
+# The bounds of the options every law takes (the scene's [contact] keys use
+# the same constants, so a value the scene accepts the law accepts).
+#: ``substeps``: integers in [lo, hi].
+SUBSTEPS = (1, 10**6)
+#: ``newton_tol``: reals in the open interval (lo, hi).
+NEWTON_TOL = (0.0, 1e-3)
+#: ``max_newton``: integers in [lo, hi].
+MAX_NEWTON = (1, 10000)
+
+
+def check_substeps(value):
+    """``substeps`` (of a leg, or per load step in the FE element) as an int;
+    ValueError naming ``contact.substeps`` unless an integer in SUBSTEPS."""
+    return _check_int("contact.substeps", value, *SUBSTEPS)
+
+
+def check_newton(newton_tol, max_newton):
+    """The local Newton settings of a law, checked: (float, int)."""
+    tol = _check_real("contact.newton_tol", newton_tol, gt=NEWTON_TOL[0], lt=NEWTON_TOL[1])
+    return tol, _check_int("contact.max_newton", max_newton, *MAX_NEWTON)
 
 
 class ContactState:
@@ -125,9 +161,17 @@ def _pad(s, G):
 
 class ContactLaw:
     """Base class.  Subclasses implement ``_force_substep``,
-    ``_displacement_substep`` and ``initial_state``; for the FE element they
-    provide the line interface ``line_leg``, ``line_dN`` and
-    ``line_gross_slip`` used by :meth:`series_shear` (or override it)."""
+    ``_displacement_substep`` and ``initial_state(n, N0)``; for the FE element
+    they provide the line interface ``line_leg``, ``line_dN`` and
+    ``line_gross_slip`` used by :meth:`series_shear` (or override it).
+
+    One interface for every law: the state constructors
+    ``initial_state(n, N0)`` and ``series_state(n, N0)`` take the same
+    arguments in every law; whatever else a law needs (a spring count, the
+    extent of a spring grid, a history bound, ``substeps``) is an option of
+    its constructor, checked there, once, with the error naming the key as a
+    scene spells it (``contact.<key>``).  Laws are made by name through
+    :func:`skfem_granular.contact.registry.make_law`."""
 
     name = "base"
 
@@ -136,7 +180,34 @@ class ContactLaw:
             raise ValueError(f"material must be a skfem_granular.Material, got {type(material).__name__}")
         self.material = material
         self.radius = check_radius(radius)
-        self.substeps = _check_int("substeps", substeps, 1, 10**6)
+        self.substeps = check_substeps(substeps)
+
+    @classmethod
+    def option_names(cls):
+        """The keyword options of the constructor (beyond material and
+        radius), through the class hierarchy."""
+        names = []
+        for c in cls.__mro__:
+            init = c.__dict__.get("__init__")
+            if init is None:
+                continue
+            params = inspect.signature(init).parameters.values()
+            names += [p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)
+                      and p.name not in ("self", "material", "radius") and p.name not in names]
+            if not any(p.kind == p.VAR_KEYWORD for p in params):
+                break
+        return tuple(names)
+
+    def initial_state(self, n, N0=0.0):
+        """n contacts loaded by the normal force N0 (kgf, scalar or (n,))
+        alone, set exactly (Hertz, no tangential history)."""
+        raise NotImplementedError
+
+    def sized_for(self, N_max):
+        """A law like this one whose states carry normal forces up to N_max
+        (kgf): this law itself unless its states are sized by the largest
+        normal force (MDR's spring grid), which returns a copy."""
+        return self
 
     # ---------------------------------------------------------------- helpers
     @property
@@ -177,7 +248,7 @@ class ContactLaw:
         N1 = np.asarray(N1, dtype=float).reshape(n)
         T1 = _as_tangential(T1, n)
         self._check_force_targets(N1, T1)
-        k = self.substeps if substeps is None else _check_int("substeps", substeps, 1, 10**6)
+        k = self.substeps if substeps is None else check_substeps(substeps)
         N0 = state.N.copy()
         T0 = state.T.copy()
         s = state
@@ -200,7 +271,7 @@ class ContactLaw:
         d1 = _as_tangential(delta1, n).astype(float)
         if not np.all(np.isfinite(a1)) or not np.all(np.isfinite(d1)):
             raise ValueError("displacement targets must be finite")
-        k = self.substeps if substeps is None else _check_int("substeps", substeps, 1, 10**6)
+        k = self.substeps if substeps is None else check_substeps(substeps)
         new = self._displacement_leg(state, a1, d1, k)
         D = None
         if tangent:
@@ -227,8 +298,9 @@ class ContactLaw:
         return s
 
     # ------------------------------------------- two contacts in series
-    def series_state(self, n, N0):
-        """Initial state of n contacts under N0 for :meth:`series_shear`."""
+    def series_state(self, n, N0=0.0):
+        """Initial state of n contacts under N0 for :meth:`series_shear`
+        (the same arguments as :meth:`initial_state` in every law)."""
         return self.initial_state(n, N0)
 
     def series_shear(self, A, B, NA, NB, target, root_tol=1e-12, out=None):

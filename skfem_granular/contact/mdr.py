@@ -31,10 +31,26 @@ the contact radius at the largest normal force of the path (``N_max``).
 """
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
-from skfem_granular.contact.law import ContactLaw, ContactState, _check_int
+from skfem_granular.contact.law import ContactLaw, ContactState, _check_int, _check_real, check_newton
 from skfem_granular.contact import hertz
+
+#: ``springs``: integers in [lo, hi].
+SPRINGS = (2, 10**7)
+#: ``grid_factor``: reals in [lo, hi).  The grid covers normal forces up to
+#: grid_factor × the initial one, so it must be at least 1.
+GRID_FACTOR = (1.0, 1e6)
+
+
+def _check_N_max(N_max):
+    """N_max (kgf), a scalar or an array over the contacts: finite and > 0."""
+    a = np.asarray(N_max, dtype=float)
+    if a.size == 0 or np.any(~np.isfinite(a)) or np.any(a <= 0):
+        raise ValueError(f"N_max must be finite and > 0 (kgf; it sets the MDR spring grid), got {N_max!r}")
+    return a.copy() if a.ndim else float(a)
 
 
 def _re(x):
@@ -66,36 +82,54 @@ class MDRLaw(ContactLaw):
     substeps : int
         Substeps per leg (default 20).  Springs that touch down within a
         substep are engaged at the interpolated instant of touch-down.
+    grid_factor : float >= 1
+        Without ``N_max``, the spring grid of a state made under N0 covers
+        normal forces up to grid_factor·N0 (default 4).
+    N_max : float or (n,) array, optional
+        The largest normal force (kgf) the contacts carry: the spring grid
+        covers it (and then must cover N0).  :meth:`sized_for` sets it from
+        a path's largest normal force.
+    newton_tol, max_newton : the force drive's local Newton settings.
     """
 
     name = "mdr"
 
     def __init__(self, material=None, radius=1.0, substeps=20, springs=2000,
-                 newton_tol=1e-12, max_newton=100):
+                 newton_tol=1e-12, max_newton=100, grid_factor=4.0, N_max=None):
         from skfem_granular.materials import QUARTZ_1964
         super().__init__(QUARTZ_1964 if material is None else material, radius, substeps)
-        self.springs = _check_int("springs", springs, 2, 10**7)
-        self.newton_tol = float(newton_tol)
-        if not (0 < self.newton_tol < 1e-3):
-            raise ValueError(f"newton_tol must lie in (0, 1e-3), got {newton_tol!r}")
-        self.max_newton = _check_int("max_newton", max_newton, 1, 10000)
+        self.springs = _check_int("contact.springs", springs, *SPRINGS)
+        self.newton_tol, self.max_newton = check_newton(newton_tol, max_newton)
+        self.grid_factor = _check_real("contact.grid_factor", grid_factor, ge=GRID_FACTOR[0], lt=GRID_FACTOR[1])
+        self.N_max = None if N_max is None else _check_N_max(N_max)
         G, nu = self.material.G, self.material.nu
         self.Estar = G / (1.0 - nu)
         self.Gstar = 2.0 * G / (2.0 - nu)
         self.Rstar = self.radius / 2.0
 
-    def initial_state(self, n, N0=0.0, N_max=None):
-        """n contacts under N0 alone.  ``N_max`` (default 4·N0) sets the spring
-        grid; a path whose N exceeds it raises an error naming N_max."""
+    def sized_for(self, N_max):
+        """A copy whose spring grid covers normal forces up to N_max (kgf),
+        or this law if its own ``N_max`` already covers that."""
+        N_max = _check_N_max(N_max)
+        if self.N_max is not None and np.all(self.N_max >= N_max):
+            return self
+        out = copy.copy(self)
+        out.N_max = N_max
+        return out
+
+    def initial_state(self, n, N0=0.0):
+        """n contacts under N0 alone.  The spring grid covers normal forces
+        up to ``N_max`` if the law has one, else up to grid_factor·N0; a path
+        whose N exceeds it raises an error naming N_max."""
         n = _check_int("n", n, 1)
         N0 = np.broadcast_to(np.asarray(N0, dtype=float), (n,)).copy()
         if np.any(~np.isfinite(N0)) or np.any(N0 < 0):
             raise ValueError("initial normal force N0 must be finite and >= 0")
-        if N_max is None:
-            N_max = 4.0 * N0
+        N_max = self.grid_factor * N0 if self.N_max is None else self.N_max
         N_max = np.broadcast_to(np.asarray(N_max, dtype=float), (n,)).copy()
-        if np.any(~np.isfinite(N_max)) or np.any(N_max <= 0) or np.any(N_max < N0):
-            raise ValueError("N_max must be finite, > 0 and >= N0 (it sets the MDR spring grid)")
+        if np.any(N_max <= 0) or np.any(N_max < N0):
+            raise ValueError("N_max must be > 0 and >= N0 (it sets the MDR spring grid; "
+                             "with grid_factor, N0 must be > 0)")
         xmax = hertz.contact_radius(N_max, self.material, self.radius) * (1.0 + 1e-9)
         u = np.zeros((n, self.springs, 2))
         return MDRState(N0, self.hertz_approach(N0), np.zeros((n, 2)), np.zeros((n, 2)), u, xmax,
@@ -205,12 +239,6 @@ class MDRLaw(ContactLaw):
         return s1
 
     # ------------------------------------------------ the line interface
-    def series_state(self, n, N0, grid_factor=4.0):
-        """n contacts under N0 with the spring grid covering normal forces up
-        to grid_factor·N0 (the element's ``grid_factor``)."""
-        N0 = np.broadcast_to(np.asarray(N0, dtype=float), (int(n),))
-        return self.initial_state(n, N0, N_max=grid_factor * N0)
-
     def _dT(self, s0, s1, wrt):
         """∂T/∂δ or ∂T/∂α of the displacement substep s0 → s1 (complex step)."""
         a = s1.alpha.astype(complex)

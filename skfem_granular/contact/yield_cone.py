@@ -72,7 +72,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from skfem_granular.contact.law import ContactLaw, ContactState, SeriesShear, _check_int
+from skfem_granular.contact.law import (ContactLaw, ContactState, SeriesShear, _check_int, _check_real,
+                                        check_newton, check_substeps)
 from skfem_granular.contact import hertz
 
 _TINY = 1e-300
@@ -80,6 +81,12 @@ _TINY = 1e-300
 #: (chosen from the error-against-cost table of docs/history.md).
 DEFAULT_CAPACITY = 32
 DEFAULT_MERGE_TOL = 1e-8
+#: ``max_groups``: integers in [lo, hi].
+MAX_GROUPS = (2, 10**7)
+#: ``capacity``: integers in [lo, hi].
+CAPACITY = (2, 10**5)
+#: ``merge_tol``: reals in [lo, hi) (a relative error in δ).
+MERGE_TOL = (0.0, 1.0)
 #: Relative size of a force change treated as round-off (no change): far
 #: below any increment a user or the FE asks for (1e-12 fN is still resolved),
 #: far above double-precision noise in sums of a few forces (~1e-15).
@@ -225,18 +232,12 @@ class YieldConeLaw(ContactLaw):
         from skfem_granular.materials import QUARTZ_1964
         super().__init__(QUARTZ_1964 if material is None else material, radius, substeps)
         if max_groups is not None:
-            max_groups = _check_int("max_groups", max_groups, 2, 10**7)
+            max_groups = _check_int("contact.max_groups", max_groups, *MAX_GROUPS)
         self.max_groups = max_groups
-        self.newton_tol = float(newton_tol)
-        if not (0 < self.newton_tol < 1e-3):
-            raise ValueError(f"newton_tol must lie in (0, 1e-3), got {newton_tol!r}")
-        self.max_newton = _check_int("max_newton", max_newton, 1, 10000)
+        self.newton_tol, self.max_newton = check_newton(newton_tol, max_newton)
         self.initial_capacity = _check_int("initial_capacity", initial_capacity, 2, 10**6)
-        self.capacity = _check_int("capacity", capacity, 2, 10**5)
-        merge_tol = float(merge_tol)
-        if not (0.0 <= merge_tol < 1.0) or not np.isfinite(merge_tol):
-            raise ValueError(f"merge_tol must lie in [0, 1) (relative error in δ), got {merge_tol!r}")
-        self.merge_tol = merge_tol
+        self.capacity = _check_int("contact.capacity", capacity, *CAPACITY)
+        self.merge_tol = _check_real("contact.merge_tol", merge_tol, ge=MERGE_TOL[0], lt=MERGE_TOL[1])
 
     # ------------------------------------------------------------------ state
     def initial_state(self, n, N0=0.0):
@@ -585,7 +586,7 @@ class YieldConeLaw(ContactLaw):
         N1 = np.ascontiguousarray(np.asarray(N1, dtype=float).reshape(n))
         T1 = np.ascontiguousarray(np.asarray(T1, dtype=float).reshape(n))
         self._check_force_targets(N1, T1)
-        k = self.substeps if substeps is None else _check_int("substeps", substeps, 1, 10**6)
+        k = self.substeps if substeps is None else check_substeps(substeps)
         if state.width < self.capacity + 2 * k + 2:
             state = _widen(state, self.capacity + 2 * k + 2)
         out = LineState.empty(n, state.width)

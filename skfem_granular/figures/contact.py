@@ -24,10 +24,15 @@ import numpy as np
 
 from skfem_granular.materials import QUARTZ_1964
 from skfem_granular.contact import closed_forms
-from skfem_granular.contact.drives import follow_force_path, LAWS
+from skfem_granular.contact.drives import follow_force_path
+from skfem_granular.contact import registry
 
-#: Default options: springs for mdr, substeps per plotted segment, the
-#: largest tangential (or f × normal) force change per plotted segment (kgf).
+#: The two laws the figure draws (registered names; the figure compares them).
+DRAWN = ("yield-cone", "mdr")
+
+#: Default options: springs (of the laws that take them), substeps per
+#: plotted segment, the largest tangential (or f × normal) force change per
+#: plotted segment (kgf).
 DEFAULTS = {"springs": 1000, "substeps": 2, "segment": 0.05}
 
 _SCALE = 1e4  # δ plotted in 1e-4 cm
@@ -89,15 +94,18 @@ def _closed_form_case1(T, idx, N, material, radius):
 
 
 def _split_options(law_options):
+    """Options per drawn law: a key of law_options (or of DEFAULTS) goes to
+    every drawn law whose constructor takes it (an error if none does), a
+    key naming a drawn law holds a dict for that law only."""
     opts = dict(DEFAULTS)
-    per = {name: {} for name in LAWS}
+    per = {name: {} for name in DRAWN}
     # yield-cone is cheap: 20 substeps per segment keep its first-order error
     # on legs with N falling during slip (cases 2 and 6) near 1e-3, unless the
     # caller sets substeps
     if "substeps" not in (law_options or {}):
         per["yield-cone"]["substeps"] = 20
     for k, v in (law_options or {}).items():
-        if k in LAWS:
+        if k in DRAWN:
             if not isinstance(v, dict):
                 raise ValueError(f"law_options[{k!r}] must be a dict of options for that law")
             per[k].update(v)
@@ -106,12 +114,13 @@ def _split_options(law_options):
     seg = opts.pop("segment")
     if not (isinstance(seg, (int, float)) and seg > 0):
         raise ValueError(f"segment must be a positive force (kgf), got {seg!r}")
-    springs = opts.pop("springs")
+    takes = {name: registry.law_class(name).option_names() for name in DRAWN}
+    for k in opts:
+        if not any(k in t for t in takes.values()):
+            raise ValueError(f"bad option {k!r}: no drawn law takes it ({', '.join(DRAWN)})")
     law_opts = {}
-    for name in LAWS:
-        o = dict(opts)
-        if name == "mdr":
-            o["springs"] = springs
+    for name in DRAWN:
+        o = {k: v for k, v in opts.items() if k in takes[name]}
         o.update(per[name])
         law_opts[name] = o
     return law_opts, float(seg)
@@ -135,8 +144,8 @@ def verification_figure(outpath, law_options=None, material=QUARTZ_1964, radius=
     law_options : dict, optional.  ``springs`` (mdr, default 1000),
         ``substeps`` (per plotted segment, default 2), ``segment`` (largest
         force change per plotted segment, kgf, default 0.05); any other key is
-        passed to both laws, and a key ``"yield-cone"`` or ``"mdr"`` holding a
-        dict passes options to that law only.
+        passed to every drawn law that takes it, and a key ``"yield-cone"`` or
+        ``"mdr"`` holding a dict passes options to that law only.
 
     Returns
     -------
@@ -165,7 +174,7 @@ def verification_figure(outpath, law_options=None, material=QUARTZ_1964, radius=
             Nr, Tr, _ = _densify([(Nc, 0.0), (Nc, Tmax)], seg, f)
             dc = mindlin_delta(Tr, Nc, material, radius)
             devs = {}
-            for law in LAWS:
+            for law in DRAWN:
                 d, _ = _run(law, Nr, Tr, law_opts[law], material, radius)
                 devs[law] = _dev(d, dc, np.max(np.abs(dc)))
             ref_cache[key] = (Tr, dc, devs)
@@ -186,7 +195,7 @@ def verification_figure(outpath, law_options=None, material=QUARTZ_1964, radius=
             ax.plot(dc * _SCALE, T, color="k", lw=3.5, alpha=0.25, label="Mindlin/Masing (closed form)")
         for j, (Nc, Tmax) in enumerate(case["refs"]):
             Tr, dc, devs = reference(Nc, Tmax)
-            for law in LAWS:
+            for law in DRAWN:
                 prev = res[f"{law}_vs_closed"]
                 res[f"{law}_vs_closed"] = max(devs[law], prev or 0.0)
             ax.plot(dc * _SCALE, Tr, "--", color="0.45", lw=1.2,

@@ -14,8 +14,9 @@ ValueError) whose message is one line per problem,
 * ``[loading]`` is a discriminated union on ``path`` (one model per
   registered load path); without ``path`` the given keys overlay the default
   loading (pure shear, σ0 = 1 kgf/cm², α = 0°, to failure).
-* ``[contact]`` is a union on ``law`` ("yield-cone" or "mdr"), each law
-  accepting its own options.
+* ``[contact]`` is a union on ``law`` (the names of the contact-law
+  registry, "yield-cone" or "mdr"), each law accepting its own options with
+  the law's own bounds.
 * ``[medium] name`` is one of the media found in meshes/ (every
   ``mediumN.toml`` there, see meshes/README.md) or ``"random"``;
   ``cells = [columns, rows]`` (random media only).
@@ -40,6 +41,9 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
 from pydantic import Field, PrivateAttr, ValidationError, field_validator, model_validator
 
 from skfem_granular.loading import registry as _paths
+from skfem_granular.contact import law as _law, mdr as _mdr, registry as _laws, yield_cone as _yc
+from skfem_granular.contact.mdr import MDRLaw
+from skfem_granular.contact.yield_cone import YieldConeLaw
 from skfem_granular.scene.keys import (Allowed, SceneError, Stepping, Table, allowed_of, boolean, choice, default_of, integer, key_error, real, text, values)
 from skfem_granular.materials import Material, QUARTZ_1964, QUARTZ_TABLE3
 
@@ -196,13 +200,18 @@ class MediumTable(Table):
 
 
 # ================================================================= contact
+# The law names come from the contact-law registry and every bound from the
+# law's own constants, so a value this table accepts the law accepts.
+_LAW_TEXT = "contact law: " + " or ".join(repr(n) for n in _laws.names())
+
+
 class _ContactOptions(Table):
-    substeps: integer(1, 10**6) | None = Field(None, description="substeps of the contact force map per "
-                                                                 "load step (absent: 1)")
-    newton_tol: real(gt=0.0, lt=1e-3) | None = Field(None, description="the law's local Newton tolerance "
-                                                                       "(absent: the law's)")
-    max_newton: integer(1, 10000) | None = Field(None, description="the law's local Newton iteration cap "
-                                                                   "(absent: the law's)")
+    substeps: integer(*_law.SUBSTEPS) | None = Field(None, description="substeps of the contact force map per "
+                                                                       "load step (absent: 1)")
+    newton_tol: real(gt=_law.NEWTON_TOL[0], lt=_law.NEWTON_TOL[1]) | None = Field(
+        None, description="the law's local Newton tolerance (absent: the law's)")
+    max_newton: integer(*_law.MAX_NEWTON) | None = Field(None, description="the law's local Newton iteration cap "
+                                                                           "(absent: the law's)")
 
     @property
     def options(self) -> dict:
@@ -216,29 +225,30 @@ class _ContactOptions(Table):
 
 class YieldConeContact(_ContactOptions):
     """[contact] law = "yield-cone": nested yield cones (Mindlin–Deresiewicz)."""
-    law: Literal["yield-cone"] = Field("yield-cone", description="contact law: 'yield-cone' or 'mdr'")
-    max_groups: integer(2, 10**7) | None = Field(None, description="cap on yield-circle groups of the "
-                                                                   "numpy law (absent: none)")
-    capacity: integer(2, 10**5) | None = Field(None, description="groups kept per contact by the compiled "
-                                                                 "kernel; beyond it the cheapest are merged, "
-                                                                 "counted (absent: 32; docs/history.md)")
-    merge_tol: real(ge=0.0, lt=1.0) | None = Field(None, description="merge breakpoints whose error "
-                                                                     "(relative, in δ) is at most this "
-                                                                     "(absent: 1e-8; docs/history.md)")
+    law: Literal[_laws.name_of(YieldConeLaw)] = Field(_laws.name_of(YieldConeLaw), description=_LAW_TEXT)
+    max_groups: integer(*_yc.MAX_GROUPS) | None = Field(None, description="cap on yield-circle groups of the "
+                                                                          "numpy law (absent: none)")
+    capacity: integer(*_yc.CAPACITY) | None = Field(None, description="groups kept per contact by the compiled "
+                                                                      "kernel; beyond it the cheapest are merged, "
+                                                                      "counted (absent: 32; docs/history.md)")
+    merge_tol: real(ge=_yc.MERGE_TOL[0], lt=_yc.MERGE_TOL[1]) | None = Field(
+        None, description="merge breakpoints whose error (relative, in δ) is at most this "
+                          "(absent: 1e-8; docs/history.md)")
 
 
 class MDRContact(_ContactOptions):
     """[contact] law = "mdr": the spring (method of dimensionality reduction) law."""
-    law: Literal["mdr"] = Field("mdr", description="contact law: 'yield-cone' or 'mdr'")
-    springs: integer(2, 10**7) | None = Field(None, description="springs per contact (absent: 2000)")
-    grid_factor: real(gt=1.0, lt=1e6) | None = Field(
+    law: Literal[_laws.name_of(MDRLaw)] = Field(_laws.name_of(MDRLaw), description=_LAW_TEXT)
+    springs: integer(*_mdr.SPRINGS) | None = Field(None, description="springs per contact (absent: 2000)")
+    grid_factor: real(ge=_mdr.GRID_FACTOR[0], lt=_mdr.GRID_FACTOR[1]) | None = Field(
         None, description="the spring grid covers normal forces up to grid_factor × the initial one "
                           "(absent: 4)")
 
 
-_CONTACTS = {"yield-cone": YieldConeContact, "mdr": MDRContact}
-#: Contact laws.
-LAWS = tuple(_CONTACTS)
+#: The [contact] table of each law, by the law's registered name.
+_CONTACTS = {m.model_fields["law"].default: m for m in (YieldConeContact, MDRContact)}
+#: Contact laws: the registry's names.
+LAWS = _laws.names()
 Contact = Annotated[Union[YieldConeContact, MDRContact], Field(discriminator="law")]
 
 

@@ -37,7 +37,7 @@ import numpy as np
 
 from skfem_granular.materials import Material, QUARTZ_1964, check_radius
 from skfem_granular.contact import hertz
-from skfem_granular.contact.drives import make_law
+from skfem_granular.contact.registry import make_law
 
 
 @dataclass
@@ -87,17 +87,19 @@ class ArrayElementMaterial:
     beta : (n_elements,) orientation of each element's array, degrees.
     n_qp : quadrature points per element.
     material : sphere material (default QUARTZ_1964).
-    law : "yield-cone" (default) or "mdr".  law_options: passed to the law
-        (e.g. ``substeps`` — substeps of every load step, default 1;
-        yield-cone: ``capacity``, ``merge_tol`` (bounded history); mdr:
-        ``springs`` and ``grid_factor``, the spring grid covering normal forces
-        up to grid_factor × the initial one, default 4).
+    law : a registered law name (:mod:`skfem_granular.contact.registry`):
+        "yield-cone" (default) or "mdr".  law_options: the law's constructor
+        options, checked by the law (e.g. ``substeps`` — substeps of every
+        load step, here default 1; yield-cone: ``capacity``, ``merge_tol``
+        (bounded history); mdr: ``springs`` and ``grid_factor``, the spring
+        grid covering normal forces up to grid_factor × the initial one,
+        default 4).
     shear : False for a scene that never shears: no tangential histories are
         carried; σ12 follows the elastic series stiffness of the two contacts.
 
     The element talks to the law through its public series interface only
-    (:meth:`~skfem_granular.contact.base.ContactLaw.series_state`,
-    :meth:`~skfem_granular.contact.base.ContactLaw.series_shear`); the
+    (:meth:`~skfem_granular.contact.law.ContactLaw.series_state`,
+    :meth:`~skfem_granular.contact.law.ContactLaw.series_shear`); the
     yield-cone law answers with its compiled kernel.
     """
 
@@ -110,23 +112,10 @@ class ArrayElementMaterial:
         self.R = check_radius(radius)
         self.shear = bool(shear)
         self.root_tol = float(root_tol)
-        opts = dict(law_options or {})
-        substeps = opts.pop("substeps", 1)
-        if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
-            raise ValueError(f"contact.substeps must be an integer >= 1, got {substeps!r}")
-        self.substeps = int(substeps)
-        self._state_options = {}
-        if law == "mdr":
-            gf = float(opts.pop("grid_factor", 4.0))
-            if not gf >= 1.0:
-                raise ValueError(f"contact.grid_factor must be >= 1, got {gf!r}")
-            self._state_options["grid_factor"] = gf
-        elif "grid_factor" in opts:
-            opts.pop("grid_factor")
-        if law not in ("yield-cone", "mdr"):
-            raise ValueError(f"contact.law must be 'yield-cone' or 'mdr', got {law!r}")
-        self.law = make_law(law, material=material, radius=self.R, substeps=self.substeps, **opts)
-        self.lawname = law
+        # substeps of every load step: 1 unless the options say otherwise
+        # (checked by the law, like every other option)
+        opts = {"substeps": 1, **(law_options or {})}
+        self.law = make_law(law, material=material, radius=self.R, **opts)
         self.Tr = np.repeat(rotation(self.beta)[:, None], self.n_qp, axis=1)  # (nel, nqp, 3, 3)
         self.n = self.n_el * self.n_qp
         self.area = 4.0 * self.R * self.R
@@ -147,8 +136,8 @@ class ArrayElementMaterial:
         N0 = np.full(self.n, sigma0 * self.area)
         A = B = None
         if self.shear:
-            A = self.law.series_state(self.n, N0, **self._state_options)
-            B = self.law.series_state(self.n, N0, **self._state_options)
+            A = self.law.series_state(self.n, N0)
+            B = self.law.series_state(self.n, N0)
         e0 = float(hertz.approach(N0[0], self.material, self.R)) / (2 * self.R)
         strain = np.zeros((3, self.n_el, self.n_qp))
         strain[0] = -e0
