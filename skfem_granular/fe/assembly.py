@@ -2,6 +2,11 @@
 consistent tangent into a CSR pattern built once per mesh, boundary tractions and the
 statically determinate supports (report Chapter 7).
 
+Generic in the dimension d of the mesh (quadrilaterals and hexahedra alike):
+strains and stresses are Voigt vectors of n_v = d(d+1)/2 components in the order
+of :mod:`skfem_granular.fe.voigt` (2-D: xx, yy, xy; 3-D: xx, yy, zz, yz, xz, xy;
+engineering shear in strains, tensor shear in stresses).
+
 Signs: tension positive (FE convention).  Units kgf/cm², cm.
 """
 from __future__ import annotations
@@ -9,6 +14,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 import skfem as fe
+
+from skfem_granular.fe import voigt
 
 
 class StiffnessPattern:
@@ -58,45 +65,51 @@ class StiffnessPattern:
 
 
 class Assembler:
-    """Strain operator and assembly on a vector quadrilateral basis."""
+    """Strain operator and assembly on a vector basis of dimension d = 2 or 3."""
 
     def __init__(self, basis):
         self.basis = basis
+        self.dim = d = int(basis.mesh.dim())
+        self.n_voigt = nv = voigt.n_voigt(d)
+        I, J = voigt.index_pairs(d)
         nloc = basis.Nbfun
         nel, nqp = basis.dx.shape
-        B = np.zeros((3, nloc, nel, nqp))
+        B = np.zeros((nv, nloc, nel, nqp))
         for i in range(nloc):
-            G = basis.basis[i][0].grad          # (2, 2, nel, nqp): ∂u_c/∂x_d
-            B[0, i] = G[0, 0]
-            B[1, i] = G[1, 1]
-            B[2, i] = G[0, 1] + G[1, 0]
+            G = basis.basis[i][0].grad          # (d, d, nel, nqp): ∂u_c/∂x_k
+            for a in range(nv):
+                if I[a] == J[a]:
+                    B[a, i] = G[I[a], I[a]]
+                else:
+                    B[a, i] = G[I[a], J[a]] + G[J[a], I[a]]
         self.B = B
         # the same operator element-major for the batched products of the
-        # tangent: (nel, nqp, 3, nloc) and its transpose (nel, nloc, 3·nqp)
+        # tangent: (nel, nqp, n_v, nloc) and its transpose (nel, nloc, n_v·nqp)
         self._Bq = np.ascontiguousarray(B.transpose(2, 3, 0, 1))
-        self._BqT = np.ascontiguousarray(self._Bq.reshape(nel, nqp * 3, nloc).transpose(0, 2, 1))
+        self._BqT = np.ascontiguousarray(self._Bq.reshape(nel, nqp * nv, nloc).transpose(0, 2, 1))
         self.dx = basis.dx
         self.dofs = basis.element_dofs           # (nloc, nel)
         self.N = basis.N
-        self.area = float(np.sum(self.dx))
+        self.area = float(np.sum(self.dx))       # area in 2-D, volume in 3-D
         self._patterns = {}
 
     def strain(self, u):
-        """[εxx, εyy, γxy] at the quadrature points, (3, nel, nqp)."""
+        """FE strain at the quadrature points, (n_v, nel, nqp): [εxx, εyy, γxy]
+        in 2-D, [εxx, εyy, εzz, γyz, γxz, γxy] in 3-D."""
         return np.einsum("aieq,ie->aeq", self.B, u[self.dofs], optimize=True)
 
     def force(self, sig):
-        """Internal force vector ∫ Bᵀ σ dx."""
+        """Internal force vector ∫ Bᵀ σ dx (σ: (n_v, nel, nqp))."""
         fe_ = np.einsum("aieq,aeq,eq->ie", self.B, sig, self.dx, optimize=True)
         return np.bincount(self.dofs.ravel(), fe_.ravel(), minlength=self.N)
 
     def element_stiffness(self, D):
         """Element tangents K_e = Σ_q B_qᵀ D_q B_q dx_q, shape (nel, nloc, nloc),
-        for D of shape (3, 3, nel, nqp) (units of D × area)."""
+        for D of shape (n_v, n_v, nel, nqp) (units of D × area)."""
         nel, nqp = self.dx.shape
-        Dq = (D * self.dx).transpose(2, 3, 0, 1)             # (nel, nqp, 3, 3)
-        DB = np.matmul(Dq, self._Bq)                         # (nel, nqp, 3, nloc)
-        return np.matmul(self._BqT, DB.reshape(nel, nqp * 3, -1))
+        Dq = (D * self.dx).transpose(2, 3, 0, 1)             # (nel, nqp, n_v, n_v)
+        DB = np.matmul(Dq, self._Bq)                         # (nel, nqp, n_v, nloc)
+        return np.matmul(self._BqT, DB.reshape(nel, nqp * self.n_voigt, -1))
 
     def pattern(self, keep=None):
         """The :class:`StiffnessPattern` of the rows and columns ``keep``
@@ -110,40 +123,90 @@ class Assembler:
         return p
 
     def stiffness(self, D, keep=None):
-        """Tangent ∫ Bᵀ D B dx as a CSR matrix (D: (3, 3, nel, nqp)); with
+        """Tangent ∫ Bᵀ D B dx as a CSR matrix (D: (n_v, n_v, nel, nqp)); with
         ``keep`` only the block of those rows and columns (e.g. the free DOFs),
         in the order given."""
         return self.pattern(keep).fill(self.element_stiffness(D))
 
     def average(self, field):
-        """Area average of a quadrature field (…, nel, nqp)."""
+        """Area (3-D: volume) average of a quadrature field (…, nel, nqp)."""
         return np.sum(field * self.dx, axis=(-2, -1)) / self.area
 
 
 def traction_vectors(mesh, element, intorder=4):
-    """Load vectors of unit boundary tractions σ⁰·n for σ⁰ = e_xx, e_yy, e_xy."""
+    """Load vectors of unit boundary tractions σ⁰·n, one per Voigt component:
+    (n_v, N) for σ⁰ = e_xx, e_yy, e_xy in 2-D and e_xx, e_yy, e_zz, e_yz,
+    e_xz, e_xy in 3-D (a unit shear component is σ⁰_ij = σ⁰_ji = 1).  The
+    load of an FE stress vector σ⁰ (tension positive) is Σ_a σ⁰_a F[a]."""
+    d = int(mesh.dim())
+    I, J = voigt.index_pairs(d)
     fb = fe.FacetBasis(mesh, element, facets=mesh.boundary_facets(), intorder=intorder)
 
-    @fe.LinearForm
-    def Lxx(v, w):
-        return w.n[0] * v[0]
+    def form(i, j):
+        if i == j:
+            def f(v, w):
+                return w.n[i] * v[i]
+        else:
+            def f(v, w):
+                return w.n[j] * v[i] + w.n[i] * v[j]
+        return fe.LinearForm(f)
 
-    @fe.LinearForm
-    def Lyy(v, w):
-        return w.n[1] * v[1]
+    return np.stack([form(i, j).assemble(fb) for i, j in zip(I, J)])
 
-    @fe.LinearForm
-    def Lxy(v, w):
-        return w.n[1] * v[0] + w.n[0] * v[1]
 
-    return np.stack([Lxx.assemble(fb), Lyy.assemble(fb), Lxy.assemble(fb)])
+def _nearest_node(p, x):
+    return int(np.argmin(np.sum((p - np.asarray(x, dtype=float)[:, None]) ** 2, axis=0)))
 
 
 def support_dofs(basis, L):
-    """DOFs fixed to remove rigid-body modes: corner (0, 0) in x and y, corner
-    (L, 0) in y."""
+    """DOFs fixed to remove the rigid-body modes, statically determinate (a
+    self-equilibrated load gives zero reactions; no uniform strain is
+    restrained).
+
+    2-D (3 DOFs): corner (0, 0) in x and y, corner (L, 0) in y.
+    3-D (6 DOFs): corner (0, 0, 0) in x, y, z; corner (L, 0, 0) in y and z;
+    corner (0, L, 0) in z.  (With u = ε·x + ω × x + t these fix t = 0,
+    ω_z = −ε_xy, ω_y = ε_xz and ω_x = −ε_yz: every ε is free.  Fixing
+    (0, L, 0) in x instead would restrain γxy and leave ω_x free.)
+    """
     p = basis.mesh.p
-    i0 = int(np.argmin(np.hypot(p[0], p[1])))
-    i1 = int(np.argmin(np.hypot(p[0] - L, p[1])))
+    d = p.shape[0]
     nd = basis.nodal_dofs
-    return np.array([nd[0, i0], nd[1, i0], nd[1, i1]])
+    L = float(L)
+    if d == 2:
+        i0 = int(np.argmin(np.hypot(p[0], p[1])))
+        i1 = int(np.argmin(np.hypot(p[0] - L, p[1])))
+        return np.array([nd[0, i0], nd[1, i0], nd[1, i1]])
+    if d == 3:
+        i0 = _nearest_node(p, (0.0, 0.0, 0.0))
+        i1 = _nearest_node(p, (L, 0.0, 0.0))
+        i2 = _nearest_node(p, (0.0, L, 0.0))
+        return np.array([nd[0, i0], nd[1, i0], nd[2, i0], nd[1, i1], nd[2, i1], nd[2, i2]])
+    raise ValueError(f"support_dofs: mesh dimension must be 2 or 3, got {d}")
+
+
+def dof_components(basis):
+    """(N,) int: the displacement component (0 … d−1) each DOF of a vector
+    basis carries (nodal, edge, facet and interior DOFs alike)."""
+    comp = np.full(basis.N, -1, dtype=np.int64)
+    for k, idx in enumerate(basis.split_indices()):
+        comp[idx] = k
+    if np.any(comp < 0):
+        raise ValueError("basis has DOFs of no displacement component (not an ElementVector basis?)")
+    return comp
+
+
+def uniform_strain_displacement(basis, strain_voigt):
+    """DOF vector of the displacement u = ε·x of the uniform FE strain
+    ``strain_voigt`` ((n_v,) Voigt, engineering shear), for any d and any
+    vector basis (uses ``basis.doflocs`` and :func:`dof_components`).  The
+    origin stays put; the other DOFs of :func:`support_dofs` are zero only
+    for an ε without shear (e.g. the isotropic start)."""
+    x = basis.doflocs                                   # (d, N)
+    d = x.shape[0]
+    eps = np.asarray(strain_voigt, dtype=float)
+    if eps.shape != (voigt.n_voigt(d),):
+        raise ValueError(f"strain_voigt must have shape ({voigt.n_voigt(d)},), got {eps.shape}")
+    E = voigt.voigt_to_strain(eps)                      # (d, d), tensor strain
+    comp = dof_components(basis)
+    return np.einsum("nk,kn->n", E[comp], x)

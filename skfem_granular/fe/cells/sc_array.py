@@ -38,6 +38,7 @@ import numpy as np
 from skfem_granular.materials import Material, QUARTZ_1964, check_radius
 from skfem_granular.contact import hertz
 from skfem_granular.contact.drives import make_law
+from skfem_granular.fe import voigt
 
 
 @dataclass
@@ -63,20 +64,12 @@ class ElementState:
 
 def rotation(beta_deg):
     """Strain transformation Tε (…, 3, 3): ε_axes = Tε ε_global (engineering γ).
-    Stress goes back as σ_global = Tεᵀ σ_axes, tangents as Tεᵀ D Tε."""
-    b = np.deg2rad(np.asarray(beta_deg, dtype=float))
-    c, s = np.cos(b), np.sin(b)
-    T = np.empty(b.shape + (3, 3))
-    T[..., 0, 0] = c * c
-    T[..., 0, 1] = s * s
-    T[..., 0, 2] = c * s
-    T[..., 1, 0] = s * s
-    T[..., 1, 1] = c * c
-    T[..., 1, 2] = -c * s
-    T[..., 2, 0] = -2 * c * s
-    T[..., 2, 1] = 2 * c * s
-    T[..., 2, 2] = c * c - s * s
-    return T
+    Stress goes back as σ_global = Tεᵀ σ_axes, tangents as Tεᵀ D Tε.
+
+    The 2-D case of :func:`skfem_granular.fe.voigt.strain_transform`, for the
+    array's axes at β degrees counter-clockwise from x
+    (:func:`skfem_granular.fe.voigt.rotation_2d`)."""
+    return voigt.strain_transform(voigt.rotation_2d(beta_deg))
 
 
 class ArrayElementMaterial:
@@ -99,7 +92,12 @@ class ArrayElementMaterial:
     (:meth:`~skfem_granular.contact.base.ContactLaw.series_state`,
     :meth:`~skfem_granular.contact.base.ContactLaw.series_shear`); the
     yield-cone law answers with its compiled kernel.
+
+    Implements the cell protocol :class:`skfem_granular.fe.cells.protocol.Cell`
+    (2-D: ``n_voigt = 3``).
     """
+
+    n_voigt = 3
 
     def __init__(self, beta, n_qp, material: Material = QUARTZ_1964, radius=1.0,
                  law="yield-cone", law_options=None, shear=True, root_tol=1e-12):
