@@ -94,10 +94,12 @@ class ArrayElementMaterial:
     yield-cone law answers with its compiled kernel.
 
     Implements the cell protocol :class:`skfem_granular.fe.cells.protocol.Cell`
-    (2-D: ``n_voigt = 3``).
+    (2-D: ``n_voigt = 3``; ``initial_strain`` is NaN until
+    :meth:`set_isotropic`).
     """
 
     n_voigt = 3
+    initial_strain = float("nan")
 
     def __init__(self, beta, n_qp, material: Material = QUARTZ_1964, radius=1.0,
                  law="yield-cone", law_options=None, shear=True, root_tol=1e-12):
