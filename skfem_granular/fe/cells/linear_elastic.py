@@ -97,7 +97,8 @@ class LinearElasticCell:
         stress = np.einsum("abeq,beq->aeq", self.D, strain)
         self.committed = (strain, stress)
         self.trial = None
-        self.initial_strain = float(np.mean(e))
+        e = np.asarray(e)
+        self.initial_strain = float(e.flat[0]) if np.all(e == e.flat[0]) else float(np.mean(e))
         return strain.copy()
 
     def integrate(self, strain):
