@@ -102,8 +102,6 @@ def test_patch_test_through_the_solver_normal_stress(dim, distorted):
     np.testing.assert_allclose(s.mean_strain(), e0, rtol=1e-10, atol=1e-10 * np.abs(e0).max())
 
 
-@pytest.mark.xfail(strict=True, reason="Solver.external (fe/newton.py) sums only sig0[0:3] * F[0:3]; "
-                   "in 3-D it must sum all n_v = 6 components (np.tensordot(sig0, self.F, 1))")
 @pytest.mark.parametrize("distorted", [False, True])
 def test_patch_test_through_the_solver_3d_full_stress(distorted):
     b = _basis(3, distorted)
@@ -214,9 +212,6 @@ def test_linear_elastic_isotropic_start():
             assert c.initial_strain == pytest.approx(-1.7 / (3 * K), rel=1e-14)
 
 
-@pytest.mark.xfail(strict=True, reason="Solver.set_isotropic (fe/newton.py) marks only row 1 of the DOF "
-                   "arrays as component y and ignores edge DOFs: in 3-D it must call "
-                   "assembly.uniform_strain_displacement(basis, eps[:, 0, 0])")
 def test_solver_set_isotropic_3d():
     b = _basis(3, True)
     cell = _cell(b)

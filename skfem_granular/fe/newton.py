@@ -38,7 +38,7 @@ import time
 
 import numpy as np
 
-from skfem_granular.fe.assembly import Assembler, support_dofs, traction_vectors
+from skfem_granular.fe.assembly import Assembler, support_dofs, traction_vectors, uniform_strain_displacement
 from skfem_granular.fe.linear_solve import LinearSolver, SingularTangent
 
 __all__ = ["NewtonFailure", "Solver", "LoadControl", "LinearConstraint", "ArcLength", "LINE_SEARCH_CUTS"]
@@ -172,18 +172,12 @@ class Solver:
         """Exact initial state under isotropic compression σ0 (kgf/cm²):
         uniform strain, u = ε·x (corner at the origin stays put)."""
         eps = self.material.set_isotropic(sigma0)
-        e0 = eps[0, 0, 0]                        # FE strain (negative)
-        b = self.asm.basis
-        comp = np.zeros(self.asm.N, dtype=int)   # which component each DOF carries
-        for name in ("nodal_dofs", "facet_dofs", "interior_dofs"):
-            d = getattr(b, name, None)
-            if d is not None and d.size:
-                comp[d[1]] = 1
-        self.u = e0 * self.doflocs[comp, np.arange(self.asm.N)]
+        self.u = uniform_strain_displacement(self.asm.basis, eps[:, 0, 0])
         return self.u
 
     def external(self, sig0):
-        """Load vector of the FE stress σ⁰ in Voigt order (tension positive)."""
+        """Load vector of the FE stress σ⁰ in Voigt order (tension positive):
+        Σ_k σ⁰_k F_k over the n_v unit-traction vectors."""
         return sum(s * F for s, F in zip(np.asarray(sig0, dtype=float), self.F))
 
     # ------------------------------------------------------------ Newton
