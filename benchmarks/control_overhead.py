@@ -14,33 +14,41 @@ import time
 
 import numpy as np
 
-from skfem_granular.loading.strain_control import ConstrainedPath, bordered_solve, stability
-from skfem_granular.fe.newton import Solver
+from skfem_granular.fe.newton import LinearConstraint, LoadControl, Solver
+from skfem_granular.fe.stability import state_stability
+from skfem_granular.fe.stepping import StrainControl
+from skfem_granular.loading.axes import gamma_weights, strain_vector
 from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
 from skfem_granular.loading import principal_to_fe
 from skfem_granular.fe.media import build_mesh, load_medium
 
 
 def stress_iteration(sol, u, f_ext):
-    """One Newton iteration of Solver.solve_step (stress control): integrate,
-    residual, tangent on the free DOFs, the driver's linear solve."""
+    """One iteration of the Newton loop under load control (stress):
+    integrate, residual, tangent on the free DOFs, factor, one solve."""
+    fr = sol.free
     sig, D = sol.material.integrate(sol.asm.strain(u))
-    r = sol.asm.force(sig) - f_ext
-    K = sol.asm.stiffness(D, sol.free)
-    du = sol.linear.solve(K, -r[sol.free])
+    r = (sol.asm.force(sig) - f_ext)[fr]
+    K = sol.asm.stiffness(D, fr)
+    sol.linear.factor(K)
+    du, _ = LoadControl().increment(sol.linear, r, 0.0, None, None, 1, rtol=1e-10)
     sol.material.revert()
     return du
 
 
 def strain_iteration(sol, cp, u, lam, target):
+    """The same iteration under strain control: the bordered increment
+    (one factorisation, a two-column solve)."""
     fr = sol.free
     sig, D = sol.material.integrate(sol.asm.strain(u))
     r = (sol.asm.force(sig) - cp.f0 - lam * cp.g)[fr]
-    h = float(cp.c[fr] @ u[fr]) - target
+    con = LinearConstraint(cp.c[fr], target, cp.scale)
+    h, _ = con.residual(u[fr], None)
     K = sol.asm.stiffness(D, fr)
-    du, dlam, ls = bordered_solve(K, cp.g[fr], cp.c[fr], r, h)
+    sol.linear.factor(K)
+    con.increment(sol.linear, r, h, cp.g[fr], None, 1, rtol=1e-10)
     sol.material.revert()
-    return ls
+    return K
 
 
 def main():
@@ -60,17 +68,19 @@ def main():
             tau = 0.3
             sol.solve_step(principal_to_fe(1.0 + tau, 1.0 - tau, 0.0))   # a sheared state with slip history
             sol.commit()
-            cp = ConstrainedPath(sol, principal_to_fe(1.0, 1.0, 0.0), principal_to_fe(1.0, -1.0, 0.0), 0.0)
+            cp = StrainControl(sol, principal_to_fe(1.0, 1.0, 0.0), principal_to_fe(1.0, -1.0, 0.0),
+                               strain_vector(sol, gamma_weights(0.0)), 1e-3)
             u = sol.u.copy()
             f_ext = sol.external(principal_to_fe(1.0 + tau, 1.0 - tau, 0.0))
             g = cp.gamma()
             ts, tn, tst, tse = [], [], [], []
             for _ in range(a.repeat):
                 t = time.perf_counter(); stress_iteration(sol, u, f_ext); ts.append(time.perf_counter() - t)
-                t = time.perf_counter(); ls = strain_iteration(sol, cp, u, tau, g); tn.append(time.perf_counter() - t)
-                t = time.perf_counter(); stability(sol, ls, cp.g[sol.free], eig=False); tst.append(time.perf_counter() - t)
+                t = time.perf_counter(); K = strain_iteration(sol, cp, u, tau, g); tn.append(time.perf_counter() - t)
+                lu = sol.linear.lu_of_current()
+                t = time.perf_counter(); state_stability(K, cp.g[sol.free], lu, eig=False); tst.append(time.perf_counter() - t)
             for _ in range(max(3, a.repeat // 5)):
-                t = time.perf_counter(); stability(sol, ls, cp.g[sol.free], eig=True); tse.append(time.perf_counter() - t)
+                t = time.perf_counter(); state_stability(K, cp.g[sol.free], lu, eig=True); tse.append(time.perf_counter() - t)
             ms, mn = np.median(ts), np.median(tn)
             print(f"{med:8} {sub:3d} {sol.free.size:7d} {1e3 * ms:12.2f} {1e3 * mn:12.2f} {mn / ms:6.3f} "
                   f"{np.median(tst) / ms:16.2f} {np.median(tse) / ms:13.2f}", flush=True)

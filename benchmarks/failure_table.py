@@ -35,12 +35,12 @@ import time
 import numpy as np
 import scipy.linalg as sla
 
-from skfem_granular.loading.strain_control import shear_strain_path
+from skfem_granular.loading import strain_controlled_pure_shear
 from skfem_granular.fe.newton import Solver
 from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
 from skfem_granular.loading import StepControl, pure_shear
 from skfem_granular.fe.media import build_mesh, load_medium
-from skfem_granular.app.run import first_slip_prediction
+from skfem_granular.loading.axes import first_slip_prediction
 
 ALPHAS = [0, 22.5, 45, 67.5, 90]
 
@@ -150,7 +150,8 @@ def strain_table(a):
                 t0 = time.perf_counter()
                 sol, mm = make(med, a.integration, sub)
                 ctl = StepControl(max_step=a.max_step, initial_step=min(0.02, a.max_step))
-                h, G, f = shear_strain_path(sol, a.sigma0, al, ctl, eig_every=a.eig_every)
+                h = strain_controlled_pure_shear(sol, a.sigma0, al, ctl, eig_every=a.eig_every)
+                f = h.failure
                 n_side = int(round(np.sqrt(sol.material.n_el)))
                 last = h.rows[-1]
                 band = last["slid_fraction"] * n_side          # slid area / (L h): band width in h
@@ -168,8 +169,8 @@ def strain_table(a):
                     pure_shear(s3, a.sigma0, al, StepControl(max_step=a.max_step, initial_step=min(0.02, a.max_step)),
                                tau_max=0.9 * scl.get("tau", f["tau"]), to_failure=False)
                     s4, _ = make(med, a.integration, sub)
-                    h4, _, f4 = shear_strain_path(s4, a.sigma0, al, ctl, eig_every=0,
-                                                  gamma_max=h.rows[0]["gamma"] * 0 + 0.9 * scl.get("gamma", f["gamma"]))
+                    f4 = strain_controlled_pure_shear(s4, a.sigma0, al, ctl, eig_every=0,
+                                                      gamma_max=0.9 * scl.get("gamma", f["gamma"])).failure
                     ratio_cost.append(f4["newton_seconds_per_iteration"] / (T.seconds / max(T.iterations, 1)))
                 rows.append(dict(medium=med, alpha=al, subdivide=sub, peak_ratio=f["ratio"], gamma_peak=f["gamma"],
                                  peak_passed=f["peak_passed"], stress_control_limit=scl,

@@ -40,7 +40,8 @@ from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
 from skfem_granular.loading import StepControl, pure_shear
 from skfem_granular.materials import QUARTZ_1964
 from skfem_granular.fe.media import build_mesh, load_medium, random_medium
-from skfem_granular.app.run import first_slip_prediction, run_scene
+from skfem_granular.app.run import run_scene
+from skfem_granular.loading.axes import first_slip_prediction
 
 M1 = {"name": "medium1"}
 M5 = {"name": "medium5"}
