@@ -17,7 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from skfem_granular import KPA_PER_KGF_CM2, QUARTZ_1964
-from skfem_granular.packings.dynamic_curves import darendeli, plot_monotonic_and_cyclic, sc_array_pure_shear
+from skfem_granular.packings.dynamic_curves import darendeli, sc_array_pure_shear
+from skfem_granular.figures.dynamic import plot_monotonic_and_cyclic
 from skfem_granular.app.run import run_scene
 
 

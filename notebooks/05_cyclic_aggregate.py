@@ -38,6 +38,7 @@ FULL, OUT = setup("05_cyclic_aggregate")
 # %%
 from skfem_granular.app.run import run_scene
 from skfem_granular.packings import dynamic_curves as dynamic
+from skfem_granular.figures.dynamic import plot_monotonic_and_cyclic
 from skfem_granular import KPA_PER_KGF_CM2, QUARTZ_1964
 if FULL:
     AMPS, CYCLES, SPC = [0.2, 0.3, 0.35, 0.4, 0.43], 3, 40
@@ -154,7 +155,7 @@ for r in CYC:
     print(f"γ_c = {r['g']:.3e}: cyclic secant G/G_max {r['G']:.4f}, monotonic secant at the same γ "
           f"{r['G_monotonic'] if r['G_monotonic'] is None else round(r['G_monotonic'], 4)}")
 record("monotonic_at_cyclic_gamma", [r["G_monotonic"] for r in CYC])
-dynamic.plot_monotonic_and_cyclic(
+plot_monotonic_and_cyclic(
     OUT / "fig68_dynamic.png",
     [dict(label="medium 1, α = 45°", tau=hmm["tau"], gamma=hmm["gamma"], G_max=em["G_max"])],
     [dict(label="medium 1, α = 45° (last cycle)", gamma=[r["g"] for r in CYC],

@@ -1,4 +1,4 @@
-"""Tests of skfem_granular.dynamic: Darendeli, Seed & Idriss data, sc array, plot."""
+"""Tests of skfem_granular.packings.dynamic_curves (Darendeli, Seed & Idriss data, sc array) and of its figure (skfem_granular.figures.dynamic)."""
 from decimal import Decimal, getcontext
 
 import numpy as np
@@ -7,6 +7,7 @@ from scipy.integrate import quad
 
 from skfem_granular import QUARTZ_1964, QUARTZ_TABLE3, KGF_CM2_PER_PSI, KPA_PER_KGF_CM2, Material
 from skfem_granular.packings import dynamic_curves as dyn
+from skfem_granular.figures import dynamic as dyn_figures
 from skfem_granular.contact import closed_forms as cf
 
 
@@ -243,11 +244,11 @@ def test_plot_writes_png(tmp_path):
          "style": {"color": "r", "marker": "^", "ls": "none"}},
     ]
     out = tmp_path / "dyn.png"
-    dyn.plot_dynamic(out, curves, mean_stress_kpa=KPA_PER_KGF_CM2)
+    dyn_figures.plot_dynamic(out, curves, mean_stress_kpa=KPA_PER_KGF_CM2)
     data = out.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10000
     out2 = tmp_path / "bare.png"
-    dyn.plot_dynamic(out2, curves, KPA_PER_KGF_CM2, include_references=False)
+    dyn_figures.plot_dynamic(out2, curves, KPA_PER_KGF_CM2, include_references=False)
     assert out2.read_bytes()[:4] == b"\x89PNG"
 
 
@@ -265,7 +266,7 @@ def test_monotonic_secant_and_the_combined_figure(tmp_path):
         dyn.monotonic_secant(tau, gam, None)
     with pytest.raises(ValueError, match="shape"):
         dyn.monotonic_secant(tau[:-1], gam, 300.0)
-    out = dyn.plot_monotonic_and_cyclic(
+    out = dyn_figures.plot_monotonic_and_cyclic(
         tmp_path / "g.png", [dict(label="pure shear", tau=tau, gamma=gam, G_max=300.0)],
         [dict(label="cyclic", gamma=[1e-4, 2e-4], G_ratio=[0.8, 0.6], damping=[0.02, 0.05])],
         mean_stress_kpa=KPA_PER_KGF_CM2)

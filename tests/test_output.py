@@ -10,7 +10,7 @@ import pytest
 from skfem_granular.io.history import HISTORY_COLUMNS, HistoryWriter, to_jsonable, write_summary
 from skfem_granular.io.vtk import PVDWriter
 from skfem_granular.io.progress import Progress, print_progress
-from skfem_granular.figures.aggregate_curves import plot_shear_curves
+from skfem_granular.figures.aggregate import plot_shear_curves
 
 
 def _read_history(path):

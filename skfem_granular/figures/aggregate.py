@@ -1,15 +1,17 @@
 """Figures of the aggregate's load paths (report Chapters 8.3 and 9): PNG,
-matplotlib Agg.  Stress kgf/cm², strains dimensionless, compression positive.
+drawn on the package's canvas (:mod:`skfem_granular.figures.canvas`).
+Stress kgf/cm², strains dimensionless, compression positive.
 
 * biaxial: σ1/σ2 against ε1 and ε2, and Poisson's ratio (Figs. 55, 58);
 * cyclic isotropic: σ against the volumetric strain (Fig. 65);
 * cyclic shear: τ–γ loops (Figs. 66–67), G/G_max and damping against γ_c
-  (Figs. 68–69, beside published sand curves when :mod:`.dynamic` is there);
+  (Figs. 68–69, beside published sand curves, :mod:`.dynamic`);
 * moduli: D11(K)/D11(1), D22(K)/D22(1) against K (Fig. 70);
-* pure shear: (σ1 − σ2) against γ (Fig. 50) and the monotonic G/G_max.
+* pure shear: (σ1 − σ2) against γ (Fig. 50, :func:`plot_shear_curves`) and
+  the monotonic G/G_max.
 
-Each load path's entry in :mod:`skfem_granular.paths` names its figure
-function here.
+Each load path's entry in :mod:`skfem_granular.loading.registry` names its
+figure function here.
 """
 from __future__ import annotations
 
@@ -18,28 +20,74 @@ from pathlib import Path
 import numpy as np
 
 from skfem_granular.materials import KPA_PER_KGF_CM2
+from skfem_granular.figures.canvas import DPI, new_figure, save
+from skfem_granular.figures.dynamic import plot_dynamic
+
+#: size (inches) of one panel of the load-path figures
+_PANEL = (5.2, 4.0)
 
 
-def _fig(n=1, w=5.2, h=4.0):
-    from matplotlib.figure import Figure
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    fig = Figure(figsize=(w * n, h))
-    FigureCanvasAgg(fig)
-    return fig, [fig.add_subplot(1, n, i + 1) for i in range(n)]
+def _fig(n=1):
+    """A figure of ``n`` load-path panels side by side; (fig, list of axes)."""
+    fig, axes = new_figure(1, n, size=(_PANEL[0] * n, _PANEL[1]), squeeze=False)
+    return fig, list(axes[0])
 
 
-def _save(fig, path):
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    return path
+def _failure_point(f):
+    """(γ, q) of a failure marker: a dict with gamma and q (or tau, q = 2τ),
+    or a (γ, q) pair; None if absent."""
+    if f is None:
+        return None
+    if isinstance(f, dict):
+        g = f.get("gamma")
+        q = f.get("q")
+        if q is None and f.get("tau") is not None:
+            q = 2.0 * float(f["tau"])
+        if g is None or q is None:
+            return None
+        return float(g), float(q)
+    g, q = f
+    return float(g), float(q)
+
+
+def plot_shear_curves(path, runs, title: str | None = None, dpi: int = DPI) -> Path:
+    """(σ1 − σ2) against γ = ε1 − ε2 for every run, like the report's Fig. 50.
+
+    runs : list of dicts with ``label``, ``gamma`` (array), ``q`` (array,
+        σ1 − σ2 in kgf/cm²) and optionally ``failure`` (dict with gamma and q
+        or tau, or a (γ, q) pair) marked with a cross.
+    Returns ``Path(path)``.
+    """
+    fig, ax = new_figure(size=(6.4, 4.8))
+    markers_done = False
+    for i, r in enumerate(runs):
+        g = np.asarray(r["gamma"], dtype=float)
+        q = np.asarray(r["q"], dtype=float)
+        if g.shape != q.shape:
+            raise ValueError(f"run {r.get('label', i)!r}: gamma and q differ in shape {g.shape} vs {q.shape}")
+        (line,) = ax.plot(g, q, "-", lw=1.2, label=str(r.get("label", f"run {i}")))
+        fp = _failure_point(r.get("failure"))
+        if fp is not None:
+            ax.plot([fp[0]], [fp[1]], "x", color=line.get_color(), ms=8, mew=1.5,
+                    label=None if markers_done else "failure")
+            markers_done = True
+    ax.set_xlabel("γ = ε1 − ε2")
+    ax.set_ylabel("σ1 − σ2 (kgf/cm²)")
+    ax.set_xlim(left=0)
+    ax.set_ylim(bottom=0)
+    ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 3))
+    ax.grid(True, alpha=0.3)
+    if runs:
+        ax.legend(fontsize="small", loc="lower right")
+    if title:
+        ax.set_title(title)
+    return save(fig, path, dpi=dpi)
 
 
 def pure_shear_figures(out, entries, hists):
     """(σ1 − σ2) against γ of every run (like Fig. 50) and the monotonic
     secant G/G_max = (τ/γ)/G_max of each run beside the published sand
-    curves (:func:`skfem_granular.dynamic.plot_dynamic`)."""
-    from skfem_granular.packings.dynamic_curves import plot_dynamic
-    from skfem_granular.figures.aggregate_curves import plot_shear_curves
+    curves (:func:`skfem_granular.figures.dynamic.plot_dynamic`)."""
     out = Path(out)
     curves = []
     for e in entries:
@@ -83,7 +131,7 @@ def biaxial_figures(out, entries, hists):
     b.set_xlabel("σ1/σ2")
     b.set_ylabel("ν = −Δε2/Δε1")
     b.legend(fontsize=7)
-    p = _save(fig, out / "biaxial.png")
+    p = save(fig, out / "biaxial.png")
     return [str(p)]
 
 
@@ -96,7 +144,7 @@ def cyclic_isotropic_figures(out, entries, hists):
     a.set_ylabel("σ (kgf/cm²)")
     a.set_title("cyclic isotropic compression (like Fig. 65)")
     a.legend(fontsize=7)
-    p = _save(fig, out / "cyclic_isotropic.png")
+    p = save(fig, out / "cyclic_isotropic.png")
     return [str(p)]
 
 
@@ -109,7 +157,7 @@ def cyclic_shear_figures(out, entries, hists):
     a.set_ylabel("τ = (σ1 − σ2)/2 (kgf/cm²)")
     a.set_title("cyclic shear at constant mean stress (like Figs. 66–67)")
     a.legend(fontsize=7)
-    p1 = _save(fig, out / "cyclic_shear_loops.png")
+    p1 = save(fig, out / "cyclic_shear_loops.png")
     # dynamic properties of the last cycle of each amplitude
     g, G, D = [], [], []
     for e in entries:
@@ -123,8 +171,6 @@ def cyclic_shear_figures(out, entries, hists):
         o = np.argsort(g)
         g, G, D = np.array(g)[o], np.array(G)[o], np.array(D)[o]
         p2 = out / "dynamic_properties.png"
-        from skfem_granular.packings.dynamic_curves import plot_dynamic
-        from skfem_granular.materials import KPA_PER_KGF_CM2
         s0 = entries[0]["parameters"]["sigma0"]
         plot_dynamic(p2, [dict(label="aggregate (last cycle)", gamma=g, G_ratio=G, damping=D, style="o-")],
                      mean_stress_kpa=s0 * KPA_PER_KGF_CM2)
@@ -154,5 +200,5 @@ def moduli_figures(out, entries, hists):
     a.set_ylabel("constrained modulus ratio")
     a.set_title("constrained moduli (like Fig. 70)")
     a.legend(fontsize=7)
-    p = _save(fig, Path(out) / "moduli.png")
+    p = save(fig, Path(out) / "moduli.png")
     return [str(p)]

@@ -1,5 +1,6 @@
 """PNG figures for the regular arrays (Figs. 27, 30, 32, 33) and the
-self-consistent packing (Figs. 41–44).  matplotlib with the Agg backend.
+self-consistent packing (Figs. 41–44), drawn on the package's canvas
+(:mod:`skfem_granular.figures.canvas`).
 
 Stresses on the axes are in psi, as in the report's Chapter 6 and Appendix B;
 the computations use Table 3 quartz (E = 11e6 psi, ν = 0.15, f = 0.5).
@@ -12,36 +13,30 @@ import numpy as np
 
 from skfem_granular.packings import regular_arrays as arrays, self_consistent as scm
 from skfem_granular.materials import QUARTZ_TABLE3
+from skfem_granular.figures.canvas import new_figure, save
 
 SCM_VOID_RATIOS = (0.46, 0.54, 0.58)
 #: σ0 (psi) at which the model/correlation ratio is reported.
 RATIO_SIGMA0_PSI = (1.0, 5.0, 10.0, 15.0, 30.0, 100.0)
 
 
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
-    return plt
+#: size (inches) of every figure here
+_SIZE = (6, 4.5)
 
 
 def _save(fig, outdir, name):
-    path = os.path.join(outdir, name)
-    fig.savefig(path, dpi=120, bbox_inches="tight")
-    _plt().close(fig)
-    return path
+    return str(save(fig, os.path.join(outdir, name)))
 
 
 def write_array_figures(outdir, material=QUARTZ_TABLE3):
     """Write fig27_threshold_strain.png, fig30_gmax_vs_K.png,
     fig32_poisson.png and fig33_obliquity.png into ``outdir``; return the paths."""
-    plt = _plt()
     os.makedirs(outdir, exist_ok=True)
     m = arrays.psi_material(material)
     paths = []
 
     s0 = np.logspace(-1, 3, 100)                      # psi
-    fig, ax = plt.subplots(figsize=(6, 4.5))
+    fig, ax = new_figure(size=_SIZE)
     ax.loglog(s0, 100 * arrays.threshold_strain("sc", s0, m), label="sc, pure shear (Eq. B4)")
     ax.loglog(s0, 100 * arrays.threshold_strain("bcc", s0, m), label="bcc, triaxial (derived)")
     ax.loglog(s0, 4.5e-3 * s0 ** (2 / 3), "k:", lw=1, label="report B5: 4.5e-3 σ0^{2/3} %")
@@ -54,7 +49,7 @@ def write_array_figures(outdir, material=QUARTZ_TABLE3):
     paths.append(_save(fig, outdir, "fig27_threshold_strain.png"))
 
     K = np.linspace(1, 4, 100)
-    fig, ax = plt.subplots(figsize=(6, 4.5))
+    fig, ax = new_figure(size=_SIZE)
     ax.plot(K, arrays.normalized_gmax(K, 0.5), label="Ĝ = 2K^{0.25}/(1+K^{0.5})")
     ax.plot(K, arrays.normalized_gmax(K, 1 / 3), "--", label="Hertz exponent 1/3")
     ax.set_xlabel("K = σ_v/σ_h")
@@ -65,7 +60,7 @@ def write_array_figures(outdir, material=QUARTZ_TABLE3):
     paths.append(_save(fig, outdir, "fig30_gmax_vs_K.png"))
 
     nus = np.linspace(0.0, 0.499, 60)
-    fig, ax = plt.subplots(figsize=(6, 4.5))
+    fig, ax = new_figure(size=_SIZE)
     for kind in arrays.KINDS:
         ax.plot(nus, arrays.poisson_ratio(kind, nus, material), label=kind)
     ax.set_xlabel("Poisson's ratio of the spheres ν_s")
@@ -76,7 +71,7 @@ def write_array_figures(outdir, material=QUARTZ_TABLE3):
     paths.append(_save(fig, outdir, "fig32_poisson.png"))
 
     f = np.linspace(0.0, 0.9, 91)
-    fig, ax = plt.subplots(figsize=(6, 4.5))
+    fig, ax = new_figure(size=_SIZE)
     labels = {"sc": "sc along [110]", "bcc": "bcc (B40)", "fcc": "fcc (B50)"}
     for kind in arrays.KINDS:
         ax.plot(f, arrays.failure_obliquity(kind, f), label=labels[kind])
@@ -106,7 +101,6 @@ def write_scm_figures(outdir, material=QUARTZ_TABLE3, verbose=True):
     Returns (paths, info); info["ratio"][e] maps σ0 (psi) in RATIO_SIGMA0_PSI to
     G*/G_HR, info["fractions"][e] the phase fractions.  Printed if ``verbose``.
     """
-    plt = _plt()
     os.makedirs(outdir, exist_ok=True)
     m = arrays.psi_material(material)
     s0 = np.logspace(-1, 3, 100)
@@ -114,7 +108,7 @@ def write_scm_figures(outdir, material=QUARTZ_TABLE3, verbose=True):
     for num, e in zip((41, 42, 43), SCM_VOID_RATIOS):
         r = scm.self_consistent(e, s0, m)
         hr = scm.hardin_richart_G(e, s0, "psi")
-        fig, ax = plt.subplots(figsize=(6, 4.5))
+        fig, ax = new_figure(size=_SIZE)
         ax.loglog(s0, r["G"], label="self-consistent model G*")
         ax.fill_between(s0, r["reuss_G"], r["voigt_G"], alpha=0.2, label="Reuss–Voigt bounds")
         ax.loglog(s0, hr, "k--", label="Hardin–Richart (Eq. 1), uncycled sand")
@@ -132,7 +126,7 @@ def write_scm_figures(outdir, material=QUARTZ_TABLE3, verbose=True):
     e = 0.54
     ev = scm.volumetric_strain(e, s0, m)
     _, K = scm.effective_moduli(e, s0, m)
-    fig, ax = plt.subplots(figsize=(6, 4.5))
+    fig, ax = new_figure(size=_SIZE)
     ax.plot(100 * ev, s0, label="model, ε_v = ∫dσ/K* = 1.5σ0/K*")
     ax.plot(100 * s0 / K, s0, ":", label="report's ε_v = σ0/K*")
     ax.set_xlim(0, 100 * ev[s0 <= 100].max())

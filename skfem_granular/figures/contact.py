@@ -25,6 +25,7 @@ import numpy as np
 from skfem_granular.materials import QUARTZ_1964
 from skfem_granular.contact import closed_forms
 from skfem_granular.contact.drives import follow_force_path, LAWS
+from skfem_granular.figures.canvas import new_figure, save
 
 #: Default options: springs for mdr, substeps per plotted segment, the
 #: largest tangential (or f × normal) force change per plotted segment (kgf).
@@ -148,14 +149,10 @@ def verification_figure(outpath, law_options=None, material=QUARTZ_1964, radius=
     ``loop_last_cycle`` (largest gap between the down and up branches of a
     cycle relative to max|δ|).  Also ``outpath``, ``wall_time_s``, ``options``.
     """
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     t0 = time.perf_counter()
     law_opts, seg = _split_options(law_options)
     f = material.friction
-    fig, axes = plt.subplots(2, 3, figsize=(15, 9))
+    fig, axes = new_figure(2, 3, size=(15, 9))
     out = {}
     ref_cache = {}
 
@@ -226,8 +223,6 @@ def verification_figure(outpath, law_options=None, material=QUARTZ_1964, radius=
                  "paths; mdr %d springs, %s substeps per segment (yield-cone 20)"
                  % (radius, material.E, material.nu, f, mo["springs"], mo.get("substeps", "default")),
                  fontsize=11)
-    fig.tight_layout(rect=(0, 0, 1, 0.96))
-    fig.savefig(outpath, dpi=110)
-    plt.close(fig)
+    save(fig, outpath)
     return {"cases": out, "outpath": str(outpath), "wall_time_s": time.perf_counter() - t0,
             "options": law_opts}

@@ -42,6 +42,8 @@ from pathlib import Path
 
 import numpy as np
 
+from skfem_granular.figures.canvas import DPI, new_figure, save
+
 __all__ = [
     "resolved_stress",
     "stress_ratio_fields",
@@ -204,8 +206,6 @@ def _beta_fontsize(n_el, n_panels):
 
 
 def _mpl_render(path, pts, conn, fields, title, beta, spread, cmap, dpi):
-    from matplotlib.figure import Figure
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.collections import PolyCollection
     from matplotlib.colors import Normalize
     import matplotlib
@@ -214,9 +214,8 @@ def _mpl_render(path, pts, conn, fields, title, beta, spread, cmap, dpi):
     span = np.ptp(pts, axis=0)
     aspect = float(span[1] / span[0]) if span[0] > 0 else 1.0
     w = 4.6
-    fig = Figure(figsize=(w * n, w * aspect + 1.6), dpi=dpi, layout="constrained")
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(1, n, squeeze=False)[0]
+    fig, axes = new_figure(1, n, size=(w * n, w * aspect + 1.6), squeeze=False)
+    axes = axes[0]
     cm = matplotlib.colormaps[cmap].with_extremes(bad=_NAN_COLOR)
     verts = pts[conn]
     cent = verts.mean(axis=1)
@@ -242,8 +241,7 @@ def _mpl_render(path, pts, conn, fields, title, beta, spread, cmap, dpi):
                 ax.text(x, y, f"{b:.0f}°", ha="center", va="center", fontsize=fs)
     if title:
         fig.suptitle(title)
-    fig.savefig(path, dpi=dpi, bbox_inches="tight")
-    return path
+    return save(fig, path, dpi=dpi, bbox_inches="tight")
 
 
 def _pv_render(path, pts, conn, fields, title, beta, spread, cmap, panel_px):
@@ -348,7 +346,7 @@ def pyvista_offscreen_available(timeout=60.0) -> bool:
 
 
 def stress_map_png(path, points, cells, fields, title=None, backend="auto", beta=None,
-                   spread=None, cmap="coolwarm", dpi=150, panel_px=700):
+                   spread=None, cmap="coolwarm", dpi=DPI, panel_px=700):
     """Write one PNG with one panel per field: elements coloured by the value,
     colour map centred on the field's uniform-stress value c (:data:`FIELD_CENTRES`:
     1 for the ratios, 0 for the σ12 excess; 1 for other names), limits c ∓ d,

@@ -13,14 +13,17 @@ Reference curves beside which the aggregate's results are plotted (report
 * :func:`sc_array_pure_shear` — the simple cubic (sc) array alone in pure shear
   along its axes at constant mean stress (Dobry et al. 1982; report Figs. 28,
   29, 68), closed form from Mindlin (1949) and Mindlin & Deresiewicz (1953).
-* :func:`plot_dynamic` — the two-panel figure (G/G_max and damping, both
-  against log shear strain in percent).
+* :func:`monotonic_secant` — the monotonic secant τ/γ over G_max of a
+  pure-shear run (the report's Fig. 68a measure).
+
+The figures beside these references are drawn by
+:mod:`skfem_granular.figures.dynamic`.
 
 Conventions: shear strain γ is the *engineering* strain, given and returned as
 a fraction (not percent) by every function; damping ratios are fractions
 (0.05 = 5 %), except on the plot's axis, which is labelled in percent.
 Stresses of the sc-array functions are in the material's unit (kgf/cm² for
-the presets); :func:`darendeli` and :func:`plot_dynamic` take the mean
+the presets); :func:`darendeli` takes the mean
 effective stress in kPa (1 kgf/cm² = 98.0665 kPa, 1 atm = 101.325 kPa).
 
 pystrata is an *optional* extra: ``pip install pystrata pandas`` (pystrata
@@ -36,7 +39,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import brentq
 
-from skfem_granular.materials import QUARTZ_1964, KPA_PER_KGF_CM2
+from skfem_granular.materials import QUARTZ_1964
 from skfem_granular.contact import closed_forms as cf
 
 try:  # Python ≥ 3.11
@@ -54,9 +57,7 @@ __all__ = [
     "sc_array_pure_shear",
     "sc_array_loop",
     "sc_array_curve",
-    "plot_dynamic",
     "monotonic_secant",
-    "plot_monotonic_and_cyclic",
 ]
 
 #: 1 atm in kPa (exact, = scipy.constants.atm / 1000).
@@ -427,105 +428,8 @@ def sc_array_curve(sigma0, material=QUARTZ_1964, R=1.0, n=80, gamma_min_ratio=1e
 
 
 # ---------------------------------------------------------------------------
-# Plot
+# Measures of a run
 # ---------------------------------------------------------------------------
-
-def _style_kwargs(style):
-    if style is None:
-        return (), {}
-    if isinstance(style, str):
-        return (style,), {}
-    return (), dict(style)
-
-
-def plot_dynamic(path, curves, mean_stress_kpa, include_references=True,
-                 material=QUARTZ_1964, title=None, dpi=150):
-    r"""Two-panel PNG: G/G_max and damping ratio (%) against shear strain γ (%).
-
-    Parameters
-    ----------
-    path : str or Path
-        Output PNG.
-    curves : list of dict
-        Each ``{'label', 'gamma' (fraction), 'G_ratio', 'damping' (fraction or
-        None), 'style' (matplotlib format string or dict of kwargs, optional)}``.
-    mean_stress_kpa : float
-        Mean effective stress (kPa) for the Darendeli curve and the sc array
-        (converted to the material's kgf/cm² with 98.0665 kPa per kgf/cm²).
-    include_references : bool
-        Seed & Idriss (1970) sand range (shaded between the available bounds
-        and the mean — pystrata's data give mean and upper bound of G/G_max,
-        lower bound and mean of damping — mean solid grey), Darendeli (2001) PI = 0, OCR = 1,
-        1 Hz, N = 10 at ``mean_stress_kpa`` (dashed), the sc array in pure
-        shear, closed form (dotted, up to its threshold γ_t).
-    material : Material
-        Sphere material of the sc-array reference (default QUARTZ_1964).
-
-    The x axes are shear strain in **percent** (γ·100), log scale; the
-    damping axis is in percent.  Returns the path.
-    """
-    import matplotlib
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    fig, (axG, axD) = plt.subplots(1, 2, figsize=(11, 4.3))
-    if include_references:
-        si = seed_idriss_sand()
-        s = si["strain"] * 100.0
-        lo = si["G_ratio_lower"] if si["G_ratio_lower"] is not None else si["G_ratio_mean"]
-        hi = si["G_ratio_upper"] if si["G_ratio_upper"] is not None else si["G_ratio_mean"]
-        axG.fill_between(s, lo, hi, color="0.85", label="Seed & Idriss (1970) sand, "
-                         + ("range" if si["G_ratio_lower"] is not None else "mean to upper bound"))
-        axG.plot(s, si["G_ratio_mean"], color="0.5", lw=1.2,
-                 label="Seed & Idriss (1970) sand mean")
-        dlo = si["damping_lower"] if si["damping_lower"] is not None else si["damping_mean"]
-        dhi = si["damping_upper"] if si["damping_upper"] is not None else si["damping_mean"]
-        axD.fill_between(s, 100 * dlo, 100 * dhi, color="0.85",
-                         label="Seed & Idriss (1970) sand, " + (
-                             "range" if si["damping_upper"] is not None else "lower bound to mean"))
-        axD.plot(s, 100 * si["damping_mean"], color="0.5", lw=1.2,
-                 label="Seed & Idriss (1970) sand mean")
-
-        gd = np.logspace(-7, -2, 200)
-        Gd, Dd = darendeli(gd, mean_stress_kpa)
-        lab = f"Darendeli (2001), PI=0, OCR=1, σ'm={mean_stress_kpa:.4g} kPa"
-        axG.plot(gd * 100, Gd, "k--", lw=1.2, label=lab)
-        axD.plot(gd * 100, 100 * Dd, "k--", lw=1.2, label=lab)
-
-        sig0 = mean_stress_kpa / KPA_PER_KGF_CM2
-        gs, Gs, Ls = sc_array_curve(sig0, material)
-        lab = f"sc array, pure shear (closed form; Dobry et al. 1982), {material.name}"
-        axG.plot(gs * 100, Gs, "k:", lw=1.6, label=lab)
-        axD.plot(gs * 100, 100 * Ls, "k:", lw=1.6, label=lab)
-
-    for c in curves:
-        args, kw = _style_kwargs(c.get("style"))
-        kw.setdefault("label", c.get("label"))
-        if not args:
-            kw.setdefault("marker", "o")
-        gam = np.asarray(c["gamma"], float) * 100.0
-        axG.plot(gam, np.asarray(c["G_ratio"], float), *args, **kw)
-        if c.get("damping") is not None:
-            axD.plot(gam, 100.0 * np.asarray(c["damping"], float), *args, **kw)
-
-    for ax in (axG, axD):
-        ax.set_xscale("log")
-        ax.set_xlim(1e-5, 1.0)
-        ax.set_xlabel("shear strain γ (%)")
-        ax.grid(True, which="both", alpha=0.3)
-    axG.set_ylim(0.0, 1.05)
-    axG.set_ylabel("G / G_max (–)")
-    axD.set_ylabel("damping ratio λ (%)")
-    axD.set_ylim(bottom=0.0)
-    axG.legend(fontsize=6.5, loc="lower left")
-    axD.legend(fontsize=6.5, loc="upper left")
-    fig.suptitle(title or f"Dynamic properties, mean stress {mean_stress_kpa:.4g} kPa "
-                 f"({mean_stress_kpa / KPA_PER_KGF_CM2:.3g} kgf/cm²)", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-    return path
-
 
 def monotonic_secant(tau, gamma, G_max):
     """The report's Fig. 68a measure: the secant τ/γ of a monotonic
@@ -541,28 +445,3 @@ def monotonic_secant(tau, gamma, G_max):
         raise ValueError(f"G_max must be > 0, got {G_max!r}")
     ok = gamma > 0
     return gamma[ok], tau[ok] / gamma[ok] / float(G_max)
-
-
-def plot_monotonic_and_cyclic(path, monotonic, cyclic, mean_stress_kpa, title=None, **kwargs):
-    """One figure: the monotonic G/G_max of pure-shear runs (the report's
-    Fig. 68a measure, :func:`monotonic_secant`), the cyclic secants
-    G_sec/G_max with their damping, and the Seed–Idriss (1970) bounds (with
-    the other references of :func:`plot_dynamic`).
-
-    monotonic : list of ``{"label", "tau", "gamma", "G_max"}`` (a pure-shear
-        run's history and G_max).
-    cyclic : list of ``{"label", "gamma", "G_ratio", "damping"}``, one point
-        per amplitude (e.g. the last cycle of each cyclic-shear run).
-    mean_stress_kpa : mean effective stress (kPa) of the references.
-    Returns the path."""
-    curves = []
-    for m in monotonic:
-        g, r = monotonic_secant(m["tau"], m["gamma"], m["G_max"])
-        curves.append(dict(label=f"{m.get('label', 'pure shear')}: monotonic τ/γ / G_max (Fig. 68a)",
-                           gamma=g, G_ratio=r, damping=None, style="-"))
-    for c in cyclic:
-        curves.append(dict(label=f"{c.get('label', 'cyclic shear')}: cyclic secant G_sec/G_max",
-                           gamma=c["gamma"], G_ratio=c["G_ratio"], damping=c.get("damping"), style="o-"))
-    return plot_dynamic(path, curves, mean_stress_kpa,
-                        title=title or "G/G_max: monotonic secant (pure shear) and cyclic secants "
-                                       "beside Seed & Idriss (1970)", **kwargs)

@@ -1,0 +1,62 @@
+"""The package's one matplotlib policy: every figure is a
+:class:`matplotlib.figure.Figure` with its own Agg canvas, laid out by the
+constrained-layout engine and written by :func:`save` at :data:`DPI`.
+
+No pyplot and no ``matplotlib.use``: drawing a figure here never touches the
+global backend or pyplot's figure manager, so a notebook user's backend stays
+as it was, and nothing has to be closed (the figure is freed with its last
+reference).  The returned figure still displays in Jupyter
+(``display(fig)`` or as a cell's last value) through IPython's figure
+formatter, which renders it with its Agg canvas.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+#: Resolution (dots per inch) of every PNG the package writes.  150 rather
+#: than 130: three of the six figure modules already wrote at 150 (the
+#: dynamic-properties, shear-curve and stress-map figures), and the smallest
+#: text drawn (5-7 pt inset ticks and legends of the verification and
+#: dynamic-properties figures, the element angles of the stress maps) stays
+#: legible at 150 dpi, about 10-15 px per glyph.
+DPI = 150
+
+
+def new_figure(nrows=1, ncols=1, size=(6.4, 4.8), *, squeeze=True, layout="constrained", **subplot_kw):
+    """A figure with an Agg canvas and a grid of axes: ``(fig, axes)``.
+
+    nrows, ncols : the grid of axes (``nrows = 0`` gives no axes: ``axes`` is
+        an empty list, for figures that add their own).
+    size : (width, height) in inches.
+    squeeze : as :meth:`matplotlib.figure.Figure.subplots`: one axes is
+        returned alone, one row or column as a 1-d array; ``False`` always
+        gives a 2-d array.
+    layout : the layout engine, ``"constrained"`` (default) or None for the
+        default subplot parameters.
+    subplot_kw : ``sharex``, ``sharey``, ``width_ratios`` and
+        ``height_ratios`` go to :meth:`~matplotlib.figure.Figure.subplots`,
+        the rest to each axes (e.g. ``projection``).
+    """
+    from matplotlib.figure import Figure
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    fig = Figure(figsize=tuple(size))
+    FigureCanvasAgg(fig)
+    if layout is not None:
+        fig.set_layout_engine(layout)
+    if nrows == 0:
+        return fig, []
+    share = {k: subplot_kw.pop(k) for k in ("sharex", "sharey", "width_ratios", "height_ratios")
+             if k in subplot_kw}
+    axes = fig.subplots(nrows, ncols, squeeze=squeeze, subplot_kw=subplot_kw or None, **share)
+    return fig, axes
+
+
+def save(fig, path, dpi=DPI, **savefig_kw) -> Path:
+    """Write ``fig`` to ``path`` (parent folders made) at ``dpi``; returns
+    ``Path(path)``.  ``savefig_kw`` go to :meth:`~matplotlib.figure.Figure.savefig`
+    (e.g. ``bbox_inches="tight"`` to crop to the drawn content)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi, **savefig_kw)
+    return path
