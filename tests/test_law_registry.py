@@ -8,16 +8,16 @@ import inspect
 import numpy as np
 import pytest
 
-from skfem_granular.contact import registry, make_law, LAWS, YieldConeLaw, MDRLaw
+from skfem_granular.contact import law_registry, make_law, LAWS, YieldConeLaw, MDRLaw
 from skfem_granular.contact.drives import follow_force_path
 from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
 import skfem_granular.scene.schema as schema
 
 
-@pytest.mark.parametrize("name", registry.names())
+@pytest.mark.parametrize("name", law_registry.names())
 def test_every_law_answers_one_state_signature(name):
-    cls = registry.law_class(name)
-    ref = inspect.signature(registry.law_class(registry.names()[0]).initial_state)
+    cls = law_registry.law_class(name)
+    ref = inspect.signature(law_registry.law_class(law_registry.names()[0]).initial_state)
     assert inspect.signature(cls.initial_state) == ref
     assert inspect.signature(cls.series_state) == ref
     assert list(ref.parameters) == ["self", "n", "N0"]
@@ -28,13 +28,13 @@ def test_every_law_answers_one_state_signature(name):
 
 
 def test_registry_is_the_contact_packages_laws():
-    assert LAWS is registry.LAWS
-    assert registry.names() == ("yield-cone", "mdr")
-    assert registry.name_of(YieldConeLaw) == "yield-cone" and registry.name_of(MDRLaw) == "mdr"
+    assert LAWS is law_registry.LAWS
+    assert law_registry.names() == ("yield-cone", "mdr")
+    assert law_registry.name_of(YieldConeLaw) == "yield-cone" and law_registry.name_of(MDRLaw) == "mdr"
     with pytest.raises(ValueError, match=r"contact\.law must be one of \['mdr', 'yield-cone'\], got 'coulomb'"):
         make_law("coulomb")
     with pytest.raises(ValueError, match="already registered"):
-        registry.register(MDRLaw, "yield-cone")
+        law_registry.register(MDRLaw, "yield-cone")
 
 
 class _CopiedCone(YieldConeLaw):
@@ -42,7 +42,7 @@ class _CopiedCone(YieldConeLaw):
 
 
 def test_law_registered_from_outside_runs_in_the_element():
-    registry.register(_CopiedCone, "copied-cone")
+    law_registry.register(_CopiedCone, "copied-cone")
     try:
         out = {}
         for name in ("yield-cone", "copied-cone"):
@@ -57,20 +57,20 @@ def test_law_registered_from_outside_runs_in_the_element():
         r = follow_force_path([1.61, 1.61], [0.0, 0.4], law="copied-cone", substeps=2)
         assert r.tangential[1] > 0
     finally:
-        registry.unregister("copied-cone")
-    assert "copied-cone" not in registry.names()
+        law_registry.unregister("copied-cone")
+    assert "copied-cone" not in law_registry.names()
     with pytest.raises(ValueError, match=r"contact\.law"):
         ArrayElementMaterial([0.0], 1, law="copied-cone")
 
 
 def test_scene_law_names_are_the_registrys():
-    assert schema.LAWS == registry.names()
-    assert set(schema._CONTACTS) == set(registry.names())
+    assert schema.LAWS == law_registry.names()
+    assert set(schema._CONTACTS) == set(law_registry.names())
     for name, table in schema._CONTACTS.items():
         assert table.model_fields["law"].default == name
         assert table.model_fields["law"].annotation.__args__ == (name,)
         # every key of a law's [contact] table is an option of that law
-        assert set(table.model_fields) - {"law"} <= set(registry.law_class(name).option_names())
+        assert set(table.model_fields) - {"law"} <= set(law_registry.law_class(name).option_names())
 
 
 def _scene_accepts(law, key, value):

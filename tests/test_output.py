@@ -7,7 +7,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from skfem_granular.io.history import HISTORY_COLUMNS, HistoryWriter, to_jsonable, write_summary
+from skfem_granular.io.results import HISTORY_COLUMNS, HistoryWriter, to_jsonable, write_summary
 from skfem_granular.io.vtk import PVDWriter
 from skfem_granular.io.progress import Progress, print_progress
 from skfem_granular.figures.aggregate import plot_shear_curves

@@ -9,7 +9,7 @@ import pytest
 
 from skfem_granular.fe.media import build_mesh, random_medium
 from skfem_granular.io.vtk import LoadClock, SolutionWriter, quad8_geometry
-from skfem_granular.io.history import write_summary
+from skfem_granular.io.results import write_summary
 from skfem_granular.app.run import run_scene
 
 meshio = pytest.importorskip("meshio")

@@ -95,7 +95,7 @@ def run_one(run, out_dir=None, progress=None):
     writer = pvd = None
     rdir = None
     if out_dir is not None:
-        from skfem_granular.io.history import HistoryWriter
+        from skfem_granular.io.results import HistoryWriter
         from skfem_granular.io.vtk import SolutionWriter
         rdir = Path(out_dir) / run.label
         rdir.mkdir(parents=True, exist_ok=True)
@@ -162,20 +162,20 @@ def run_scene(scene=None, out=None, progress=None):
     summary = dict(units="stress kgf/cm², length cm, strain dimensionless", scene=sc.to_dict(), runs=entries)
     for run in runs:
         if out is not None:
-            from skfem_granular.io.history import write_summary
+            from skfem_granular.io.results import write_summary
             summary["in_progress"] = run.label          # an interrupted run says which one it was
             write_summary(Path(out) / "summary.json", summary)
         e, h = run_one(run, out, progress=progress)
         entries.append(e)
         hists[run.label] = h
         if out is not None:
-            from skfem_granular.io.history import write_summary
+            from skfem_granular.io.results import write_summary
             summary["wall_time_s"] = time.perf_counter() - t0
             write_summary(Path(out) / "summary.json", summary)
     summary["wall_time_s"] = time.perf_counter() - t0
     summary.pop("in_progress", None)
     if out is not None:
-        from skfem_granular.io.history import write_summary
+        from skfem_granular.io.results import write_summary
         write_summary(Path(out) / "summary.json", summary)
         figures = sc.path.figures
         if sc.output.plots and figures is not None:

@@ -18,7 +18,7 @@ import numpy as np
 from skfem_granular.materials import QUARTZ_1964, check_radius
 from skfem_granular.contact import hertz
 from skfem_granular.contact.law import check_substeps
-from skfem_granular.contact.registry import make_law, LAWS  # noqa: F401  (LAWS: re-exported)
+from skfem_granular.contact.law_registry import make_law, LAWS  # noqa: F401  (LAWS: re-exported)
 
 
 @dataclass
@@ -106,7 +106,7 @@ def follow_force_path(N, T, *, law="yield-cone", material=QUARTZ_1964, radius=1.
     ----------
     N : (m,) normal forces (kgf), ≥ 0.
     T : (m,) or (m, 2) tangential forces (kgf), |T| ≤ f N.
-    law : a registered law name ("yield-cone", "mdr"; :mod:`.registry`) or a
+    law : a registered law name ("yield-cone", "mdr"; :mod:`.law_registry`) or a
         law;  material, radius (cm): the spheres.
     substeps : substeps per leg (default: the law's, 20).
     force_step : alternatively, the largest force increment (kgf) per substep.

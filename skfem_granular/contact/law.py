@@ -171,7 +171,7 @@ class ContactLaw:
     extent of a spring grid, a history bound, ``substeps``) is an option of
     its constructor, checked there, once, with the error naming the key as a
     scene spells it (``contact.<key>``).  Laws are made by name through
-    :func:`skfem_granular.contact.registry.make_law`."""
+    :func:`skfem_granular.contact.law_registry.make_law`."""
 
     name = "base"
 

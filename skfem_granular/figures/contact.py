@@ -25,7 +25,7 @@ import numpy as np
 from skfem_granular.materials import QUARTZ_1964
 from skfem_granular.contact import closed_forms
 from skfem_granular.contact.drives import follow_force_path
-from skfem_granular.contact import registry
+from skfem_granular.contact import law_registry
 from skfem_granular.figures.canvas import new_figure, save
 
 #: The two laws the figure draws (registered names; the figure compares them).
@@ -115,7 +115,7 @@ def _split_options(law_options):
     seg = opts.pop("segment")
     if not (isinstance(seg, (int, float)) and seg > 0):
         raise ValueError(f"segment must be a positive force (kgf), got {seg!r}")
-    takes = {name: registry.law_class(name).option_names() for name in DRAWN}
+    takes = {name: law_registry.law_class(name).option_names() for name in DRAWN}
     for k in opts:
         if not any(k in t for t in takes.values()):
             raise ValueError(f"bad option {k!r}: no drawn law takes it ({', '.join(DRAWN)})")

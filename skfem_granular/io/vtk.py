@@ -5,7 +5,7 @@ Units: stress kgf/cm², strain dimensionless.
 """
 from __future__ import annotations
 
-from skfem_granular.io.history import _atomic_write_text
+from skfem_granular.io.results import _atomic_write_text
 
 import math
 import os

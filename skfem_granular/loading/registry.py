@@ -32,12 +32,11 @@ from __future__ import annotations
 import importlib
 import itertools
 from dataclasses import dataclass
-from typing import Any, Callable, Literal
+from typing import Any, Callable
 
-import numpy as np
 from pydantic import Field, model_validator
 
-from skfem_granular.scene.keys import Stepping, boolean, choice, default_of, integer, key_error, real, values
+from skfem_granular.scene.keys import Stepping, choice, default_of, integer, key_error, real, values
 
 __all__ = ["LoadPath", "PathContext", "REGISTRY", "BUILTIN", "register", "unregister", "on_change", "get", "names",
            "Stress", "Sigma0", "Alpha", "Cycles", "StepsPerCycle", "Control", "GammaMax", "Controlled",

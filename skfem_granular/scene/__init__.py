@@ -9,7 +9,7 @@ paths that build its [loading] union import :mod:`.keys` themselves.
 """
 import importlib
 
-from skfem_granular.scene.keys import SceneError
+from skfem_granular.scene.keys import SceneError  # noqa: F401  (re-exported)
 
 
 def __getattr__(name):

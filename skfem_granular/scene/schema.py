@@ -42,7 +42,7 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
 from pydantic import Field, PrivateAttr, ValidationError, field_validator, model_validator
 
 from skfem_granular.loading import registry as _paths
-from skfem_granular.contact import law as _law, mdr as _mdr, registry as _laws, yield_cone as _yc
+from skfem_granular.contact import law as _law, mdr as _mdr, law_registry as _laws, yield_cone as _yc
 from skfem_granular.contact.mdr import MDRLaw
 from skfem_granular.contact.yield_cone import YieldConeLaw
 from skfem_granular.scene.keys import (Allowed, SceneError, Stepping, Table, allowed_of, boolean, choice, default_of, integer, key_error, real, text, values)

@@ -37,7 +37,7 @@ import numpy as np
 
 from skfem_granular.materials import Material, QUARTZ_1964, check_radius
 from skfem_granular.contact import hertz
-from skfem_granular.contact.registry import make_law
+from skfem_granular.contact.law_registry import make_law
 from skfem_granular.fe import voigt
 
 
@@ -80,7 +80,7 @@ class ArrayElementMaterial:
     beta : (n_elements,) orientation of each element's array, degrees.
     n_qp : quadrature points per element.
     material : sphere material (default QUARTZ_1964).
-    law : a registered law name (:mod:`skfem_granular.contact.registry`):
+    law : a registered law name (:mod:`skfem_granular.contact.law_registry`):
         "yield-cone" (default) or "mdr".  law_options: the law's constructor
         options, checked by the law (e.g. ``substeps`` — substeps of every
         load step, here default 1; yield-cone: ``capacity``, ``merge_tol``
