@@ -3,13 +3,14 @@ contact figure's force-path computations cached so that only drawing is timed.
 Prints wall and CPU seconds per figure function (CPU time is the steadier
 number on a shared machine).  Usage:
 PYTHONPATH=. python benchmarks/figure_timing.py [outdir]"""
-import functools
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+
+from skfem_granular.loading import registry
 
 REPEAT = 5
 
@@ -34,7 +35,7 @@ def _inputs():
 
 
 def jobs(out):
-    from skfem_granular.figures import aggregate, arrays, stress_map
+    from skfem_granular.figures import arrays, stress_map
     from skfem_granular.figures import contact
     from skfem_granular.figures.dynamic import plot_dynamic, plot_monotonic_and_cyclic
     from skfem_granular.figures.aggregate import plot_shear_curves
@@ -69,11 +70,11 @@ def jobs(out):
                              for g_ in [hists["a0"]["gamma"]]],
             [dict(label="c", gamma=[1e-4, 2e-4], G_ratio=[0.8, 0.6], damping=[0.02, 0.05])], 98.0665),
         "plot_shear_curves": lambda: plot_shear_curves(out / "shear.png", runs, title="t"),
-        "aggregate.pure_shear_figures (2 PNG)": lambda: aggregate.pure_shear_figures(out, entries, hists),
-        "aggregate.biaxial_figures": lambda: aggregate.biaxial_figures(out, entries, hists),
-        "aggregate.cyclic_isotropic_figures": lambda: aggregate.cyclic_isotropic_figures(out, entries, hists),
-        "aggregate.cyclic_shear_figures (2 PNG)": lambda: aggregate.cyclic_shear_figures(out, entries, hists),
-        "aggregate.moduli_figures": lambda: aggregate.moduli_figures(out, entries, hists),
+        "pure-shear figures (2 PNG)": lambda: registry.get("pure-shear").figures(out, entries, hists),
+        "biaxial figures": lambda: registry.get("biaxial").figures(out, entries, hists),
+        "cyclic-isotropic figures": lambda: registry.get("cyclic-isotropic").figures(out, entries, hists),
+        "cyclic-shear figures (2 PNG)": lambda: registry.get("cyclic-shear").figures(out, entries, hists),
+        "moduli figures": lambda: registry.get("moduli").figures(out, entries, hists),
         "stress_map_png (matplotlib)": lambda: stress_map.stress_map_png(out / "sm.png", pts, cells, fields,
                                                                          title="t", backend="matplotlib"),
     }

@@ -50,8 +50,10 @@ paths.append(dynamic.plot_monotonic_and_cyclic(
     out / "mc.png", [dict(label="m", tau=tau, gamma=g, G_max=3000.0)],
     [dict(label="c", gamma=[1e-4], G_ratio=[0.7], damping=[0.03])], 98.0665))
 paths.append(aggregate.plot_shear_curves(out / "shear.png", [dict(label="a", gamma=g, q=2 * tau)]))
-for name in ("pure_shear", "biaxial", "cyclic_isotropic", "cyclic_shear", "moduli"):
-    paths += getattr(aggregate, name + "_figures")(out / name, entries, hists)
+from skfem_granular.loading import registry   # each path draws its figures in its own module
+for name in ("pure-shear", "biaxial", "cyclic-isotropic", "cyclic-shear", "moduli"):
+    (out / name).mkdir(parents=True, exist_ok=True)
+    paths += registry.get(name).figures(out / name, entries, hists)
 pts = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
 paths.append(stress_map.stress_map_png(out / "map.png", pts, [[0, 1, 2, 3]], {"sigma11_ratio": [1.0]},
                                        backend="matplotlib")[0])

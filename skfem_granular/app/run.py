@@ -128,7 +128,7 @@ def run_one(run, out_dir=None, progress=None):
     wall = time.perf_counter() - t0
     entry = dict(label=run.label, parameters=run.to_dict(), failure=res.failure, wall_time_s=wall,
                  steps=res.steps, newton_iterations=res.newton_iterations, cut_steps=res.cut_steps,
-                 line_search_cuts=res.line_search_cuts,
+                 line_search_cuts=res.line_search_cuts, linear_solver=solver.linear_solver,
                  max_residual=res.max_residual, message=res.message, n_elements=mm.n_elements,
                  element_first_slip=res.element_first_slip.tolist() if res.element_first_slip is not None else None,
                  newton_residuals=res.residual_log,

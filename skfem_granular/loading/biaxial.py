@@ -7,12 +7,15 @@ compression positive.
 """
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
 from pydantic import Field
 
 from skfem_granular.fe.stepping import StepControl
+from skfem_granular.figures.aggregate import panels
+from skfem_granular.figures.canvas import save
 from skfem_granular.io.vtk import LoadClock, tau_of_row
 from skfem_granular.loading.axes import principal_to_fe
 from skfem_granular.loading.history import BiaxialHistory, hertz_strain
@@ -102,8 +105,26 @@ def _summary(ctx, res, hist):
 
 
 def _figures(out, entries, hists):
-    from skfem_granular.figures.aggregate import biaxial_figures   # matplotlib only when drawing
-    return biaxial_figures(out, entries, hists)
+    out = Path(out)
+    fig, (a, b) = panels(2)
+    for e in entries:
+        h = hists[e["label"]]
+        r = h["sigma1"] / h["sigma2"]
+        a.plot(h["eps1"] - h["eps1"][0] * 0, r, label=f"{e['label']} ε1")
+        a.plot(h["eps2"], r, "--", label=f"{e['label']} ε2")
+        nu = e.get("poisson_ratio", {}).get("along")
+        if nu:
+            b.plot(r, nu, label=e["label"])
+    a.set_xlabel("principal strain (compression +)")
+    a.set_ylabel("σ1/σ2")
+    a.set_title("biaxial, σ2 held (like Figs. 55, 58)")
+    a.legend(fontsize=7)
+    b.axhspan(0.02, 0.05, color="0.85", label="report 0.02–0.05")
+    b.set_xlabel("σ1/σ2")
+    b.set_ylabel("ν = −Δε2/Δε1")
+    b.legend(fontsize=7)
+    p = save(fig, out / "biaxial.png")
+    return [str(p)]
 
 
 register(LoadPath(BiaxialLoading, _run, summary_fields=("poisson_ratio",), summary=_summary,

@@ -9,6 +9,8 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from skfem_granular.fe.stepping import StepControl
+from skfem_granular.figures.aggregate import panels
+from skfem_granular.figures.canvas import save
 from skfem_granular.io.vtk import LoadClock, mean_stress_of_row
 from skfem_granular.loading.history import CyclicIsotropicHistory
 from skfem_granular.loading.legs import straight_leg
@@ -79,8 +81,16 @@ def _summary(ctx, res, hist):
 
 
 def _figures(out, entries, hists):
-    from skfem_granular.figures.aggregate import cyclic_isotropic_figures   # matplotlib only when drawing
-    return cyclic_isotropic_figures(out, entries, hists)
+    fig, (a,) = panels(1)
+    for e in entries:
+        h = hists[e["label"]]
+        a.plot(-(h["exx"] + h["eyy"]), h["sigma1"], label=e["label"])
+    a.set_xlabel("volumetric strain ε_v (compression +)")
+    a.set_ylabel("σ (kgf/cm²)")
+    a.set_title("cyclic isotropic compression (like Fig. 65)")
+    a.legend(fontsize=7)
+    p = save(fig, out / "cyclic_isotropic.png")
+    return [str(p)]
 
 
 register(LoadPath(CyclicIsotropicLoading, _run, summary_fields=("loop_closure",), summary=_summary,

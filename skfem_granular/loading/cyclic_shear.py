@@ -14,11 +14,15 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from skfem_granular.fe.stepping import StepControl, StrainControl
+from skfem_granular.figures.aggregate import panels
+from skfem_granular.figures.canvas import save
+from skfem_granular.figures.dynamic import plot_dynamic
 from skfem_granular.io.vtk import LoadClock, gamma_of_row, tau_of_row
 from skfem_granular.loading.axes import gamma_weights, principal_to_fe, strain_vector
 from skfem_granular.loading.history import CyclicShearHistory, small_strain_shear_modulus
 from skfem_granular.loading.legs import shear_start, straight_leg, strain_leg
 from skfem_granular.loading.registry import Alpha, Controlled, Cycles, LoadPath, Sigma0, StepsPerCycle, register
+from skfem_granular.materials import KPA_PER_KGF_CM2
 from skfem_granular.scene.keys import key_error, real, values
 
 __all__ = ["CyclicShearLoading", "cyclic_shear", "cyclic_shear_strain", "loop_measures"]
@@ -154,8 +158,33 @@ def _summary(ctx, res, hist):
 
 
 def _figures(out, entries, hists):
-    from skfem_granular.figures.aggregate import cyclic_shear_figures   # matplotlib only when drawing
-    return cyclic_shear_figures(out, entries, hists)
+    fig, (a,) = panels(1)
+    for e in entries:
+        h = hists[e["label"]]
+        a.plot(h["gamma"], h["tau"], lw=0.8, label=e["label"])
+    a.set_xlabel("γ = ε1 − ε2")
+    a.set_ylabel("τ = (σ1 − σ2)/2 (kgf/cm²)")
+    a.set_title("cyclic shear at constant mean stress (like Figs. 66–67)")
+    a.legend(fontsize=7)
+    p1 = save(fig, out / "cyclic_shear_loops.png")
+    # dynamic properties of the last cycle of each amplitude
+    g, G, D = [], [], []
+    for e in entries:
+        if e.get("cycles"):
+            c = e["cycles"][-1]
+            g.append(c["gamma_amplitude"])
+            G.append(c["G_ratio"])
+            D.append(c["damping"])
+    paths = [str(p1)]
+    if g:
+        o = np.argsort(g)
+        g, G, D = np.array(g)[o], np.array(G)[o], np.array(D)[o]
+        p2 = out / "dynamic_properties.png"
+        s0 = entries[0]["parameters"]["sigma0"]
+        plot_dynamic(p2, [dict(label="aggregate (last cycle)", gamma=g, G_ratio=G, damping=D, style="o-")],
+                     mean_stress_kpa=s0 * KPA_PER_KGF_CM2)
+        paths.append(str(p2))
+    return paths
 
 
 def _clock(run):

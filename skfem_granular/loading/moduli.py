@@ -4,12 +4,15 @@ uniform-stress elastic estimate beside them, summary, figures, PVD clock.
 Stress and moduli kgf/cm², compression positive."""
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
 from pydantic import Field, model_validator
 
 from skfem_granular.fe.stepping import StepControl
+from skfem_granular.figures.aggregate import panels
+from skfem_granular.figures.canvas import save
 from skfem_granular.io.vtk import LoadClock, tau_of_row
 from skfem_granular.loading.axes import directions, principal_strains, principal_to_fe
 from skfem_granular.loading.history import ModuliHistory
@@ -160,8 +163,29 @@ def _summary(ctx, res, hist):
 
 
 def _figures(out, entries, hists):
-    from skfem_granular.figures.aggregate import moduli_figures   # matplotlib only when drawing
-    return moduli_figures(out, entries, hists)
+    fig, (a,) = panels(1)
+    for e in entries:
+        m = e.get("moduli") or []
+        K = [x["K"] for x in m]
+        sign = e["parameters"]["loading"].get("probe_sign", "central")
+        a.plot(K, [x["D11_ratio"] for x in m], "o-", label=f"D11/D11(1) {e['label']} ({sign} probe)")
+        a.plot(K, [x["D22_ratio"] for x in m], "s--", label=f"D22/D22(1) {e['label']} ({sign} probe)")
+    if entries and entries[0].get("moduli"):
+        m = entries[0]["moduli"]
+        K = np.array([x["K"] for x in m])
+        if "D11_ratio_uniform_stress" in m[0]:
+            a.plot(K, [x["D11_ratio_uniform_stress"] for x in m], "^:", color="C3", mfc="none",
+                   label="D11 ratio, uniform-stress elastic estimate")
+            a.plot(K, [x["D22_ratio_uniform_stress"] for x in m], "v:", color="C4", mfc="none",
+                   label="D22 ratio, uniform-stress elastic estimate")
+        a.plot(K, K ** (1 / 3), ":", color="k", label="K^(1/3) (sc array)")
+        a.plot(K, K ** 0.44, "-.", color="0.5", label="K^0.44 (V_p ∝ σ_a^0.22, Kopperman et al. 1982)")
+    a.set_xlabel("K = σ1/σ2 (σ2 held)")
+    a.set_ylabel("constrained modulus ratio")
+    a.set_title("constrained moduli (like Fig. 70)")
+    a.legend(fontsize=7)
+    p = save(fig, Path(out) / "moduli.png")
+    return [str(p)]
 
 
 register(LoadPath(ModuliLoading, _run, summary_fields=("moduli",), summary=_summary, figures=_figures,
