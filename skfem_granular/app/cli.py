@@ -17,6 +17,14 @@ import argparse
 import os
 import sys
 
+from skfem_granular import __version__
+from skfem_granular.app.run import run_scene
+from skfem_granular.app.sweep import SweepError, expand, run_hint, sweep
+from skfem_granular.figures import arrays as figures_arrays
+from skfem_granular.figures.contact import verification_figure
+from skfem_granular.materials import KPA_PER_KGF_CM2, PSI_PER_KGF_CM2
+from skfem_granular.scene.schema import default_scene, json_schema, load_scene, schema_text
+
 
 def _positive_int(name, lo=1):
     def conv(s):
@@ -50,7 +58,6 @@ def _fmt(x):
 
 
 def cmd_contact(args, parser):
-    from skfem_granular.figures.contact import verification_figure
     _ensure_dir(parser, args.out)
     path = os.path.join(args.out, "contact_verification.png")
     opts = {"springs": args.springs}
@@ -84,7 +91,6 @@ def cmd_contact(args, parser):
 def _figures(args, parser, funcname):
     _ensure_dir(parser, args.out)
     try:
-        from skfem_granular.figures import arrays as figures_arrays
         fn = getattr(figures_arrays, funcname)
     except (ImportError, AttributeError) as exc:
         print(f"skfem-granular: error: skfem_granular.figures_arrays.{funcname} is not available: {exc}",
@@ -109,19 +115,15 @@ def _figures(args, parser, funcname):
 def cmd_run(args, parser):
     """Run a scene; print τ_f/σ0 per run and where the files went."""
     import time
-    from skfem_granular.scene.schema import load_scene, default_scene
-    from skfem_granular.app.run import run_scene
     try:
         sc = default_scene() if args.scene is None else load_scene(args.scene)
     except ValueError as exc:
-        from skfem_granular.app.sweep import run_hint
         parser.error(str(exc) + ("" if args.scene is None else run_hint(args.scene)))
     out = args.out if args.out is not None else sc.output.dir
     _ensure_dir(parser, out)
     what = "built-in default scene (medium 2, σ0 = 1 kgf/cm², pure shear α = 0° to failure)" \
         if args.scene is None else args.scene
     print(f"skfem-granular run: {what}")
-    from skfem_granular.materials import KPA_PER_KGF_CM2, PSI_PER_KGF_CM2
     print(f"units: stress kgf/cm² (1 kgf/cm² = {PSI_PER_KGF_CM2:.4f} psi = {KPA_PER_KGF_CM2:g} kPa), "
           "strain dimensionless")
     last = {"t": time.perf_counter()}
@@ -161,14 +163,12 @@ def cmd_run(args, parser):
 def cmd_schema(args, parser):
     """Print the scene schema: JSON Schema (default) or the plain-text table."""
     import json
-    from skfem_granular.scene.schema import json_schema, schema_text
     print(schema_text() if args.text else json.dumps(json_schema(), indent=2, ensure_ascii=False))
     return 0
 
 
 def cmd_sweep(args, parser):
     """Expand a sweep scene, run it on Dask, print the status counts and the table."""
-    from skfem_granular.app.sweep import SweepError, expand, sweep
     if args.scheduler is not None and args.workers is not None:
         parser.error("--workers applies to the local cluster only; with --scheduler the cluster has its workers")
     try:
@@ -177,7 +177,6 @@ def cmd_sweep(args, parser):
         parser.error(str(exc))
     raw_out = None
     if args.out is None:
-        from skfem_granular.scene.schema import load_scene
         raw_out = load_scene(runs[0].scene).output.dir
     out = args.out if args.out is not None else raw_out
     _ensure_dir(parser, out)
@@ -201,7 +200,6 @@ def cmd_sweep(args, parser):
 
 
 def build_parser():
-    from skfem_granular import __version__
     p = argparse.ArgumentParser(
         prog="skfem-granular",
         description="Dry granular soil at small strain as an aggregate of elastic rough spheres "

@@ -22,6 +22,10 @@ from skfem_granular.loading.history import HISTORY_COLUMNS
 from skfem_granular.materials import KPA_PER_KGF_CM2, PSI_PER_KGF_CM2
 from skfem_granular.fe.media import build_mesh, load_medium, random_medium
 from skfem_granular.scene.schema import load_scene
+from skfem_granular.figures.stress_map import stress_map_png, stress_ratio_fields
+from skfem_granular.io.results import HistoryWriter, write_summary
+from skfem_granular.io.vtk import SolutionWriter
+from skfem_granular.scene.schema import default_scene
 
 HISTORY_UNITS_LINE = ("# units: stress kgf/cm², strain dimensionless; sxx syy sxy exx eyy gxy: applied "
                       "stress and mean strain, FE signs (tension positive); sigma1 sigma2 eps1 eps2 gamma tau: "
@@ -65,7 +69,6 @@ def _stress_map(solver, mm, row, path):
     its axes (σ11, σ22 as ratios, σ12 as (σ12 − applied)/τ), at the last
     converged step (pyvista off-screen if the viz extra is
     installed, else matplotlib)."""
-    from skfem_granular.figures.stress_map import stress_map_png, stress_ratio_fields
     st = solver.material.fields()
     sax = np.stack([st["sigma11"].mean(axis=1), st["sigma22"].mean(axis=1),
                     -st["sigma12"].mean(axis=1)])            # compression positive
@@ -95,8 +98,6 @@ def run_one(run, out_dir=None, progress=None):
     writer = pvd = None
     rdir = None
     if out_dir is not None:
-        from skfem_granular.io.results import HistoryWriter
-        from skfem_granular.io.vtk import SolutionWriter
         rdir = Path(out_dir) / run.label
         rdir.mkdir(parents=True, exist_ok=True)
         writer = HistoryWriter(rdir / "history.csv", columns=HISTORY_COLUMNS, units=HISTORY_UNITS_LINE)
@@ -152,7 +153,6 @@ def run_scene(scene=None, out=None, progress=None):
     Returns ``(summary, histories)``: the summary dict (also written as
     ``summary.json``) and {label: {column: array}}.
     """
-    from skfem_granular.scene.schema import default_scene
     sc = default_scene() if scene is None else load_scene(scene)
     t0 = time.perf_counter()
     runs = sc.runs()
@@ -162,20 +162,17 @@ def run_scene(scene=None, out=None, progress=None):
     summary = dict(units="stress kgf/cm², length cm, strain dimensionless", scene=sc.to_dict(), runs=entries)
     for run in runs:
         if out is not None:
-            from skfem_granular.io.results import write_summary
             summary["in_progress"] = run.label          # an interrupted run says which one it was
             write_summary(Path(out) / "summary.json", summary)
         e, h = run_one(run, out, progress=progress)
         entries.append(e)
         hists[run.label] = h
         if out is not None:
-            from skfem_granular.io.results import write_summary
             summary["wall_time_s"] = time.perf_counter() - t0
             write_summary(Path(out) / "summary.json", summary)
     summary["wall_time_s"] = time.perf_counter() - t0
     summary.pop("in_progress", None)
     if out is not None:
-        from skfem_granular.io.results import write_summary
         write_summary(Path(out) / "summary.json", summary)
         figures = sc.path.figures
         if sc.output.plots and figures is not None:

@@ -78,6 +78,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Mapping
 
+from skfem_granular.app.run import run_scene
+from skfem_granular.scene.schema import load_scene
+
 try:  # Python >= 3.11
     import tomllib as _toml
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
@@ -234,7 +237,6 @@ def expand(scene) -> list[SweepRun]:
     key, a list at a key that takes one value, or a combination the scene
     rules reject (the first bad run is named with its swept values).
     """
-    from skfem_granular.scene.schema import load_scene
     raw = _raw(scene)
     if not isinstance(raw, Mapping) or not raw:
         raise SweepError("a sweep scene must be a non-empty table")
@@ -327,9 +329,7 @@ def _execute(task: dict) -> dict:
     row = {"status": "ok", "error": None, "worker": f"{socket.gethostname()}:{os.getpid()}",
            "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
     try:
-        runner = task.get("runner")
-        if runner is None:
-            from skfem_granular.app.run import run_scene as runner
+        runner = task.get("runner") or run_scene
         summary, hists = runner(task["scene"], out=task.get("out"))
         entry = summary["runs"][0]
         row.update(_entry_columns(entry))
@@ -434,7 +434,6 @@ WORKER_CONFIG = {"distributed.worker.profile.enabled": False,
 
 
 def _warm_up():
-    from skfem_granular.app.run import run_scene
     run_scene(_WARM_UP_SCENE)
 
 

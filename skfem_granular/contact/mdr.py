@@ -37,6 +37,7 @@ import numpy as np
 
 from skfem_granular.contact.law import ContactLaw, ContactState, _check_int, _check_real, check_newton
 from skfem_granular.contact import hertz
+from skfem_granular.materials import QUARTZ_1964
 
 #: ``springs``: integers in [lo, hi].
 SPRINGS = (2, 10**7)
@@ -96,7 +97,6 @@ class MDRLaw(ContactLaw):
 
     def __init__(self, material=None, radius=1.0, substeps=20, springs=2000,
                  newton_tol=1e-12, max_newton=100, grid_factor=4.0, N_max=None):
-        from skfem_granular.materials import QUARTZ_1964
         super().__init__(QUARTZ_1964 if material is None else material, radius, substeps)
         self.springs = _check_int("contact.springs", springs, *SPRINGS)
         self.newton_tol, self.max_newton = check_newton(newton_tol, max_newton)

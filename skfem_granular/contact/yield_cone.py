@@ -75,6 +75,16 @@ import numpy as np
 from skfem_granular.contact.law import (ContactLaw, ContactState, SeriesShear, _check_int, _check_real,
                                         check_newton, check_substeps)
 from skfem_granular.contact import hertz
+from skfem_granular.materials import QUARTZ_1964
+
+
+def _kernel():
+    """The compiled kernel module, imported on first use: importing it
+    imports numba (about 0.25 s), which jobs that never integrate the
+    compiled law (regular arrays, the self-consistent model, the numpy
+    reference paths) need not pay."""
+    from skfem_granular.contact import kernel
+    return kernel
 
 _TINY = 1e-300
 #: Default per-contact capacity and merge tolerance of the line kernel
@@ -229,7 +239,6 @@ class YieldConeLaw(ContactLaw):
     def __init__(self, material=None, radius=1.0, substeps=20, max_groups=None,
                  newton_tol=1e-13, max_newton=60, initial_capacity=8,
                  capacity=DEFAULT_CAPACITY, merge_tol=DEFAULT_MERGE_TOL):
-        from skfem_granular.materials import QUARTZ_1964
         super().__init__(QUARTZ_1964 if material is None else material, radius, substeps)
         if max_groups is not None:
             max_groups = _check_int("contact.max_groups", max_groups, *MAX_GROUPS)
@@ -581,7 +590,7 @@ class YieldConeLaw(ContactLaw):
         substeps.  Returns (new state, D) with D (n, 2) = (∂δ/∂T1, ∂δ/∂N1),
         the analytic derivatives of the end displacement.  Same checks as
         :meth:`force_step`."""
-        from skfem_granular.contact import kernel
+        kernel = _kernel()
         n = state.n
         N1 = np.ascontiguousarray(np.asarray(N1, dtype=float).reshape(n))
         T1 = np.ascontiguousarray(np.asarray(T1, dtype=float).reshape(n))
@@ -606,7 +615,7 @@ class YieldConeLaw(ContactLaw):
         shape to write the trial states into (storage reused by the element;
         their contents are overwritten).  The numpy version of the base
         class, run on :class:`YieldConeState`, is its test reference."""
-        from skfem_granular.contact import kernel
+        kernel = _kernel()
         if not isinstance(A, LineState):
             return super().series_shear(A, B, NA, NB, target, root_tol)
         n = A.n

@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from skfem_granular.materials import QUARTZ_TABLE3
+from skfem_granular.materials import QUARTZ_TABLE3, kgf_cm2_to_psi
 
 KINDS = ("sc", "bcc", "fcc")
 
@@ -454,7 +454,6 @@ def normalized_gmax(K, exponent=0.5):
 
 def psi_material(material=QUARTZ_TABLE3):
     """Helper: the same material with E expressed in psi (stress_unit 'psi')."""
-    from skfem_granular.materials import kgf_cm2_to_psi
     if material.stress_unit == "psi":
         return material
     if material.stress_unit not in ("kgf/cm²", "kgf/cm2"):

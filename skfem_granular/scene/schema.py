@@ -47,6 +47,7 @@ from skfem_granular.contact.mdr import MDRLaw
 from skfem_granular.contact.yield_cone import YieldConeLaw
 from skfem_granular.scene.keys import (Allowed, SceneError, Stepping, Table, allowed_of, boolean, choice, default_of, integer, key_error, real, text, values)
 from skfem_granular.materials import Material, QUARTZ_1964, QUARTZ_TABLE3
+from skfem_granular.fe.media import REPORT_ANGLES, available_media, load_medium
 
 __all__ = [
     "DEFAULT_SCENE", "DEFAULT_LOADING", "default_scene", "load_scene", "loads_scene", "validate_scene",
@@ -64,7 +65,6 @@ RANDOM_ONLY = ("cells", "seed", "rule", "angles")
 def media_names() -> tuple:
     """Media a scene may name: every ``*.toml`` in meshes/ (discovered when
     called, so a new mediumN.toml there is usable at once) and "random"."""
-    from skfem_granular.fe.media import available_media
     return tuple(m for m in available_media() if m != "random") + ("random",)
 
 
@@ -153,7 +153,6 @@ class MediumTable(Table):
 
     @model_validator(mode="after")
     def _resolve(self):
-        from skfem_granular.fe.media import REPORT_ANGLES, load_medium
         if self.name != "random":
             for k in RANDOM_ONLY:
                 if k in self.model_fields_set:
