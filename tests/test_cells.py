@@ -87,7 +87,8 @@ def test_mixed_stiffness_is_the_direct_assembly():
         eu, ev = sym_grad(u), sym_grad(v)
         return 2 * w["mu"] * ddot(eu, ev) + w["lam"] * trace(eu) * trace(ev)
 
-    K_ref = k.assemble(b, lam=mm.qp_field(lam, b), mu=mm.qp_field(mu, b))
+    per_qp = lambda v: np.repeat(v[:, None], b.X.shape[1], axis=1)  # noqa: E731
+    K_ref = k.assemble(b, lam=per_qp(lam), mu=per_qp(mu))
     assert abs(K - K_ref).max() <= 1e-12 * abs(K_ref).max()
     # equilibrium of the committed state with the load of σ⁰
     f = s.external(np.array([-1.5, -1.0, 0.3]))
@@ -123,3 +124,24 @@ def test_mixed_sc_array_with_an_elastic_inclusion():
     assert np.all(np.isnan(f["N_A"][inc])) and np.all(np.isfinite(f["N_A"][rest]))
     assert f["slip"].dtype == bool and not f["slip"][inc].any()
     assert set(cell.history()) == set(sc.history())
+
+
+def test_a_load_path_runs_on_a_cell_without_contacts():
+    """The load paths ask a cell only for the protocol's fields: pure shear of
+    a linear-elastic medium under stress control follows τ = G γ with the
+    plane-strain G = E/(2(1 + ν)) exactly (uniform strain), no slip, no
+    open contacts — the same stepping and Newton as the sc-array medium."""
+    from skfem_granular.fe.cells import LinearElasticCell
+    from skfem_granular.fe.media import build_mesh, load_medium
+    from skfem_granular.fe.newton import Solver
+    from skfem_granular.loading import StepControl, pure_shear
+    mm = build_mesh(load_medium("medium2"))
+    b = mm.basis()
+    E, nu = 1000.0, 0.25
+    s = Solver(b, LinearElasticCell(E, nu, mm.n_elements, b.X.shape[1], dim=2), mm.L)
+    h = pure_shear(s, 1.0, 30.0, StepControl(), tau_max=0.5, to_failure=False)
+    G = E / (2 * (1 + nu))
+    g0 = h.array("gamma")
+    np.testing.assert_allclose(h.array("tau"), G * g0, rtol=1e-9)
+    assert h.G_max == pytest.approx(G, rel=1e-9)
+    assert not h.array("slid_fraction").any() and not h.array("open_fraction").any()

@@ -177,7 +177,6 @@ def test_elements_and_quadrature(element, mesh_type, n_dofs):
     assert mm.basis(reduced=False).X.shape == (2, 9)  # 3 x 3 full
     assert mm.basis(intorder=3, reduced=False).X.shape == (2, 4)
     assert np.all(b.mapping.detDF(b.X) > 0)  # counter-clockwise elements
-    assert mm.qp_field(mm.beta, b).shape == (16, 4)
 
 
 def test_quad8_is_serendipity():
@@ -186,21 +185,6 @@ def test_quad8_is_serendipity():
     mm = build_mesh(load_medium(1))
     assert isinstance(mm.element, ElementVector)
     assert isinstance(mm.element.elem, ElementQuadS2)
-
-
-def test_boundary_basis():
-    L = 3.7
-    mm = build_mesh(load_medium(1), L=L, subdivide=2)
-    fb = mm.boundary_basis()
-    assert_allclose(fb.dx.sum(), 4 * L)
-    outward = {"left": (-1, 0), "right": (1, 0), "bottom": (0, -1), "top": (0, 1)}
-    for name, n in outward.items():
-        f = mm.boundary_basis(facets=name)
-        assert_allclose(f.dx.sum(), L)
-        assert_allclose(f.normals[0], n[0], atol=1e-12)
-        assert_allclose(f.normals[1], n[1], atol=1e-12)
-    with pytest.raises(ValueError, match="facets"):
-        mm.boundary_basis(facets="front")
 
 
 def test_patch_test_reduced_quad8():

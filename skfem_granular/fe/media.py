@@ -407,10 +407,6 @@ class MediumMesh:
     def n_elements(self) -> int:
         return self.mesh.nelements
 
-    @property
-    def beta_rad(self) -> np.ndarray:
-        return np.deg2rad(self.beta)
-
     def basis(self, intorder: int | None = None, reduced: bool = True):
         """A ``skfem.Basis`` of :attr:`element` on :attr:`mesh`.
 
@@ -426,38 +422,6 @@ class MediumMesh:
         elif not (_is_int(intorder) and intorder >= 1):
             raise ValueError(f"intorder must be an integer >= 1 or None, got {intorder!r}")
         return Basis(self.mesh, self.element, intorder=int(intorder))
-
-    def boundary_basis(self, intorder: int = 5, facets=None):
-        """A ``skfem.FacetBasis`` for tractions (use ``w.n`` in a ``LinearForm``).
-
-        ``facets``: None (all boundary facets), a boundary name (``"left"``,
-        ``"right"``, ``"bottom"``, ``"top"``) or an array of facet indices.
-        ``intorder=5`` (3 Gauss points per edge) integrates a quadratic traction
-        against the quadratic edge functions exactly.
-        """
-        from skfem import FacetBasis
-
-        if not (_is_int(intorder) and intorder >= 1):
-            raise ValueError(f"intorder must be an integer >= 1, got {intorder!r}")
-        if facets is None:
-            facets = self.mesh.boundary_facets()
-        elif isinstance(facets, str):
-            names = tuple(self.mesh.boundaries or ())
-            if facets not in names:
-                raise ValueError(f"facets must be None, one of {', '.join(names)} "
-                                 f"or facet indices, got {facets!r}")
-            facets = self.mesh.boundaries[facets]
-        return FacetBasis(self.mesh, self.element, facets=facets, intorder=int(intorder))
-
-    def qp_field(self, values, basis) -> np.ndarray:
-        """Broadcast a per-element array (e.g. :attr:`beta`) to the quadrature
-        points of ``basis``: shape ``(n_elements_in_basis, n_qp)``, as forms expect."""
-        values = np.asarray(values)
-        if values.shape != (self.n_elements,):
-            raise ValueError(f"values must have shape ({self.n_elements},), got {values.shape}")
-        tind = getattr(basis, "tind", None)
-        v = values if tind is None else values[tind]
-        return np.repeat(v[:, None], basis.X.shape[1], axis=1)
 
     def __repr__(self) -> str:
         return (f"MediumMesh(medium={self.medium.name!r}, element={self.element_type!r}, "

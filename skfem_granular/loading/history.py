@@ -70,8 +70,12 @@ def observer(solver, alpha):
         em = solver.mean_strain()
         S = -np.array([[sig_fe[0], sig_fe[2]], [sig_fe[2], sig_fe[1]]])
         st = solver.material.fields()
-        slip_el = st["slip"].any(axis=1)
-        open_el = (st["open_A"] | st["open_B"]).any(axis=1)
+        n_el = solver.material.n_el
+        # cells report the flags they have: sliding ("slip") and open contacts ("open_*")
+        slip_el = st["slip"].any(axis=1) if "slip" in st else np.zeros(n_el, dtype=bool)
+        open_el = np.zeros(n_el, dtype=bool)
+        for name in (k for k in st if k.startswith("open")):
+            open_el |= np.asarray(st[name], dtype=bool).any(axis=1)
         e1, e2 = principal_strains(em, alpha)
         row = dict(step=step, tau=tau, sxx=sig_fe[0], syy=sig_fe[1], sxy=sig_fe[2],
                    exx=em[0], eyy=em[1], gxy=em[2], sigma1=d1 @ S @ d1, sigma2=d2 @ S @ d2,
