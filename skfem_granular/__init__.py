@@ -19,13 +19,18 @@ __all__ = [
     "kgf_cm2_to_kpa",
     "__version__",
     "sweep",
+    "run_scene",
 ]
 
 
 def __getattr__(name):
     # skfem_granular.sweep(...) without importing dask at package import:
     # the submodule is callable (it calls skfem_granular.sweep.sweep)
+    # skfem_granular.run_scene(...) likewise, without importing the FE stack
+    # (scikit-fem, numba) at package import
+    import importlib
     if name == "sweep":
-        import importlib
         return importlib.import_module(".app.sweep", __name__)
+    if name == "run_scene":
+        return importlib.import_module(".app.run", __name__).run_scene
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
