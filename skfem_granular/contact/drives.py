@@ -11,6 +11,7 @@ Units: kgf and cm.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -98,6 +99,36 @@ def _n_sub(law, dist, step, substeps):
     return max(1, int(math.ceil(dist / step - 1e-12)))
 
 
+def _check_drive(radius, normal_name, normal, tangential_name, tangential, step_name, step, unit):
+    """The checks both drives make: the radius, a normal path of shape (m,),
+    a tangential path of shape (m,) or (m, 2), and a positive step (in
+    ``unit``) if given.  Returns (normal, tangential (m, 2), 1-D?, m)."""
+    check_radius(radius)
+    a = _check_path(normal_name, normal)
+    if a.ndim != 1:
+        raise ValueError(f"{normal_name} must have shape (m,), got {a.shape}")
+    m = a.shape[0]
+    t2, one_d = _tangential(tangential_name, tangential, m)
+    if step is not None and not (float(step) > 0):
+        raise ValueError(f"{step_name} must be > 0 ({unit}), got {step!r}")
+    return a, t2, one_d, m
+
+
+def _walk(lw, s, normal, tangential, step, substeps, advance):
+    """Walk a path point by point from state ``s`` (at normal[0], no
+    tangential load): each leg from the previous point to the next in
+    :func:`_n_sub` substeps by ``advance(state, normal (1,), tangential
+    (1, 2), substeps) -> state``; yields (index, state at the point)."""
+    prev_n, prev_t = float(normal[0]), np.zeros(2)
+    for i in range(normal.shape[0]):
+        dist = math.hypot(normal[i] - prev_n, float(np.linalg.norm(tangential[i] - prev_t)))
+        if not (i == 0 and dist == 0.0):
+            s = advance(s, np.array([normal[i]]), tangential[i][None, :],
+                        substeps=_n_sub(lw, dist, step, substeps))
+        yield i, s
+        prev_n, prev_t = float(normal[i]), tangential[i]
+
+
 def follow_force_path(N, T, *, law="yield-cone", material=QUARTZ_1964, radius=1.0,
                       substeps=None, force_step=None, **law_options):
     """Displacements along a force path (the report's program CONTACT).
@@ -115,37 +146,21 @@ def follow_force_path(N, T, *, law="yield-cone", material=QUARTZ_1964, radius=1.
     Returns a :class:`PathResult` with ``.normal`` (α, cm) and ``.tangential``
     (δ, cm) at every point.
     """
-    import time
     t0 = time.perf_counter()
-    check_radius(radius)
-    N = _check_path("N", N)
-    if N.ndim != 1:
-        raise ValueError(f"N must have shape (m,), got {N.shape}")
-    m = N.shape[0]
-    T2, one_d = _tangential("T", T, m)
+    N, T2, one_d, m = _check_drive(radius, "N", N, "T", T, "force_step", force_step, "kgf")
     if np.any(N < 0):
         raise ValueError("N must be >= 0 at every point (kgf, compression positive)")
-    if force_step is not None and not (float(force_step) > 0):
-        raise ValueError(f"force_step must be > 0 (kgf), got {force_step!r}")
     lw = _law(law, material, radius, substeps, law_options)
     lw, s = _start(lw, N[0], float(np.max(N)))
     out_a = np.zeros(m)
     out_d = np.zeros((m, 2))
     out_T = np.zeros((m, 2))
     slip = np.zeros(m, dtype=bool)
-    prevN, prevT = float(N[0]), np.zeros(2)
-    for i in range(m):
-        dist = math.hypot(N[i] - prevN, float(np.linalg.norm(T2[i] - prevT)))
-        if i == 0 and dist == 0.0:
-            pass
-        else:
-            k = _n_sub(lw, dist, force_step, substeps)
-            s = lw.force_step(s, np.array([N[i]]), T2[i][None, :], substeps=k)
+    for i, s in _walk(lw, s, N, T2, force_step, substeps, lw.force_step):
         out_a[i] = np.real(s.alpha[0])
         out_d[i] = np.real(s.delta[0])
         out_T[i] = np.real(s.T[0])
         slip[i] = bool(s.slip[0])
-        prevN, prevT = float(N[i]), T2[i]
     tang = out_d[:, 0] if one_d else out_d
     TT = out_T[:, 0] if one_d else out_T
     return PathResult(out_a, tang, np.array(N, dtype=float), TT, slip, lw, s, time.perf_counter() - t0)
@@ -159,32 +174,20 @@ def follow_displacement_path(alpha, delta, *, law="yield-cone", material=QUARTZ_
     Begins by normal approach alone from zero to α[0].  Returns a
     :class:`PathResult` with ``.N`` and ``.T`` (kgf) at every point.
     """
-    import time
     t0 = time.perf_counter()
-    check_radius(radius)
-    a = _check_path("alpha", alpha)
-    if a.ndim != 1:
-        raise ValueError(f"alpha must have shape (m,), got {a.shape}")
-    m = a.shape[0]
-    d2, one_d = _tangential("delta", delta, m)
-    if displacement_step is not None and not (float(displacement_step) > 0):
-        raise ValueError(f"displacement_step must be > 0 (cm), got {displacement_step!r}")
+    a, d2, one_d, m = _check_drive(radius, "alpha", alpha, "delta", delta, "displacement_step",
+                                   displacement_step, "cm")
     lw = _law(law, material, radius, substeps, law_options)
     N0 = float(hertz.force(max(a[0], 0.0), lw.material, lw.radius))
     lw, s = _start(lw, N0, float(hertz.force(max(float(np.max(a)), 0.0), lw.material, lw.radius)))
     outN = np.zeros(m)
     outT = np.zeros((m, 2))
     slip = np.zeros(m, dtype=bool)
-    pa, pd = float(a[0]), np.zeros(2)
-    for i in range(m):
-        dist = math.hypot(a[i] - pa, float(np.linalg.norm(d2[i] - pd)))
-        if not (i == 0 and dist == 0.0):
-            k = _n_sub(lw, dist, displacement_step, substeps)
-            s, _ = lw.displacement_step(s, np.array([a[i]]), d2[i][None, :], substeps=k)
+    step = lambda s, a1, d1, substeps: lw.displacement_step(s, a1, d1, substeps=substeps)[0]  # noqa: E731
+    for i, s in _walk(lw, s, a, d2, displacement_step, substeps, step):
         outN[i] = np.real(s.N[0])
         outT[i] = np.real(s.T[0])
         slip[i] = bool(s.slip[0])
-        pa, pd = float(a[i]), d2[i]
     TT = outT[:, 0] if one_d else outT
     dd = d2[:, 0] if one_d else d2
     return PathResult(np.array(a, dtype=float), dd, outN, TT, slip, lw, s, time.perf_counter() - t0)

@@ -157,6 +157,24 @@ def _compliance_average(N0, N1, cH):
 
 
 @njit(**_jit)
+def _push(Q, m, lo, hi, dQ, dm, dlo, dhi, i, T1, mi, hii, dQa, dQb, dma, dmb, dhia, dhib):
+    """Push group i: centre T1 and slope mi over K in [0, hii], with the
+    derivatives of Q, m and hi in the two directions (lo = 0, dlo = 0)."""
+    Q[i] = T1
+    m[i] = mi
+    lo[i] = 0.0
+    hi[i] = hii
+    dQ[i, 0] = dQa
+    dQ[i, 1] = dQb
+    dm[i, 0] = dma
+    dm[i, 1] = dmb
+    dlo[i, 0] = 0.0
+    dlo[i, 1] = 0.0
+    dhi[i, 0] = dhia
+    dhi[i, 1] = dhib
+
+
+@njit(**_jit)
 def _F(K, invH0, fN):
     """Primitives F0 = (1−x)^(−1/3)/H0 of φ and F1 = fN/H0 ((1−x)^(−1/3) +
     ½(1−x)^(2/3)) of Kφ, x = K/fN, and their partial derivatives
@@ -286,18 +304,8 @@ def substep(Q, m, lo, hi, dQ, dm, dlo, dhi, ng, sc, dsc, N1, dN1a, dN1b, T1, dT1
         else:
             if ng >= W:
                 return -1
-            Q[ng] = T1
-            m[ng] = mb
-            lo[ng] = 0.0
-            hi[ng] = sh
-            dQ[ng, 0] = dT1a
-            dQ[ng, 1] = dT1b
-            dm[ng, 0] = (dT1a - dTa - mb * dsha) / sh
-            dm[ng, 1] = (dT1b - dTb - mb * dshb) / sh
-            dlo[ng, 0] = 0.0
-            dlo[ng, 1] = 0.0
-            dhi[ng, 0] = dsha
-            dhi[ng, 1] = dshb
+            _push(Q, m, lo, hi, dQ, dm, dlo, dhi, ng, T1, mb, sh, dT1a, dT1b,
+                  (dT1a - dTa - mb * dsha) / sh, (dT1b - dTb - mb * dshb) / sh, dsha, dshb)
             ng += 1
     # ---- rules 2, 3: drag at N1 and the displacement
     invH0 = cH * N1 ** (-1.0 / 3.0)
@@ -380,18 +388,7 @@ def substep(Q, m, lo, hi, dQ, dm, dlo, dhi, ng, sc, dsc, N1, dN1a, dN1b, T1, dT1
                 dlo[q, 1] = dKsqb
             if newng >= W:
                 return -1
-            Q[newng] = T1
-            m[newng] = mnew
-            lo[newng] = 0.0
-            hi[newng] = Kact
-            dQ[newng, 0] = dT1a
-            dQ[newng, 1] = dT1b
-            dm[newng, 0] = dmna
-            dm[newng, 1] = dmnb
-            dlo[newng, 0] = 0.0
-            dlo[newng, 1] = 0.0
-            dhi[newng, 0] = dKa
-            dhi[newng, 1] = dKb
+            _push(Q, m, lo, hi, dQ, dm, dlo, dhi, newng, T1, mnew, Kact, dT1a, dT1b, dmna, dmnb, dKa, dKb)
             ng = newng + 1
     # elastic part along the leg (exact for H0 ∝ N^(1/3))
     sc[2] += dd + el * dTleg

@@ -13,7 +13,7 @@ import numpy as np
 
 from skfem_granular.packings import regular_arrays as arrays, self_consistent as scm
 from skfem_granular.materials import QUARTZ_TABLE3
-from skfem_granular.figures.canvas import new_figure, save
+from skfem_granular.figures.canvas import label, new_figure, save
 
 SCM_VOID_RATIOS = (0.46, 0.54, 0.58)
 #: σ0 (psi) at which the model/correlation ratio is reported.
@@ -41,33 +41,21 @@ def write_array_figures(outdir, material=QUARTZ_TABLE3):
     ax.loglog(s0, 100 * arrays.threshold_strain("bcc", s0, m), label="bcc, triaxial (derived)")
     ax.loglog(s0, 4.5e-3 * s0 ** (2 / 3), "k:", lw=1, label="report B5: 4.5e-3 σ0^{2/3} %")
     ax.loglog(s0, 3.438e-3 * s0 ** (2 / 3), "k--", lw=1, label="report B42: 3.438e-3 σ0^{2/3} %")
-    ax.set_xlabel("isotropic pressure σ0 (psi)")
-    ax.set_ylabel("threshold strain (%)")
-    ax.set_title("Fig. 27 — threshold strain, quartz spheres (Table 3)")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
+    label(ax, "isotropic pressure σ0 (psi)", "threshold strain (%)", title="Fig. 27 — threshold strain, quartz spheres (Table 3)", legend=8, grid="both")
     paths.append(_save(fig, outdir, "fig27_threshold_strain.png"))
 
     K = np.linspace(1, 4, 100)
     fig, ax = new_figure(size=_SIZE)
     ax.plot(K, arrays.normalized_gmax(K, 0.5), label="Ĝ = 2K^{0.25}/(1+K^{0.5})")
     ax.plot(K, arrays.normalized_gmax(K, 1 / 3), "--", label="Hertz exponent 1/3")
-    ax.set_xlabel("K = σ_v/σ_h")
-    ax.set_ylabel("normalised G_max")
-    ax.set_title("Fig. 30 — sc array, G_max vs stress ratio")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    label(ax, "K = σ_v/σ_h", "normalised G_max", title="Fig. 30 — sc array, G_max vs stress ratio", legend=8, grid="major")
     paths.append(_save(fig, outdir, "fig30_gmax_vs_K.png"))
 
     nus = np.linspace(0.0, 0.499, 60)
     fig, ax = new_figure(size=_SIZE)
     for kind in arrays.KINDS:
         ax.plot(nus, arrays.poisson_ratio(kind, nus, material), label=kind)
-    ax.set_xlabel("Poisson's ratio of the spheres ν_s")
-    ax.set_ylabel("Poisson's ratio of the array ν")
-    ax.set_title("Fig. 32 — Poisson's ratio of cubic arrays")
-    ax.grid(True, alpha=0.3)
-    ax.legend()
+    label(ax, "Poisson's ratio of the spheres ν_s", "Poisson's ratio of the array ν", title="Fig. 32 — Poisson's ratio of cubic arrays", legend=True, grid="major")
     paths.append(_save(fig, outdir, "fig32_poisson.png"))
 
     f = np.linspace(0.0, 0.9, 91)
@@ -78,11 +66,7 @@ def write_array_figures(outdir, material=QUARTZ_TABLE3):
     ax.plot(f, arrays.mohr_coulomb_obliquity(f), "k--", label="Mohr–Coulomb, tan φ = f")
     ax.set_ylim(1, 20)
     ax.set_yscale("log")
-    ax.set_xlabel("coefficient of friction f")
-    ax.set_ylabel("obliquity at failure σ22/σ0")
-    ax.set_title("Fig. 33 — triaxial failure of cubic arrays")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
+    label(ax, "coefficient of friction f", "obliquity at failure σ22/σ0", title="Fig. 33 — triaxial failure of cubic arrays", legend=8, grid="both")
     paths.append(_save(fig, outdir, "fig33_obliquity.png"))
     return paths
 
@@ -112,11 +96,7 @@ def write_scm_figures(outdir, material=QUARTZ_TABLE3, verbose=True):
         ax.loglog(s0, r["G"], label="self-consistent model G*")
         ax.fill_between(s0, r["reuss_G"], r["voigt_G"], alpha=0.2, label="Reuss–Voigt bounds")
         ax.loglog(s0, hr, "k--", label="Hardin–Richart (Eq. 1), uncycled sand")
-        ax.set_xlabel("isotropic confining pressure σ0 (psi)")
-        ax.set_ylabel("G_max (psi)")
-        ax.set_title(f"Fig. {num} — e = {e}")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
+        label(ax, "isotropic confining pressure σ0 (psi)", "G_max (psi)", title=f"Fig. {num} — e = {e}", legend=8, grid="both")
         paths.append(_save(fig, outdir, f"fig{num}_gmax_e{e:.2f}.png"))
         sig = np.array(RATIO_SIGMA0_PSI)
         info["ratio"][e] = dict(zip(RATIO_SIGMA0_PSI, model_to_correlation_ratio(e, sig, material).tolist()))
@@ -131,11 +111,7 @@ def write_scm_figures(outdir, material=QUARTZ_TABLE3, verbose=True):
     ax.plot(100 * s0 / K, s0, ":", label="report's ε_v = σ0/K*")
     ax.set_xlim(0, 100 * ev[s0 <= 100].max())
     ax.set_ylim(0, 100)
-    ax.set_xlabel("volumetric strain ε_v (%)")
-    ax.set_ylabel("confining pressure σ0 (psi)")
-    ax.set_title("Fig. 44 — isotropic compression, e = 0.54")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    label(ax, "volumetric strain ε_v (%)", "confining pressure σ0 (psi)", title="Fig. 44 — isotropic compression, e = 0.54", legend=8, grid="major")
     paths.append(_save(fig, outdir, "fig44_volumetric_e0.54.png"))
     if verbose:
         for e, d in info["ratio"].items():

@@ -60,3 +60,18 @@ def save(fig, path, dpi=DPI, **savefig_kw) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=dpi, **savefig_kw)
     return path
+
+
+def label(ax, xlabel, ylabel, title=None, legend=None, grid=None):
+    """Axis labels, an optional title, grid (``grid``: the ``which`` of
+    ``ax.grid``, alpha 0.3) and legend (``legend``: its font size, or True)."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if title is not None:
+        ax.set_title(title)
+    if grid is not None:
+        ax.grid(True, which=grid, alpha=0.3)
+    if legend is True:
+        ax.legend()
+    elif legend is not None:
+        ax.legend(fontsize=legend)

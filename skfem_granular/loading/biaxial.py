@@ -15,7 +15,7 @@ from pydantic import Field
 
 from skfem_granular.fe.stepping import StepControl
 from skfem_granular.figures.aggregate import panels
-from skfem_granular.figures.canvas import save
+from skfem_granular.figures.canvas import label, save
 from skfem_granular.io.vtk import LoadClock, tau_of_row
 from skfem_granular.loading.axes import principal_to_fe
 from skfem_granular.loading.history import BiaxialHistory, hertz_strain
@@ -115,14 +115,9 @@ def _figures(out, entries, hists):
         nu = e.get("poisson_ratio", {}).get("along")
         if nu:
             b.plot(r, nu, label=e["label"])
-    a.set_xlabel("principal strain (compression +)")
-    a.set_ylabel("σ1/σ2")
-    a.set_title("biaxial, σ2 held (like Figs. 55, 58)")
-    a.legend(fontsize=7)
+    label(a, "principal strain (compression +)", "σ1/σ2", title="biaxial, σ2 held (like Figs. 55, 58)", legend=7)
     b.axhspan(0.02, 0.05, color="0.85", label="report 0.02–0.05")
-    b.set_xlabel("σ1/σ2")
-    b.set_ylabel("ν = −Δε2/Δε1")
-    b.legend(fontsize=7)
+    label(b, "σ1/σ2", "ν = −Δε2/Δε1", legend=7)
     p = save(fig, out / "biaxial.png")
     return [str(p)]
 

@@ -10,7 +10,7 @@ from pydantic import Field, model_validator
 
 from skfem_granular.fe.stepping import StepControl
 from skfem_granular.figures.aggregate import panels
-from skfem_granular.figures.canvas import save
+from skfem_granular.figures.canvas import label, save
 from skfem_granular.io.vtk import LoadClock, mean_stress_of_row
 from skfem_granular.loading.history import CyclicIsotropicHistory
 from skfem_granular.loading.legs import straight_leg
@@ -85,10 +85,7 @@ def _figures(out, entries, hists):
     for e in entries:
         h = hists[e["label"]]
         a.plot(-(h["exx"] + h["eyy"]), h["sigma1"], label=e["label"])
-    a.set_xlabel("volumetric strain ε_v (compression +)")
-    a.set_ylabel("σ (kgf/cm²)")
-    a.set_title("cyclic isotropic compression (like Fig. 65)")
-    a.legend(fontsize=7)
+    label(a, "volumetric strain ε_v (compression +)", "σ (kgf/cm²)", title="cyclic isotropic compression (like Fig. 65)", legend=7)
     p = save(fig, out / "cyclic_isotropic.png")
     return [str(p)]
 

@@ -15,7 +15,7 @@ from pydantic import Field, model_validator
 
 from skfem_granular.fe.stepping import StepControl, StrainControl
 from skfem_granular.figures.aggregate import panels
-from skfem_granular.figures.canvas import save
+from skfem_granular.figures.canvas import label, save
 from skfem_granular.figures.dynamic import plot_dynamic
 from skfem_granular.io.vtk import LoadClock, gamma_of_row, tau_of_row
 from skfem_granular.loading.axes import gamma_weights, principal_to_fe, strain_vector
@@ -162,10 +162,7 @@ def _figures(out, entries, hists):
     for e in entries:
         h = hists[e["label"]]
         a.plot(h["gamma"], h["tau"], lw=0.8, label=e["label"])
-    a.set_xlabel("γ = ε1 − ε2")
-    a.set_ylabel("τ = (σ1 − σ2)/2 (kgf/cm²)")
-    a.set_title("cyclic shear at constant mean stress (like Figs. 66–67)")
-    a.legend(fontsize=7)
+    label(a, "γ = ε1 − ε2", "τ = (σ1 − σ2)/2 (kgf/cm²)", title="cyclic shear at constant mean stress (like Figs. 66–67)", legend=7)
     p1 = save(fig, out / "cyclic_shear_loops.png")
     # dynamic properties of the last cycle of each amplitude
     g, G, D = [], [], []

@@ -12,7 +12,7 @@ from pydantic import Field, model_validator
 
 from skfem_granular.fe.stepping import StepControl
 from skfem_granular.figures.aggregate import panels
-from skfem_granular.figures.canvas import save
+from skfem_granular.figures.canvas import label, save
 from skfem_granular.io.vtk import LoadClock, tau_of_row
 from skfem_granular.loading.axes import directions, principal_strains, principal_to_fe
 from skfem_granular.loading.history import ModuliHistory
@@ -180,10 +180,7 @@ def _figures(out, entries, hists):
                    label="D22 ratio, uniform-stress elastic estimate")
         a.plot(K, K ** (1 / 3), ":", color="k", label="K^(1/3) (sc array)")
         a.plot(K, K ** 0.44, "-.", color="0.5", label="K^0.44 (V_p ∝ σ_a^0.22, Kopperman et al. 1982)")
-    a.set_xlabel("K = σ1/σ2 (σ2 held)")
-    a.set_ylabel("constrained modulus ratio")
-    a.set_title("constrained moduli (like Fig. 70)")
-    a.legend(fontsize=7)
+    label(a, "K = σ1/σ2 (σ2 held)", "constrained modulus ratio", title="constrained moduli (like Fig. 70)", legend=7)
     p = save(fig, Path(out) / "moduli.png")
     return [str(p)]
 
