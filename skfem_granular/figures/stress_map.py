@@ -42,6 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
+from skfem_granular.fe import voigt
 from skfem_granular.figures.canvas import DPI, new_figure, save
 
 __all__ = [
@@ -91,14 +92,11 @@ def resolved_stress(beta_deg, sigma_applied):
 
     i.e. R S Rᵀ with R = [[c, s], [−s, c]].
     """
-    b = np.deg2rad(np.asarray(beta_deg, dtype=float))
-    sxx, syy, sxy = (np.asarray(v, dtype=float) for v in _as_triplet(sigma_applied))
-    c, s = np.cos(b), np.sin(b)
-    cc, ss, cs = c * c, s * s, c * s
-    s11 = cc * sxx + ss * syy + 2.0 * cs * sxy
-    s22 = ss * sxx + cc * syy - 2.0 * cs * sxy
-    s12 = -cs * sxx + cs * syy + (cc - ss) * sxy
-    return np.stack(np.broadcast_arrays(s11, s22, s12))
+    beta = np.asarray(beta_deg, dtype=float)
+    sig = np.stack(np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in _as_triplet(sigma_applied)),
+                                       beta)[:3])                    # (3, …)
+    Ts = voigt.stress_transform(voigt.rotation_2d(beta))              # (…, 3, 3)
+    return np.einsum("...ij,j...->i...", Ts, sig)
 
 
 def _as_triplet(sigma_applied):

@@ -10,6 +10,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, model_validator
 
+from skfem_granular.fe import voigt
 from skfem_granular.fe.stepping import StepControl
 from skfem_granular.figures.aggregate import panels
 from skfem_granular.figures.canvas import label, save
@@ -129,10 +130,8 @@ def uniform_stress_moduli(beta, sigma0, ratios, alpha=0.0, material=None):
     for K in ratios:
         S = -principal_to_fe(K * sigma0, sigma0, alpha)          # compression positive
         C = np.zeros((3, 3))
-        for b in np.asarray(beta, dtype=float).ravel():
-            c, s = np.cos(np.deg2rad(b)), np.sin(np.deg2rad(b))
-            T = np.array([[c * c, s * s, 2 * c * s], [s * s, c * c, -2 * c * s],
-                          [-c * s, c * s, c * c - s * s]])       # (σxx, σyy, σxy) → element axes
+        for T in voigt.stress_transform(voigt.rotation_2d(np.asarray(beta, dtype=float).ravel())):
+            # T: (σxx, σyy, σxy) → element axes
             s11, s22, _ = T @ S
             D, Gm = sc_moduli(np.array([s11, s22, s22]), material)
             C += T.T @ np.diag([1.0 / D[0], 1.0 / D[1], 1.0 / Gm[0, 1]]) @ T   # → (εxx, εyy, γxy)
