@@ -118,15 +118,15 @@ def test_run_scene_writes_summary_history_vtu(tmp_path):
     for k in ("wall_time_s", "steps", "newton_iterations", "max_residual"):
         assert k in e
     rdir = tmp_path / e["label"]
-    hist = np.genfromtxt(rdir / "history.csv", delimiter=",", names=True, skip_header=1)
-    assert len(hist) == e["steps"]
-    np.testing.assert_allclose(hist["gamma"], h[e["label"]]["gamma"])
+    hist = np.genfromtxt(rdir / "history.csv", delimiter=",", names=True)
+    assert len(hist) == e["steps"] + 1 and hist["step"][0] == 0       # step 0: the isotropic start
+    np.testing.assert_allclose(hist["gamma"][1:], h[e["label"]]["gamma"])
     pvd = (rdir / "solution.pvd").read_text()
     vtus = sorted(rdir.glob("solution_*.vtu"))
-    # every 2nd step, and the last converged step whatever its parity
-    assert len(vtus) == -(-e["steps"] // 2) and all(v.name in pvd for v in vtus)
+    # step 0, every 2nd step, and the last converged step whatever its parity
+    assert len(vtus) == -(-e["steps"] // 2) + 1 and all(v.name in pvd for v in vtus)
     m = meshio.read(vtus[-1])
-    for k in ("beta", "sigma11_axes", "N_A", "slip", "open", "sigma_xy"):
+    for k in ("beta", "sigma11_axes_compression", "N_A", "slip", "open", "sigma_xy"):
         assert k in m.cell_data
     assert "displacement" in m.point_data
     assert (tmp_path / "shear_curves.png").stat().st_size > 1000

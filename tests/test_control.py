@@ -201,7 +201,7 @@ def test_strain_scene_runs_and_records_failure(tmp_path):
     assert e["failure"]["control"] == "strain" and "maximum of τ" in e["failure"]["found_by"]
     assert isinstance(e["line_search_cuts"], int) and e["line_search_cuts"] >= 0
     lines = (tmp_path / e["label"] / "history.csv").read_text().splitlines()
-    assert len([x for x in lines if x and not x.startswith("#")]) == e["steps"] + 1   # header + rows
+    assert len([x for x in lines if x]) == e["steps"] + 2   # header, step 0, the steps
 
 
 def test_arc_length_reaches_the_same_peak(strain_path):

@@ -51,13 +51,15 @@ def test_killed_run_leaves_readable_history_and_pvd(tmp_path):
         if p.poll() is None:
             p.kill()
     assert p.returncode == -signal.SIGKILL
-    # history: every complete line parses; steps are 1, 2, 3, … without gaps
+    # history: every complete line parses; steps are 0, 1, 2, … without gaps
+    # (0: the isotropic start); the file has no comment lines
     lines = hist.read_text().splitlines()
-    body = lines[2:] if lines[-1].count(",") == lines[1].count(",") else lines[2:-1]
+    assert lines[0].split(",")[0] == "step"
+    body = lines[1:] if lines[-1].count(",") == lines[0].count(",") else lines[1:-1]
     rows = np.genfromtxt(body, delimiter=",")
     rows = np.atleast_2d(rows)
     assert rows.shape[0] >= 10 and np.all(np.isfinite(rows))
-    np.testing.assert_array_equal(rows[:, 0], np.arange(1, rows.shape[0] + 1))
+    np.testing.assert_array_equal(rows[:, 0], np.arange(rows.shape[0]))
     # the PVD index is valid XML and lists only VTU files that exist and read
     import meshio
     root = ET.parse(pvd).getroot()
@@ -65,7 +67,7 @@ def test_killed_run_leaves_readable_history_and_pvd(tmp_path):
     assert len(files) >= 5
     for f in files:
         m = meshio.read(hist.parent / f)
-        assert "sigma11_axes" in m.cell_data
+        assert "sigma11_axes_compression" in m.cell_data
     # summary.json names the run that was interrupted
     import json
     s = json.loads((out / "summary.json").read_text())

@@ -60,8 +60,11 @@ def test_a_strain_controlled_path_with_a_clock_plugs_in_by_one_entry(extension_p
     assert h["gamma"][-1] == pytest.approx(3e-4, rel=1e-9)          # landed on gamma_max
     assert e["peak_tau_ratio"] == pytest.approx(h["tau"].max(), rel=1e-12)
     assert e["max_residual"] < 1e-8
-    # the path's own clock: PVD time = accumulated |Δγ| / 1e-4 of the written steps
+    # the path's own clock: PVD time = accumulated |Δγ| / 1e-4 of the written
+    # steps, from step 0 (the isotropic start, γ = 0)
     pvd = ET.parse(tmp_path / e["label"] / "solution.pvd").getroot()
     times = [float(d.get("timestep")) for d in pvd.iter("DataSet")]
-    np.testing.assert_allclose(times, np.cumsum(np.abs(np.diff(np.r_[0.0, h["gamma"]]))) / 1e-4, rtol=1e-9)
+    assert len(times) == e["steps"] + 1
+    np.testing.assert_allclose(times, np.cumsum(np.abs(np.diff(np.r_[0.0, 0.0, h["gamma"]]))) / 1e-4,
+                               rtol=1e-9, atol=1e-9)
     assert json.loads((tmp_path / "summary.json").read_text())["runs"][0]["peak_tau_ratio"] == e["peak_tau_ratio"]

@@ -7,23 +7,26 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from skfem_granular.io.results import HISTORY_COLUMNS, HistoryWriter, to_jsonable, write_summary
+from skfem_granular.io.results import (HISTORY_COLUMNS, HISTORY_UNITS, HistoryWriter, clear_run_dir, to_jsonable,
+                                       units_path, write_summary)
 from skfem_granular.io.vtk import PVDWriter
 from skfem_granular.io.progress import Progress, print_progress
 from skfem_granular.figures.aggregate import plot_shear_curves
 
 
 def _read_history(path):
-    return np.atleast_1d(np.genfromtxt(path, delimiter=",", names=True, skip_header=1,
-                                       encoding="utf-8"))
+    return np.atleast_1d(np.genfromtxt(path, delimiter=",", names=True, encoding="utf-8"))
 
 
 def test_history_readable_while_open(tmp_path):
     p = tmp_path / "run" / "history.csv"
     with HistoryWriter(p) as w:
         first = p.read_text(encoding="utf-8").splitlines()
-        assert first[0].startswith("# units: stress kgf/cm²")
-        assert first[1].split(",") == list(HISTORY_COLUMNS)
+        assert first == [",".join(HISTORY_COLUMNS)]          # no comment line: the names, then rows
+        units = json.loads(units_path(p).read_text(encoding="utf-8"))
+        assert units_path(p).name == "history_units.json" and units["file"] == "history.csv"
+        assert list(units["columns"]) == list(HISTORY_COLUMNS)
+        assert units["columns"]["sigma_xx"]["unit"] == "kgf/cm²" and "tension" in units["columns"]["sigma_xx"]["sign"]
         for k in range(3):
             row = {c: 0.1 * k + i for i, c in enumerate(HISTORY_COLUMNS)}
             row["step"] = k
@@ -47,6 +50,49 @@ def test_history_rejects_unknown_columns(tmp_path):
             w.write({"step": 0, "gama": 1.0})
     with pytest.raises(ValueError):
         HistoryWriter(tmp_path / "h2.csv", columns=("a", "a"))
+    assert not units_path(tmp_path / "h.csv").exists()     # other columns: no default sidecar
+    with pytest.raises(ValueError, match="tau"):
+        HistoryWriter(tmp_path / "h3.csv", columns=("step", "tau"), units={"step": "-"})
+    with pytest.raises(TypeError):
+        HistoryWriter(tmp_path / "h4.csv", columns=("step",), units="# units: none")
+
+
+def test_history_reads_with_plain_pandas(tmp_path):
+    """pandas.read_csv(path) with no options: the columns by name, numbers as
+    numbers (step an integer), nan for a missing value."""
+    pd = pytest.importorskip("pandas")
+    p = tmp_path / "history.csv"
+    cols = ("step", "tau", "sxx", "slid_fraction")
+    units = {"step": "step number", "tau": {"unit": "kgf/cm²", "sign": ""}, "sxx": {"unit": "kgf/cm²"},
+             "slid_fraction": {"unit": "-"}}
+    with HistoryWriter(p, columns=cols, units=units) as w:
+        w.write({"step": 0, "tau": 0.0, "sxx": -1.0, "slid_fraction": 0.0})
+        w.write({"step": 1, "tau": 0.05, "sxx": -1.05})
+    df = pd.read_csv(p)
+    assert list(df.columns) == list(cols) and len(df) == 2
+    assert df["step"].dtype.kind == "i" and all(df[c].dtype.kind == "f" for c in cols[1:])
+    assert df["sxx"].tolist() == [-1.0, -1.05] and np.isnan(df["slid_fraction"][1])
+    side = json.loads((tmp_path / "history_units.json").read_text(encoding="utf-8"))["columns"]
+    assert side["step"] == {"description": "step number"} and side["tau"]["unit"] == "kgf/cm²"
+    assert set(HISTORY_UNITS) == set(HISTORY_COLUMNS)
+
+
+def test_clear_run_dir_removes_only_the_package_files(tmp_path):
+    d = tmp_path / "run"
+    d.mkdir()
+    ours = ["history.csv", "history_units.json", "solution.pvd", "solution_00000.vtu", "solution_00013.vtu",
+            "solution_123456.vtu", "stress_map.png", ".solution_00004.vtu.tmp.vtu", ".solution.pvd.abc.tmp"]
+    theirs = ["notes.txt", "solution_notes.vtu", "my_history.csv", "history.csv.bak", "other.pvd",
+              "figure.png", "solution.pvd.orig"]
+    for n in ours + theirs:
+        (d / n).write_text("x")
+    (d / "sub").mkdir()
+    (d / "sub" / "history.csv").write_text("x")
+    removed = clear_run_dir(d)
+    assert sorted(p.name for p in removed) == sorted(ours)
+    assert sorted(p.name for p in d.iterdir()) == sorted(theirs + ["sub"])
+    assert (d / "sub" / "history.csv").exists()
+    assert clear_run_dir(tmp_path / "missing") == []
 
 
 def _quad8_mesh():

@@ -181,8 +181,9 @@ def test_numbers_identical_to_sequential_runs(client, tmp_path):
         assert row["medium.seed"] == r.scene["medium"]["seed"]
         assert row["loading.alpha"] == r.scene["loading"]["alpha"]
         # the run's own files, as `run` writes them
-        hist = pd.read_csv(Path(row["dir"]) / "history.csv", comment="#")
-        assert hist["gamma"].tolist() == pytest.approx(hists[e["label"]]["gamma"].tolist(), rel=1e-15)
+        hist = pd.read_csv(Path(row["dir"]) / "history.csv")
+        assert hist["step"].tolist() == list(range(e["steps"] + 1))      # step 0: the isotropic start
+        assert hist["gamma"].tolist()[1:] == pytest.approx(hists[e["label"]]["gamma"].tolist(), rel=1e-15)
         assert (tmp_path / "runs" / row["key"] / "summary.json").exists()
     # the table on disk is the returned one (parquet and csv)
     disk = read_results(tmp_path)

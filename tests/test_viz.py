@@ -107,19 +107,22 @@ def test_from_vtu_matplotlib(tmp_path):
     pts, cells, beta, _ = _fields()
     sa = (0.9, 1.4, -0.3)  # compression positive
     s = resolved_stress(beta, sa)
-    # as skfem_granular.run writes it: σ11, σ22 compression positive, σ12 and
-    # the global stresses with FE signs
+    # as skfem_granular.app.run writes it: the element-axis stresses compression
+    # positive (their names say so), the global stresses with FE signs
     fe_global = -np.array(sa)
-    cd = {"beta": [beta], "sigma11_axes": [s[0]], "sigma22_axes": [s[1]], "sigma12_axes": [s[2]],
-          "sigma_xx": [np.full(len(beta), fe_global[0])], "sigma_yy": [np.full(len(beta), fe_global[1])],
-          "sigma_xy": [np.full(len(beta), fe_global[2])]}
-    vtu = tmp_path / "solution_00003.vtu"
-    meshio.write(vtu, meshio.Mesh(np.column_stack([pts, np.zeros(len(pts))]), [("quad", cells)], cell_data=cd))
-    for given in (sa, None):  # None: applied stress = area mean of the global stresses
-        out, used, f = stress_map_from_vtu(vtu, tmp_path / "from_vtu.png", given, backend="matplotlib")
-        assert used == "matplotlib" and out.stat().st_size > 5000
-        for k, v in f.items():
-            np.testing.assert_allclose(v, FIELD_CENTRES[k], rtol=1e-9, atol=1e-9)
+    glob = {"sigma_xx": [np.full(len(beta), fe_global[0])], "sigma_yy": [np.full(len(beta), fe_global[1])],
+            "sigma_xy": [np.full(len(beta), fe_global[2])]}
+    for tail in ("_compression", ""):     # "": files of earlier versions
+        cd = {"beta": [beta], "sigma11_axes" + tail: [s[0]], "sigma22_axes" + tail: [s[1]],
+              "sigma12_axes" + tail: [s[2]], **glob}
+        vtu = tmp_path / f"solution{tail}_00003.vtu"
+        meshio.write(vtu, meshio.Mesh(np.column_stack([pts, np.zeros(len(pts))]), [("quad", cells)],
+                                      cell_data=cd))
+        for given in (sa, None):  # None: applied stress = area mean of the global stresses
+            out, used, f = stress_map_from_vtu(vtu, tmp_path / "from_vtu.png", given, backend="matplotlib")
+            assert used == "matplotlib" and out.stat().st_size > 5000
+            for k, v in f.items():
+                np.testing.assert_allclose(v, FIELD_CENTRES[k], rtol=1e-9, atol=1e-9)
 
 
 def test_pyvista_png(tmp_path):

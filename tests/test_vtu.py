@@ -72,6 +72,7 @@ def test_writer_every_keeps_and_writes_the_last_state(tmp_path):
     w.close()                                     # idempotent: nothing written twice
     times, vtus = _pvd(w.pvd_path)
     assert times == pytest.approx([0.3, 0.6, 0.7]) and len(vtus) == 3
+    assert [v.name for v in vtus] == ["solution_00003.vtu", "solution_00006.vtu", "solution_00007.vtu"]
     assert calls == list(range(1, 8))             # evaluated at its own step, never later
     m = meshio.read(vtus[-1])
     assert m.cells[0].type == "quad8" and m.cells[0].data.shape == (mm.n_elements, 8)
@@ -136,9 +137,12 @@ def test_run_vtu_last_state_time_and_average_stress(tmp_path):
     n = e["steps"]
     times, vtus = _pvd(tmp_path / e["label"] / "solution.pvd")
     steps = [int(_field_data(v)["step"]) for v in vtus]
-    assert steps == sorted(set(list(range(5, n + 1, 5)) + [n]))
-    # PVD time = τ/σ0 of the written steps (σ0 = 1), strictly increasing
-    np.testing.assert_allclose(times, hh["tau"][np.array(steps) - 1] / 1.0, rtol=1e-15)
+    # step 0 (the isotropic start), every 5th step and the last; files named by step
+    assert steps == sorted(set(list(range(0, n + 1, 5)) + [n]))
+    assert [v.name for v in vtus] == [f"solution_{k:05d}.vtu" for k in steps]
+    # PVD time = τ/σ0 of the written steps (σ0 = 1; 0 at step 0), strictly increasing
+    assert times[0] == 0.0
+    np.testing.assert_allclose(times[1:], hh["tau"][np.array(steps[1:]) - 1] / 1.0, rtol=1e-15)
     assert np.all(np.diff(times) > 0)
     m = meshio.read(vtus[-1])
     assert [c.type for c in m.cells] == ["quad8"] and m.cells[0].data.shape == (16, 8)

@@ -6,6 +6,15 @@ the scene asks for (report Chapters 7–8).
 its history as numpy arrays.  Files are written only when an output
 directory is given (``out`` or the scene's ``[output] dir`` when called from
 the command line).  Units: kgf/cm², cm.
+
+A run owns its directory ``<out>/<label>/``: before writing, it removes the
+files a previous run wrote there (``history.csv``, ``history_units.json``,
+``solution.pvd``, ``solution_NNNNN.vtu``, ``stress_map.png``:
+:func:`skfem_granular.io.results.clear_run_dir`), so that a rerun never
+leaves stale files beside its own; files of other names are kept.
+``history.csv`` and the VTU series start at step 0, the consolidated
+isotropic state (VTU file numbers are step numbers); the histories returned
+in memory and the summary's ``steps`` count the load steps 1, 2, … only.
 """
 from __future__ import annotations
 
@@ -18,19 +27,35 @@ from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
 from skfem_granular.fe.newton import Solver
 from skfem_granular.fe.stepping import StepControl
 from skfem_granular.loading import registry as paths
-from skfem_granular.loading.history import HISTORY_COLUMNS
-from skfem_granular.materials import KPA_PER_KGF_CM2, PSI_PER_KGF_CM2
+from skfem_granular.loading.history import HISTORY_COLUMNS, HISTORY_UNITS, observer
 from skfem_granular.fe.media import build_mesh, load_medium, random_medium
 from skfem_granular.scene.schema import load_scene
 from skfem_granular.figures.stress_map import stress_map_png, stress_ratio_fields
-from skfem_granular.io.results import HistoryWriter, write_summary
+from skfem_granular.io.results import HistoryWriter, clear_run_dir, write_summary
 from skfem_granular.io.vtk import SolutionWriter
 from skfem_granular.scene.schema import default_scene
 
-HISTORY_UNITS_LINE = ("# units: stress kgf/cm², strain dimensionless; sxx syy sxy exx eyy gxy: applied "
-                      "stress and mean strain, FE signs (tension positive); sigma1 sigma2 eps1 eps2 gamma tau: "
-                      f"compression positive; gamma = eps1 - eps2; 1 kgf/cm² = {PSI_PER_KGF_CM2:.4f} psi = "
-                      f"{KPA_PER_KGF_CM2:g} kPa")
+_FE = "FE signs: tension positive"
+_CP = "compression positive (the shear: minus the FE shear of the element axes)"
+#: The cell data of a run's VTU files: name → unit, sign, meaning (element
+#: means over the integration points).  The element-axis stresses say their
+#: sign in their names; the global fields are in FE signs.
+VTU_CELL_FIELDS = {
+    "beta": dict(unit="degrees", sign="", description="β, angle of the element's axis 1 from x"),
+    "sigma11_axes_compression": dict(unit="kgf/cm²", sign=_CP, description="σ11 in the element axes"),
+    "sigma22_axes_compression": dict(unit="kgf/cm²", sign=_CP, description="σ22 in the element axes"),
+    "sigma12_axes_compression": dict(unit="kgf/cm²", sign=_CP, description="σ12 in the element axes"),
+    "sigma_xx": dict(unit="kgf/cm²", sign=_FE, description="global stress σxx"),
+    "sigma_yy": dict(unit="kgf/cm²", sign=_FE, description="global stress σyy"),
+    "sigma_xy": dict(unit="kgf/cm²", sign=_FE, description="global stress σxy"),
+    "eps_xx": dict(unit="-", sign=_FE, description="global strain εxx"),
+    "eps_yy": dict(unit="-", sign=_FE, description="global strain εyy"),
+    "gamma_xy": dict(unit="-", sign=_FE, description="global engineering shear strain γxy"),
+    "N_A": dict(unit="kgf", sign="compression positive", description="normal force of contact A"),
+    "N_B": dict(unit="kgf", sign="compression positive", description="normal force of contact B"),
+    "slip": dict(unit="-", sign="", description="1: a point of the element slides"),
+    "open": dict(unit="-", sign="", description="1: a contact of the element is open"),
+}
 
 
 def _medium(spec):
@@ -49,9 +74,9 @@ def _vtu_fields(solver, mm):
     strain = st["strain"]
     cd = {
         "beta": mm.beta,
-        # element-axis stresses compression positive (σ12 too: minus the FE shear)
-        "sigma11_axes": mean(st["sigma11"]), "sigma22_axes": mean(st["sigma22"]),
-        "sigma12_axes": mean(-st["sigma12"]),
+        # element-axis stresses compression positive (σ12 too: minus the FE shear), named so
+        "sigma11_axes_compression": mean(st["sigma11"]), "sigma22_axes_compression": mean(st["sigma22"]),
+        "sigma12_axes_compression": mean(-st["sigma12"]),
         "sigma_xx": mean(sg[0]), "sigma_yy": mean(sg[1]), "sigma_xy": mean(sg[2]),
         "eps_xx": strain[0].mean(axis=1), "eps_yy": strain[1].mean(axis=1), "gamma_xy": strain[2].mean(axis=1),
         "N_A": mean(st["N_A"]), "N_B": mean(st["N_B"]),
@@ -100,18 +125,37 @@ def run_one(run, out_dir=None, progress=None):
     if out_dir is not None:
         rdir = Path(out_dir) / run.label
         rdir.mkdir(parents=True, exist_ok=True)
-        writer = HistoryWriter(rdir / "history.csv", columns=HISTORY_COLUMNS, units=HISTORY_UNITS_LINE)
+        clear_run_dir(rdir, basename="solution")      # a rerun replaces its files, keeps others
+        writer = HistoryWriter(rdir / "history.csv", columns=HISTORY_COLUMNS, units=HISTORY_UNITS)
         if run.output.vtu:
             pvd = SolutionWriter(rdir, basis, basename="solution", every=run.output.every)
             clock = path.clock(run) if path.clock is not None else (lambda row: float(row["step"]))
 
-    def on_step(row, solver_):
+    def write_files(row, solver_):
         if writer is not None:
             writer.write(row)
         if pvd is not None:
             pvd.write(row["step"], clock(row), lambda: _vtu_fields(solver_, mm)[0], solver_.u)
+
+    def on_step(row, solver_):
+        write_files(row, solver_)
         if progress is not None:
             progress(run.label, row)
+
+    started = []
+
+    def on_isotropic(sigma0):
+        # step 0 of the files: the consolidated state the path has just set
+        # (committed), once per run even if a path sets it again
+        if started:
+            return
+        started.append(sigma0)
+        row, _ = observer(solver, run.alpha or 0.0)(0, 0.0, np.array([-sigma0, -sigma0, 0.0]),
+                                                      {"iterations": 0, "residuals": [0.0]})
+        write_files(row, solver)
+
+    if rdir is not None:
+        solver.on_isotropic = on_isotropic
 
     ctx = paths.PathContext(run=run, solver=solver, ctl=ctl, on_step=on_step, mesh=mm)
     try:
@@ -133,6 +177,9 @@ def run_one(run, out_dir=None, progress=None):
                  max_residual=res.max_residual, message=res.message, n_elements=mm.n_elements,
                  element_first_slip=res.element_first_slip.tolist() if res.element_first_slip is not None else None,
                  newton_residuals=res.residual_log,
+                 # the mesh: [0, L]² in cells [columns, rows] × subdivide elements (cm)
+                 domain=[mm.L, mm.L], element_size=[mm.L / (med.n_cols * mm.subdivide),
+                                                    mm.L / (med.n_rows * mm.subdivide)],
                  # tangential history of the committed state: groups per
                  # contact, merges and the merge error (relative, in δ)
                  history=mat.history())

@@ -167,12 +167,17 @@ class Solver:
         self.u_trial = None
         self.last_tangent = None                    # K_ff of the last Newton iteration (stability monitors)
         self.timing = dict(iterations=0, seconds=0.0)
+        self.on_isotropic = None                    # callback(σ0) after set_isotropic (a run's step 0)
 
     def set_isotropic(self, sigma0):
         """Exact initial state under isotropic compression σ0 (kgf/cm²):
-        uniform strain, u = ε·x (corner at the origin stays put)."""
+        uniform strain, u = ε·x (corner at the origin stays put).  The state
+        is committed; then ``on_isotropic(σ0)`` is called if set (the
+        application writes a run's step 0 from it)."""
         eps = self.material.set_isotropic(sigma0)
         self.u = uniform_strain_displacement(self.asm.basis, eps[:, 0, 0])
+        if self.on_isotropic is not None:
+            self.on_isotropic(sigma0)
         return self.u
 
     def external(self, sig0):

@@ -412,10 +412,12 @@ def stress_map_from_vtu(vtu_path, png_path, sigma_applied=None, title=None, back
     """Stress-uniformity PNG from a VTU written by a run (``solution_NNNNN.vtu``;
     take the last one for the last converged step).
 
-    The VTU's cell data ``beta``, ``sigma11_axes``, ``sigma22_axes``,
-    ``sigma12_axes`` are read as written by :mod:`skfem_granular.run`:
-    all three compression positive (the element tensor in its own axes),
-    like ``sigma_applied``.
+    The VTU's cell data ``beta``, ``sigma11_axes_compression``,
+    ``sigma22_axes_compression``, ``sigma12_axes_compression`` are read as
+    written by :mod:`skfem_granular.app.run` (kgf/cm²): all three compression
+    positive (the element tensor in its own axes), like ``sigma_applied``.
+    Files of earlier versions, whose names lack ``_compression`` (same
+    values), are read too.
 
     sigma_applied : (sxx, syy, sxy) compression positive, i.e. minus the
         history row's (sxx, syy, sxy).  None: the area-weighted mean of the
@@ -429,13 +431,13 @@ def stress_map_from_vtu(vtu_path, png_path, sigma_applied=None, title=None, back
     Returns ``(Path(png_path), backend_used, fields)``.
     """
     pts, cells, cd = read_vtu_cells(vtu_path)
-    missing = [k for k in ("beta", "sigma11_axes", "sigma22_axes", "sigma12_axes") if k not in cd]
+    axes = [k + "_compression" if k + "_compression" in cd else k
+            for k in ("sigma11_axes", "sigma22_axes", "sigma12_axes")]
+    missing = [k for k in ("beta", *axes) if k not in cd]
     if missing:
         raise KeyError(f"{vtu_path}: cell data {missing} missing (have {sorted(cd)})")
     beta = np.asarray(cd["beta"], dtype=float).ravel()
-    sax = np.stack([np.asarray(cd["sigma11_axes"], dtype=float).ravel(),
-                    np.asarray(cd["sigma22_axes"], dtype=float).ravel(),
-                    np.asarray(cd["sigma12_axes"], dtype=float).ravel()])
+    sax = np.stack([np.asarray(cd[k], dtype=float).ravel() for k in axes])
     if sigma_applied is None:
         if not all(k in cd for k in ("sigma_xx", "sigma_yy", "sigma_xy")):
             raise KeyError(f"{vtu_path}: no sigma_applied given and no global stress cell data to average")

@@ -1,11 +1,20 @@
 """History CSV and summary.json, written so that an interrupted run leaves valid files:
-the CSV is flushed after every row, summary.json is replaced atomically.
+the CSV is flushed after every row, summary.json is replaced atomically; and
+the files of one run's directory (:func:`clear_run_dir`).
+
+A history CSV is plain: one line of column names, then one line per step, no
+comment lines, so ``pandas.read_csv(path)`` and
+``numpy.genfromtxt(path, delimiter=",", names=True)`` read it as it is.  The
+units and sign convention of every column are in the sidecar
+``<stem>_units.json`` beside it (``history.csv`` → ``history_units.json``):
+``{"file": …, "columns": {name: {"unit": …, "sign": …, "description": …}}}``.
 
 Units: stress kgf/cm², strain dimensionless.
 """
 from __future__ import annotations
 
 import dataclasses
+import fnmatch
 import json
 import math
 import os
@@ -23,9 +32,59 @@ HISTORY_COLUMNS = (
 )
 
 
-#: The commented first line of every history CSV.
-HISTORY_UNITS = ("# units: stress kgf/cm², strain dimensionless "
-                 "(compression positive for principal values)")
+#: Units and signs of :data:`HISTORY_COLUMNS` (the sidecar of a default
+#: :class:`HistoryWriter`): column → {unit, sign, description}.
+_FE = "FE signs: tension positive"
+_CP = "compression positive"
+HISTORY_UNITS = {
+    "step": dict(unit="-", sign="", description="step number (0: the consolidated start)"),
+    "sigma_xx": dict(unit="kgf/cm²", sign=_FE, description="applied stress σxx"),
+    "sigma_yy": dict(unit="kgf/cm²", sign=_FE, description="applied stress σyy"),
+    "sigma_xy": dict(unit="kgf/cm²", sign=_FE, description="applied stress σxy"),
+    "eps_xx": dict(unit="-", sign=_FE, description="average strain εxx"),
+    "eps_yy": dict(unit="-", sign=_FE, description="average strain εyy"),
+    "gamma_xy": dict(unit="-", sign=_FE, description="average engineering shear strain γxy"),
+    "sigma_1": dict(unit="kgf/cm²", sign=_CP, description="major principal stress"),
+    "sigma_2": dict(unit="kgf/cm²", sign=_CP, description="minor principal stress"),
+    "eps_1": dict(unit="-", sign=_CP, description="principal strain along σ1"),
+    "eps_2": dict(unit="-", sign=_CP, description="principal strain along σ2"),
+    "gamma": dict(unit="-", sign=_CP, description="γ = ε1 − ε2"),
+    "slid_fraction": dict(unit="-", sign="", description="fraction of elements sliding"),
+}
+
+#: The names :func:`clear_run_dir` removes from a run's directory: every file
+#: this package writes there, and nothing else (fnmatch patterns; ``{base}``
+#: is the VTU basename).
+RUN_FILES = ("history.csv", "history_units.json", ".history_units.json.*.tmp",
+             "{base}.pvd", ".{base}.pvd.*.tmp", "{base}_[0-9][0-9][0-9][0-9][0-9]*.vtu",
+             ".{base}_*.tmp.vtu", "stress_map.png")
+
+
+def units_path(path) -> Path:
+    """The units sidecar of a history CSV: ``history.csv`` → ``history_units.json``."""
+    path = Path(path)
+    return path.with_name(path.stem + "_units.json")
+
+
+def clear_run_dir(rdir, basename: str = "solution") -> list:
+    """Remove from ``rdir`` the files a previous run wrote there, so that a
+    rerun into the same directory replaces them: ``history.csv`` and its
+    ``history_units.json``, ``<basename>.pvd`` and every
+    ``<basename>_NNNNN.vtu``, ``stress_map.png`` and the temporary files of
+    interrupted writes (:data:`RUN_FILES`).  Files of other names (a user's
+    notes, other tools' output) and subdirectories are never touched.
+    Returns the removed paths (sorted); a missing ``rdir`` is no error."""
+    rdir = Path(rdir)
+    if not rdir.is_dir():
+        return []
+    pats = [p.format(base=basename) for p in RUN_FILES]
+    removed = []
+    for f in sorted(rdir.iterdir()):
+        # files and links to files (the link goes, never its target); never directories
+        if (f.is_symlink() or f.is_file()) and any(fnmatch.fnmatchcase(f.name, p) for p in pats):
+            f.unlink()
+            removed.append(f)
+    return removed
 
 
 def _usual_mode():
@@ -74,14 +133,19 @@ def _fmt_value(v):
 class HistoryWriter:
     """A CSV of one run's history, one row per step, flushed after each row.
 
-    The file starts with the units comment :data:`HISTORY_UNITS` and a line of
-    column names; read it back with
-    ``numpy.genfromtxt(path, delimiter=",", names=True, skip_header=1)``
-    (or ``comments="#"``-aware CSV readers).  Missing values in a row are
-    written as ``nan``; keys not in ``columns`` are an error.
+    The file is one line of column names and one line per row, nothing else:
+    read it back with ``pandas.read_csv(path)`` or
+    ``numpy.genfromtxt(path, delimiter=",", names=True)``.  Missing values in
+    a row are written as ``nan``; keys not in ``columns`` are an error.
+
+    ``units``: column → {"unit", "sign", "description"} (or a plain string),
+    written atomically as the sidecar :func:`units_path` (``<stem>_units.json``)
+    when the CSV is opened; every column must have an entry.  ``None``
+    writes no sidecar.  The default is :data:`HISTORY_UNITS` for the default
+    columns and no sidecar for others.
     """
 
-    def __init__(self, path, columns=HISTORY_COLUMNS, units: str = HISTORY_UNITS):
+    def __init__(self, path, columns=HISTORY_COLUMNS, units=HISTORY_UNITS):
         columns = tuple(columns)
         if not columns:
             raise ValueError("HistoryWriter needs at least one column")
@@ -94,9 +158,18 @@ class HistoryWriter:
         self.columns = columns
         self.rows = 0
         self.path.parent.mkdir(parents=True, exist_ok=True)
+        if units is HISTORY_UNITS and columns != tuple(HISTORY_COLUMNS):
+            units = None
+        if units is not None:
+            if isinstance(units, str) or not hasattr(units, "items"):
+                raise TypeError("units must be a mapping column → {unit, sign, description} (or None)")
+            missing = [c for c in columns if c not in units]
+            if missing:
+                raise ValueError(f"units: no entry for column(s) {missing}")
+            cols = {c: (dict(units[c]) if hasattr(units[c], "items") else {"description": str(units[c])})
+                    for c in columns}
+            write_summary(units_path(self.path), {"file": self.path.name, "columns": cols})
         self._fh = open(self.path, "w", encoding="utf-8", newline="\n")
-        units = units if units.startswith("#") else "# " + units
-        self._fh.write(units.rstrip("\n") + "\n")
         self._fh.write(",".join(columns) + "\n")
         self._fh.flush()
 

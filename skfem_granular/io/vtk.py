@@ -17,8 +17,10 @@ import numpy as np
 class PVDWriter:
     """A ParaView collection: one VTU per :meth:`add`, indexed by ``basename.pvd``.
 
-    Files: ``dir/basename.pvd`` and ``dir/basename_00000.vtu``, … (the PVD
-    refers to them by relative name).  The PVD is rewritten atomically after
+    Files: ``dir/basename.pvd`` and ``dir/basename_NNNNN.vtu`` (the PVD
+    refers to them by relative name), ``NNNNN`` the ``index`` given to
+    :meth:`add` (the step number, for :class:`SolutionWriter`) or, without
+    one, the count of files written before.  The PVD is rewritten atomically after
     each VTU, so it stays valid if the run is interrupted.
 
     ``cell_type`` is a meshio cell type name: "quad8" (the report's 8-node
@@ -38,8 +40,11 @@ class PVDWriter:
         self._write_pvd()
 
     def add(self, time, points, cells, cell_data=None, point_data=None, cell_type=None,
-            field_data=None) -> Path:
+            field_data=None, index=None) -> Path:
         """Write one VTU and update the PVD.  Returns the VTU path.
+
+        index : the number in the file name (an integer >= 0, each used once);
+            None: the number of entries so far
 
         points : (n, 2) or (n, 3) node coordinates (2-D padded with z = 0)
         cells : (m, k) node indices of each cell (k = 8 for quad8)
@@ -82,7 +87,12 @@ class PVDWriter:
         cd = {k: [prep(v, m, "cell_data", k, False)] for k, v in (cell_data or {}).items()}
         pd = {k: prep(v, n, "point_data", k, True) for k, v in (point_data or {}).items()}
         mesh = meshio.Mesh(pts, [(cell_type or self.cell_type, conn)], point_data=pd, cell_data=cd)
-        name = f"{self.basename}_{len(self.entries):05d}.vtu"
+        k = len(self.entries) if index is None else index
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 0:
+            raise ValueError(f"index must be an integer >= 0, got {index!r}")
+        name = f"{self.basename}_{int(k):05d}.vtu"
+        if any(n == name for _, n in self.entries):
+            raise ValueError(f"{name} is already in the collection (index {k} used twice)")
         path = self.dir / name
         tmp = self.dir / f".{name}.tmp.vtu"
         meshio.write(tmp, mesh, file_format="vtu")
@@ -216,12 +226,16 @@ class SolutionWriter:
     """The FE solution of one run as a PVD collection of VTU files (ParaView).
 
     Cells are 8-node quadratic quadrilaterals (VTK_QUADRATIC_QUAD, meshio
-    "quad8") carrying the mid-side displacements (:func:`quad8_geometry`);
-    the PVD ``timestep`` is the caller's load parameter (:class:`LoadClock`)
-    and each VTU has FieldData ``step`` and ``time``.
+    "quad8") carrying the mid-side displacements (:func:`quad8_geometry`,
+    point data ``displacement``, cm); the PVD ``timestep`` is the caller's
+    load parameter (:class:`LoadClock`) and each VTU has FieldData ``step``
+    and ``time``.  Files are numbered by step: ``solution_00000.vtu`` is
+    step 0 (a run's consolidated start), ``solution_00012.vtu`` step 12.
+    The cell data (names, units, signs) are the caller's; a run's are listed
+    in :data:`skfem_granular.app.run.VTU_CELL_FIELDS`.
 
     ``write(step, time, cell_data, u)`` once per accepted step writes a VTU
-    when ``step`` is a multiple of ``every`` and otherwise keeps the state;
+    when ``step`` is a multiple of ``every`` (so step 0 always) and otherwise keeps the state;
     :meth:`close` writes the last state if it was kept, so the last converged
     state (e.g. at failure) is always in the collection whatever ``every`` is.
     ``cell_data`` is a dict or a callable returning one; it is evaluated at
@@ -247,7 +261,7 @@ class SolutionWriter:
         return self.pvd.entries
 
     def _add(self, step, time, cell_data, disp):
-        self.pvd.add(time, self.points, self.cells, cell_data=cell_data,
+        self.pvd.add(time, self.points, self.cells, cell_data=cell_data, index=int(step),
                      point_data={"displacement": disp}, field_data={"step": int(step), "time": float(time)})
         self._last_written = step
 

@@ -17,11 +17,34 @@ from skfem_granular.fe.newton import NewtonFailure
 from skfem_granular.fe.stepping import LoadHistory
 from skfem_granular.loading.axes import directions, principal_strains, principal_to_fe
 
-__all__ = ["HISTORY_COLUMNS", "LoadHistory", "ShearHistory", "BiaxialHistory", "CyclicIsotropicHistory",
+__all__ = ["HISTORY_COLUMNS", "HISTORY_UNITS", "LoadHistory", "ShearHistory", "BiaxialHistory", "CyclicIsotropicHistory",
            "CyclicShearHistory", "ModuliHistory", "observer", "hertz_strain", "small_strain_shear_modulus"]
 
 HISTORY_COLUMNS = ["step", "tau", "sxx", "syy", "sxy", "exx", "eyy", "gxy", "sigma1", "sigma2",
                    "eps1", "eps2", "gamma", "slid_fraction", "open_fraction", "iterations", "residual"]
+
+_FE = "FE signs: tension positive"
+_CP = "compression positive, along the path's axes at α"
+#: Unit, sign and meaning of every row field (a run's ``history_units.json``).
+HISTORY_UNITS = {
+    "step": dict(unit="-", sign="", description="step number; 0 is the consolidated isotropic start"),
+    "tau": dict(unit="kgf/cm²", sign="", description="τ = (σ1 − σ2)/2 of the applied load"),
+    "sxx": dict(unit="kgf/cm²", sign=_FE, description="applied stress σxx"),
+    "syy": dict(unit="kgf/cm²", sign=_FE, description="applied stress σyy"),
+    "sxy": dict(unit="kgf/cm²", sign=_FE, description="applied stress σxy"),
+    "exx": dict(unit="-", sign=_FE, description="area-averaged strain εxx"),
+    "eyy": dict(unit="-", sign=_FE, description="area-averaged strain εyy"),
+    "gxy": dict(unit="-", sign=_FE, description="area-averaged engineering shear strain γxy"),
+    "sigma1": dict(unit="kgf/cm²", sign=_CP, description="applied stress along d1 (σ1)"),
+    "sigma2": dict(unit="kgf/cm²", sign=_CP, description="applied stress along d2 (σ2)"),
+    "eps1": dict(unit="-", sign=_CP, description="mean strain along d1"),
+    "eps2": dict(unit="-", sign=_CP, description="mean strain along d2"),
+    "gamma": dict(unit="-", sign=_CP, description="γ = eps1 − eps2"),
+    "slid_fraction": dict(unit="-", sign="", description="fraction of elements with a sliding point"),
+    "open_fraction": dict(unit="-", sign="", description="fraction of elements with an open contact"),
+    "iterations": dict(unit="-", sign="", description="Newton iterations of the step (0 at step 0)"),
+    "residual": dict(unit="-", sign="", description="last relative Newton residual of the step (0 at step 0)"),
+}
 
 
 @dataclass
