@@ -153,8 +153,9 @@ e5 = s5["runs"][0]; hh5 = h5[e5["label"]]
 record("medium5_tau_f_ratio", e5["failure"]["ratio"])
 print(f"medium 5, α = 0: τ_f/σ0 = {e5['failure']['ratio']:.4f} (report for media 1–4: 0.448), "
       f"γ_f = {e5['failure']['gamma']:.3e}, {e5['wall_time_s']:.1f} s")
-vtus = sorted(Path(e5["dir"]).glob("solution_*.vtu"))
-record("medium5_vtus_match_steps", len(vtus) == e5["steps"])      # one VTU per step (every = 1)
+AXES_FIELDS = ("sigma11_axes_compression", "sigma22_axes_compression", "sigma12_axes_compression")  # kgf/cm²
+vtus = sorted(Path(e5["dir"]).glob("solution_*.vtu"))[1:]      # solution_00000.vtu: step 0, the isotropic start
+record("medium5_vtus_match_steps", len(vtus) == e5["steps"])      # one VTU per load step (every = 1)
 ELS = {"E36 (β = 0°)": 35, "E44 (β = 45°)": 43, "E50 (β = 45°)": 49}
 hist = {k: [] for k in ELS}
 for v, (i, row) in zip(vtus, enumerate(zip(hh5["sxx"], hh5["syy"], hh5["sxy"]))):
@@ -163,7 +164,7 @@ for v, (i, row) in zip(vtus, enumerate(zip(hh5["sxx"], hh5["syy"], hh5["sxy"])))
     for k, j in ELS.items():
         beta = float(np.ravel(cd["beta"])[j])
         res_ = resolved_stress(beta, app)
-        hist[k].append([np.ravel(cd[n])[j] for n in ("sigma11_axes", "sigma22_axes", "sigma12_axes")] + list(res_))
+        hist[k].append([np.ravel(cd[n])[j] for n in AXES_FIELDS] + list(res_))
 tau5 = hh5["tau"][:len(vtus)]
 fig, axes = plt.subplots(1, 3, figsize=(15, 4))
 for ax, (k, rows_) in zip(axes, hist.items()):
@@ -210,7 +211,7 @@ for row_ax, e in zip(axes, s62["runs"]):
     v = sorted(Path(e["dir"]).glob("solution_*.vtu"))[-1]
     _, _, cd = read_vtu_cells(v)
     beta = np.ravel(cd["beta"]).astype(float)
-    sax = np.stack([np.ravel(cd[n]) for n in ("sigma11_axes", "sigma22_axes", "sigma12_axes")])
+    sax = np.stack([np.ravel(cd[n]) for n in AXES_FIELDS])
     app = (-hh["sxx"][-1], -hh["syy"][-1], -hh["sxy"][-1])
     q = hh["sigma1"][-1] - hh["sigma2"][-1]
     uni = resolved_stress(bb, app)
