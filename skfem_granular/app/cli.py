@@ -179,7 +179,7 @@ def cmd_sweep(args, parser):
     if args.out is None:
         raw_out = load_scene(runs[0].scene).output.dir
     out = args.out if args.out is not None else raw_out
-    _ensure_dir(parser, out)
+    # sweep() checks out and creates it only once the cluster is there (a bad --scheduler leaves nothing)
     print(f"skfem-granular sweep: {args.scene}, {len(runs)} runs, output {out}")
     print("units: stress kgf/cm² (1 kgf/cm² = 14.2233 psi = 98.0665 kPa), strain dimensionless, time s")
     try:
@@ -190,10 +190,11 @@ def cmd_sweep(args, parser):
         print(f"interrupted: the finished runs are in {os.path.join(out, 'results.parquet')}; "
               "the same command resumes", file=sys.stderr)
         return 130
-    n_err = int((df["status"] != "ok").sum())
-    print(f"{len(df)} runs: {len(df) - n_err} ok, {n_err} errors")
+    n_err = int((df["status"] == "error").sum())
+    n_stop = int((df["status"] == "stopped").sum())
+    print(f"{len(df)} runs: {len(df) - n_err - n_stop} ok, {n_stop} stopped, {n_err} errors")
     for _, r in df[df["status"] != "ok"].iterrows():
-        print(f"  {r['key']} {r['label']}: {r['error']}")
+        print(f"  {r['key']} {r['label']} {r['status']}: {r['error'] if r['status'] == 'error' else r['reason']}")
     print(f"wrote {os.path.join(out, 'results.parquet')}, {os.path.join(out, 'results.csv')} "
           f"and per-run outputs under {os.path.join(out, 'runs')}")
     return 1 if n_err else 0

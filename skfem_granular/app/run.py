@@ -127,7 +127,10 @@ def run_one(run, out_dir=None, progress=None):
         entry_map = None
     hist = {c: res.array(c) for c in HISTORY_COLUMNS} if res.rows else {c: np.zeros(0) for c in HISTORY_COLUMNS}
     wall = time.perf_counter() - t0
-    entry = dict(label=run.label, parameters=run.to_dict(), failure=res.failure, wall_time_s=wall,
+    # "ok": the run reached what its scene asked; "stopped": it ended early (reason: why)
+    status, reason = path.outcome(ctx, res)
+    entry = dict(label=run.label, status=status, reason=reason, parameters=run.to_dict(), failure=res.failure,
+                 wall_time_s=wall,
                  steps=res.steps, newton_iterations=res.newton_iterations, cut_steps=res.cut_steps,
                  line_search_cuts=res.line_search_cuts, linear_solver=solver.linear_solver,
                  max_residual=res.max_residual, message=res.message, n_elements=mm.n_elements,

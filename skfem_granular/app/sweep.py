@@ -29,9 +29,19 @@ the key, and a changed default does), and the number of earlier runs of the
 sweep with the same hash (0 for the first).  With ``out`` the table is
 ``out/results.parquet`` and ``out/results.csv``, rewritten atomically after
 every finished run (rows of this sweep in expansion order), and each run writes what ``skfem-granular run`` writes
-into ``out/runs/<key>/``.  A rerun into the same ``out`` skips every key whose
-row has ``status == "ok"``; rows with ``status == "error"`` are run again.
-Rows of other sweeps already in the table are kept.
+into ``out/runs/<key>/``; ``out`` is made absolute on the client, so every
+worker writes to the same path whatever its working directory.  A rerun into
+the same ``out`` skips every key whose row has ``status`` "ok" or "stopped";
+rows with ``status == "error"`` are run again.  Rows of other sweeps already
+in the table are kept.
+
+Status
+------
+``status`` is "ok" (the run reached what its scene asked: the path's
+``outcome`` in :mod:`skfem_granular.loading.registry`), "stopped" (it ended
+early; ``reason`` says why, e.g. "step below min_step at λ = 0.455…") or
+"error" (it raised; ``error`` and ``traceback``).  Every table has the columns
+of :data:`COLUMNS` (None where empty), whatever happened to its runs.
 
 Faults
 ------
@@ -86,7 +96,7 @@ try:  # Python >= 3.11
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as _toml
 
-__all__ = ["sweep", "expand", "SweepRun", "SweepError", "SWEEP_KEYS", "TABLE", "CSV",
+__all__ = ["sweep", "expand", "SweepRun", "SweepError", "SWEEP_KEYS", "TABLE", "CSV", "COLUMNS", "FAILURE_COLUMNS",
            "read_results", "local_cluster", "run_hint"]
 
 #: Keys a sweep expands when they hold a list, outer to inner.
@@ -105,7 +115,17 @@ PINNED_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THRE
 #: Environment variables Dask would set in its workers that the local cluster leaves unset.
 UNSET_ENV = ("MALLOC_TRIM_THRESHOLD_",)
 #: Leading columns of the table.
-_LEAD = ("key", "hash", "occurrence", "index", "status", "error", "label")
+_LEAD = ("key", "hash", "occurrence", "index", "status", "reason", "error", "label")
+#: The failure record's columns, in every table (None where a run has no failure record).
+FAILURE_COLUMNS = tuple(f"failure.{k}" for k in ("tau", "ratio", "gamma", "slid_fraction", "opened", "bracket",
+                                                  "resolution", "reason"))
+#: The random-media keys, in every table: a named medium has its cells from
+#: its file and None for the rest (not part of the run's key).
+_MEDIUM_COLUMNS = ("medium.cells", "medium.seed", "medium.rule", "medium.angles")
+#: Columns of every table, whatever happened to its runs (None / NaN where empty).
+COLUMNS = _LEAD + _MEDIUM_COLUMNS + FAILURE_COLUMNS + ("traceback",)
+#: Seconds to wait for a scheduler given by address before the sweep gives up.
+CONNECT_TIMEOUT_S = 10.0
 #: Per-run summary entries too long for a table cell (they stay in the run's summary.json).
 _SKIP_ENTRY = ("parameters", "label", "newton_residuals", "element_first_slip")
 
@@ -269,11 +289,16 @@ def expand(scene) -> list[SweepRun]:
         h = hashlib.sha256(_canonical(norm).encode()).hexdigest()[:16]
         occ = seen.get(h, 0)
         seen[h] = occ + 1
+        params = _flatten(norm)
+        # the same medium columns for named and random media (after the hash: the key is unchanged)
+        params.setdefault("medium.cells", json.dumps(list(sc.medium.cells)))
+        for c in _MEDIUM_COLUMNS:
+            params.setdefault(c, None)
         runs.append(SweepRun(index=len(runs), key=f"{h}-{occ}", hash=h, occurrence=occ,
                              label=sc.runs()[0].label, scene=d,
                              swept={k: (json.dumps(_jsonable(v)) if isinstance(v, (list, tuple)) else v)
                                     for k, v in swept.items()},
-                             params=_flatten(norm),
+                             params=params,
                              elements=int(sc.medium.cells[0] * sc.medium.cells[1] * sc.medium.subdivide ** 2)))
     return runs
 
@@ -306,7 +331,7 @@ def _safe_axis(raw, k):
 def _entry_columns(entry) -> dict:
     cols = {}
     for k, v in entry.items():
-        if k in _SKIP_ENTRY:
+        if k in _SKIP_ENTRY or (k == "failure" and v is None):     # no failure record: failure.* None
             continue
         if isinstance(v, Mapping):
             for k2, v2 in v.items():
@@ -326,8 +351,8 @@ def _entry_columns(entry) -> dict:
 def _execute(task: dict) -> dict:
     """Run one sweep run; never raises (an exception becomes the row's error)."""
     t0, c0 = time.perf_counter(), time.process_time()
-    row = {"status": "ok", "error": None, "worker": f"{socket.gethostname()}:{os.getpid()}",
-           "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+    row = {"status": "ok", "reason": None, "error": None, "traceback": None,
+           "worker": f"{socket.gethostname()}:{os.getpid()}", "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
     try:
         runner = task.get("runner") or run_scene
         summary, hists = runner(task["scene"], out=task.get("out"))
@@ -338,6 +363,7 @@ def _execute(task: dict) -> dict:
             row.update({k: _jsonable(v) for k, v in (extra or {}).items()})
     except Exception as exc:  # noqa: BLE001 - every failure becomes a row
         row["status"] = "error"
+        row["reason"] = None
         row["error"] = f"{type(exc).__name__}: {exc}"
         row["traceback"] = traceback.format_exc()[-4000:]
     row["task_wall_s"] = time.perf_counter() - t0
@@ -371,9 +397,11 @@ class _Table:
                 self.rows[rec["key"]] = {k: (None if isinstance(v, float) and math.isnan(v) else v)
                                          for k, v in rec.items()}
 
-    def ok(self, key):
+    def finished(self, key):
+        """A row that a rerun keeps: "ok" or "stopped" (the same inputs stop
+        the same way); "error" rows run again."""
         r = self.rows.get(key)
-        return r is not None and r.get("status") == "ok"
+        return r is not None and r.get("status") in ("ok", "stopped")
 
     def add(self, row):
         self.rows[row["key"]] = row
@@ -388,10 +416,13 @@ class _Table:
         df = pd.DataFrame(rows)
         if df.empty:
             return df
+        for c in COLUMNS:                      # the same columns whatever happened
+            if c not in df.columns:
+                df[c] = None
         lead = [c for c in _LEAD if c in df.columns]
         swept = [c for c in df.columns if c in SWEEP_KEYS and c not in lead]
-        rest = [c for c in df.columns if c not in lead and c not in swept]
-        return df[lead + swept + rest]
+        rest = [c for c in df.columns if c not in lead and c not in swept and c != "traceback"]
+        return df[lead + swept + rest + ["traceback"]]
 
     def write(self):
         if self.out is None:
@@ -528,21 +559,44 @@ def local_cluster(workers=None):
         yield client
 
 
+def _connect(address, timeout):
+    """A Client on the scheduler at ``address``; a malformed address or one
+    that does not answer within ``timeout`` s is a one-line SweepError."""
+    from distributed import Client
+    try:
+        return Client(address, timeout=f"{timeout}s")
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        msg = " ".join(str(exc).split()) or type(exc).__name__
+        raise SweepError(f"cannot connect to the Dask scheduler at {address!r}: {msg}") from None
+
+
 @contextlib.contextmanager
-def _client(client, workers):
+def _client(client, workers, timeout=None):
     if client is None:
         with local_cluster(workers) as c:
             yield c
     elif isinstance(client, str):
-        from distributed import Client
-        try:
-            c = Client(client, timeout="10s")
-        except (OSError, TimeoutError) as exc:
-            raise SweepError(f"cannot connect to the Dask scheduler at {client!r}: {exc}") from None
-        with c:
+        with _connect(client, CONNECT_TIMEOUT_S if timeout is None else timeout) as c:
             yield c
     else:
         yield client
+
+
+def _resolve_out(out):
+    """``out`` as an absolute path, resolved here (on the client) so that every
+    worker writes to the same place whatever its working directory; checked
+    (an existing non-directory, no writable parent) without creating anything."""
+    if out is None:
+        return None
+    if not str(out).strip():
+        raise SweepError("out must be a non-empty directory name")
+    p = Path(os.path.abspath(os.path.expanduser(os.fspath(out))))
+    if p.exists() and not p.is_dir():
+        raise SweepError(f"output path {str(p)!r} is not a directory")
+    base = next(q for q in (p, *p.parents) if q.exists())
+    if not base.is_dir() or not os.access(base, os.W_OK | os.X_OK):
+        raise SweepError(f"cannot create output directory {str(p)!r}: {str(base)!r} is not a writable directory")
+    return p
 
 
 # --------------------------------------------------------------------------
@@ -556,16 +610,22 @@ def _fmt_s(s):
 
 
 def sweep(scene, client=None, out=None, *, workers=None, resume=True, progress=True,
-          runner: Callable | None = None, metrics: Callable | None = None):
+          runner: Callable | None = None, metrics: Callable | None = None, connect_timeout: float | None = None):
     """Run every combination of a scene's list-valued keys on Dask; one row per run.
 
     scene : dict, path to a ``.toml`` file, or Scene; lists at :data:`SWEEP_KEYS`
         are expanded (see the module doc).  Validated before any run starts.
     client : None (start a LocalCluster of ``workers`` processes), a
-        ``distributed.Client``, or a scheduler address string.
+        ``distributed.Client``, or a scheduler address string (a malformed
+        address, or one that does not answer within ``connect_timeout`` s,
+        default :data:`CONNECT_TIMEOUT_S`, raises SweepError before anything
+        is written).
     out : directory for ``results.parquet``, ``results.csv`` and ``runs/<key>/``
-        (what ``run`` writes), or None to write nothing (and resume nothing).
-    resume : skip runs whose key already has a row with status "ok" in ``out``.
+        (what ``run`` writes), or None to write nothing (and resume nothing);
+        a relative path is resolved here, against this process's working
+        directory, and the tasks carry the absolute path.
+    resume : skip runs whose key already has a row with status "ok" or
+        "stopped" in ``out`` (rows with status "error" run again).
     progress : print done/total, failed, elapsed and ETA to stderr.
     runner : ``runner(scene_dict, out=dir) -> (summary, histories)``, default
         :func:`skfem_granular.run.run_scene` (must be picklable).
@@ -580,8 +640,9 @@ def sweep(scene, client=None, out=None, *, workers=None, resume=True, progress=T
         raise SweepError("workers applies to the local cluster (client=None) only")
     if not isinstance(progress, bool):
         raise SweepError(f"progress must be true or false, got {progress!r}")
+    out = _resolve_out(out)
     table = _Table(out, [r.key for r in runs])
-    todo = [r for r in runs if not (resume and table.ok(r.key))]
+    todo = [r for r in runs if not (resume and table.finished(r.key))]
     say = (lambda msg: print(msg, file=sys.stderr, flush=True)) if progress else (lambda msg: None)
     total = len(runs)
     skipped = total - len(todo)
@@ -589,14 +650,14 @@ def sweep(scene, client=None, out=None, *, workers=None, resume=True, progress=T
     if todo:
         token = uuid.uuid4().hex[:8]
         t0 = time.perf_counter()
-        done = failed = 0
-        with _client(client, workers) as c:
+        done = failed = stopped = 0
+        with _client(client, workers, connect_timeout) as c:
             from distributed import as_completed
             futs = {}
             # largest meshes first, in submission order and in Dask priority
             for r in sorted(todo, key=lambda r: -r.elements):
-                task = dict(scene=r.scene, runner=runner, metrics=metrics,
-                            out=None if out is None else str(Path(out) / "runs" / r.key))
+                task = dict(scene=r.scene, runner=runner, metrics=metrics,      # out: absolute
+                            out=None if out is None else str(out / "runs" / r.key))
                 futs[c.submit(_execute, task, key=f"skfem-sweep-{r.key}-{token}", pure=False,
                               priority=r.elements)] = r
             try:
@@ -609,14 +670,16 @@ def sweep(scene, client=None, out=None, *, workers=None, resume=True, progress=T
                     row = {"key": r.key, "hash": r.hash, "occurrence": r.occurrence, "index": r.index,
                            "label": r.label, **r.params, **res}
                     if out is not None:
-                        row.setdefault("dir", str(Path(out) / "runs" / r.key))
+                        row.setdefault("dir", str(out / "runs" / r.key))
                     table.add(row)
                     done += 1
-                    failed += row["status"] != "ok"
+                    failed += row["status"] == "error"
+                    stopped += row["status"] == "stopped"
                     el = time.perf_counter() - t0
                     eta = el / done * (len(todo) - done)
-                    say(f"sweep: {skipped + done}/{total} done, {failed} failed, elapsed {_fmt_s(el)}, "
-                        f"ETA {_fmt_s(eta)}" + (f"  [{r.label} {r.key}: {row['error']}]" if row["error"] else ""))
+                    why = row.get("error") or row.get("reason")
+                    say(f"sweep: {skipped + done}/{total} done, {failed} failed, {stopped} stopped, elapsed "
+                        f"{_fmt_s(el)}, ETA {_fmt_s(eta)}" + (f"  [{r.label} {r.key}: {why}]" if why else ""))
             finally:
                 for f in futs:
                     f.cancel()

@@ -17,6 +17,9 @@ clock, and registers one entry (:class:`LoadPath`):
   to each run's entry, and the function computing exactly those;
 * ``figures`` — ``figures(out_dir, entries, histories) -> [paths]``;
 * ``clock`` — ``clock(run) -> LoadClock``: the PVD time of the run's steps;
+* ``outcome`` — ``outcome(ctx, res) -> (status, reason)``: whether the run
+  reached what its scene asked ("ok", reason None) or ended early
+  ("stopped", why); default :func:`reached`;
 * ``expand`` — the list-valued keys that make one run per value, and the
   label prefix of each; ``shear`` — whether elements carry tangential
   history (False: the path never shears).
@@ -38,7 +41,7 @@ from pydantic import Field, model_validator
 
 from skfem_granular.scene.keys import Stepping, choice, default_of, integer, key_error, real, values
 
-__all__ = ["LoadPath", "PathContext", "REGISTRY", "BUILTIN", "register", "unregister", "on_change", "get", "names",
+__all__ = ["LoadPath", "PathContext", "reached", "REGISTRY", "BUILTIN", "register", "unregister", "on_change", "get", "names",
            "Stress", "Sigma0", "Alpha", "Cycles", "StepsPerCycle", "Control", "GammaMax", "Controlled",
            "stress_only", "fmt"]
 
@@ -102,6 +105,27 @@ def _no_summary(ctx, res, hist):
     return {}
 
 
+def reached(ctx, res):
+    """The default outcome of a run: ``("ok", None)`` when it reached what its
+    scene asked, else ``("stopped", reason)``.
+
+    The stepping loop leaves the history's ``message`` empty when a path
+    ended where it was sent (the last target, ``gamma_max``, the peak followed
+    to ``stop_after_peak`` × γ_peak, every cycle, ratio and target) and sets
+    it when the path ended early (a step below ``min_step``, ``max_steps``,
+    the arc length turning back): the message is the reason.  A
+    stress-controlled path sent to failure (``to_failure``) ends by design
+    where no step converges: it is "ok" when it bracketed a limit load
+    beyond λ = 0, "stopped" otherwise (``max_steps``, no step converged)."""
+    ld = ctx.run.loading
+    if getattr(ld, "control", "stress") == "stress" and getattr(ld, "to_failure", False):
+        bracket = (res.failure or {}).get("bracket")
+        if bracket and bracket[0] > 0:
+            return "ok", None
+        return "stopped", res.message or "no limit load bracketed"
+    return ("stopped", res.message) if res.message else ("ok", None)
+
+
 @dataclass(frozen=True)
 class LoadPath:
     """One load path (see the module docstring)."""
@@ -112,6 +136,7 @@ class LoadPath:
     figures: Callable | None = None
     clock: Callable | None = None            # clock(run) -> LoadClock (PVD time); None: the step number
     expand: tuple = (("sigma0", "s"), ("alpha", "a"))
+    outcome: Callable = reached             # outcome(ctx, res) -> ("ok", None) | ("stopped", reason)
     label_tail: Callable | None = None       # extra label parts when nothing is expanded
     omit_default: tuple = ()                 # expanded keys left out of the label at their default
     shear: bool = True
