@@ -26,7 +26,8 @@ import cloudpickle  # noqa: E402  (a dependency of distributed)
 
 import skfem_granular  # noqa: E402
 from skfem_granular.app.run import run_scene  # noqa: E402
-from skfem_granular.app.sweep import CSV, TABLE, SweepError, expand, local_cluster, read_results, sweep  # noqa: E402
+from skfem_granular.app.sweep import (COLUMNS, CSV, TABLE, SweepError, expand, local_cluster,  # noqa: E402
+                                      read_results, sweep)
 
 ROOT = Path(__file__).resolve().parents[1]
 # the runners below travel to the workers by value (the workers need not import this file)
@@ -151,6 +152,50 @@ def test_bad_sweep_input_errors_before_any_task(change, key, tmp_path):
     assert not any(tmp_path.iterdir())
 
 
+def test_named_media_have_the_medium_columns():
+    """medium.cells (from the medium file), medium.seed, ... in every run's
+    parameters; not part of the key."""
+    named = expand({"medium": {"name": "medium1"}, "loading": {"path": "pure-shear", "sigma0": 1.0, "alpha": 0.0}})
+    rnd = expand(tiny(seeds=[0], alphas=[0.0]))
+    for r in named + rnd:
+        assert {"medium.cells", "medium.seed", "medium.rule", "medium.angles"} <= set(r.params)
+    assert named[0].params["medium.cells"] == "[4, 4]" and named[0].params["medium.seed"] is None
+    assert rnd[0].params["medium.cells"] == "[2, 2]" and rnd[0].params["medium.seed"] == 0
+    assert named[0].key == expand({"medium": {"name": "medium1"}, "loading": {
+        "path": "pure-shear", "sigma0": 1.0, "alpha": 0.0}})[0].key
+
+
+@pytest.mark.parametrize("address", ["notanaddress", "tcp://nohost:1"])
+def test_bad_scheduler_address_is_a_sweep_error_and_leaves_nothing(address, tmp_path):
+    out = tmp_path / "o"
+    t0 = time.time()
+    with pytest.raises(SweepError, match=f"cannot connect to the Dask scheduler at '{address}'") as e:
+        sweep(tiny(), client=address, out=out, progress=False, connect_timeout=1)
+    assert "\n" not in str(e.value) and time.time() - t0 < 30
+    assert not out.exists()
+
+
+def test_cli_bad_scheduler_exits_2_and_leaves_nothing(tmp_path, monkeypatch, capsys):
+    scene = tmp_path / "s.toml"
+    scene.write_text('[medium]\nname = "random"\ncells = [2, 2]\nseed = [0, 1]\n')
+    p = subprocess.run([sys.executable, "-m", "skfem_granular", "sweep", str(scene), "--out",
+                        str(tmp_path / "o"), "--scheduler", "notanaddress"],
+                       capture_output=True, text=True, env=_env(), cwd=tmp_path, timeout=120)
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    err = [ln for ln in p.stderr.splitlines() if "error" in ln]
+    assert len(err) == 1 and "cannot connect to the Dask scheduler at 'notanaddress'" in err[0], p.stderr
+    assert not (tmp_path / "o").exists()
+    # an address that does not answer: the same, after the (short) connect timeout
+    from skfem_granular.app import sweep as sweep_module
+    from skfem_granular.app.cli import main
+    monkeypatch.setattr(sweep_module, "CONNECT_TIMEOUT_S", 1.0)
+    with pytest.raises(SystemExit) as ex:
+        main(["sweep", str(scene), "--out", str(tmp_path / "o2"), "--scheduler", "tcp://nohost:1"])
+    assert ex.value.code == 2
+    assert "cannot connect to the Dask scheduler at 'tcp://nohost:1'" in capsys.readouterr().err
+    assert not (tmp_path / "o2").exists()
+
+
 def test_cli_bad_sweep_input_exits_2(tmp_path):
     scene = tmp_path / "s.toml"
     scene.write_text('[medium]\nname = "random"\ncells = [2, 2]\nseed = []\n')
@@ -223,6 +268,69 @@ def test_erroring_run_becomes_a_row_and_reruns(client, tmp_path):
     log.mkdir()
     df2 = sweep(tiny(), client=client, out=tmp_path, runner=partial(counting_runner, str(log)), progress=False)
     assert executions(log) == 2 and (df2["status"] == "ok").all()
+
+
+def test_stopped_run_is_stopped_with_its_reason_and_kept(client, tmp_path):
+    """A run that ends before its last target is "stopped", with the
+    message as its reason, in the table and in its summary.json; a rerun
+    keeps it (the same inputs stop the same way)."""
+    sc = tiny(seeds=(0, 0), alphas=(0.0,))
+    sc["loading"].update(to_failure=False, targets=[0.3, 0.9])    # fails near τ/σ0 = 0.45
+    ok = tiny(seeds=(0,), alphas=(0.0,))
+    ok["loading"].update(to_failure=False, targets=[0.1])
+    log = tmp_path / "log"
+    log.mkdir()
+    out = tmp_path / "out"
+    df = sweep(sc, client=client, out=out, runner=partial(counting_runner, str(log)), progress=False)
+    assert executions(log) == 2 and (df["status"] == "stopped").all()
+    assert all(r.startswith("step below min_step at λ = ") for r in df["reason"])
+    assert df["error"].isna().all() and df["traceback"].isna().all()
+    assert df["failure.tau"].isna().all()                   # no failure record: the columns are there, empty
+    disk = read_results(out)
+    assert disk["status"].tolist() == ["stopped"] * 2 and disk["reason"].tolist() == df["reason"].tolist()
+    s = json.loads((out / "runs" / df["key"][0] / "summary.json").read_text())["runs"][0]
+    assert (s["status"], s["reason"]) == ("stopped", df["reason"][0])
+    sweep(sc, client=client, out=out, runner=partial(counting_runner, str(log)), progress=False)
+    assert executions(log) == 2                             # stopped rows are finished: not rerun
+    df_ok = sweep(ok, client=client, progress=False)
+    assert df_ok["status"].tolist() == ["ok"] and df_ok["reason"].isna().all()
+
+
+def test_column_set_is_the_same_whatever_happened(client, tmp_path):
+    sc = tiny(seeds=(0, 1), alphas=(0.0,))
+    ok = sweep(sc, client=client, out=tmp_path / "ok", progress=False)
+    bad = sweep(sc, client=client, out=tmp_path / "bad", runner=partial(failing_runner, 1), progress=False)
+    assert (ok["status"] == "ok").all() and bad["status"].tolist() == ["ok", "error"]
+    assert set(COLUMNS) <= set(ok.columns)
+    assert set(ok.columns) == set(bad.columns)
+    assert set(read_results(tmp_path / "ok").columns) == set(read_results(tmp_path / "bad").columns)
+    assert list(pd.read_csv(tmp_path / "ok" / CSV).columns) == list(ok.columns)
+    # only errors: still every column of COLUMNS
+    worse = sweep(tiny(seeds=(1,), alphas=(0.0,)), client=client, runner=partial(failing_runner, 1), progress=False)
+    assert set(COLUMNS) <= set(worse.columns)
+
+
+def test_relative_out_is_resolved_on_the_client(client, tmp_path, monkeypatch):
+    """The workers run in another directory; a relative out still lands
+    where the caller is (the tasks carry the absolute path)."""
+    here, there = tmp_path / "here", tmp_path / "there"
+    here.mkdir()
+    there.mkdir()
+    before = client.run(os.getcwd)
+    client.run(os.chdir, str(there))
+    try:
+        assert set(client.run(os.getcwd).values()) == {str(there)}
+        monkeypatch.chdir(here)
+        df = sweep(tiny(seeds=(0,), alphas=(0.0, 45.0)), client=client, out="rel", progress=False)
+    finally:
+        for w, d in before.items():
+            client.run(os.chdir, d, workers=[w])
+    assert (df["status"] == "ok").all()
+    assert not any(there.iterdir())                         # nothing written in the workers' directory
+    for d, key in zip(df["dir"], df["key"]):
+        assert Path(d).is_absolute() and Path(d).parent == here / "rel" / "runs" / key
+        assert (Path(d) / "history.csv").exists()
+    assert (here / "rel" / TABLE).exists()
 
 
 def test_killed_worker_every_row_exactly_once(client, tmp_path):
@@ -322,7 +430,7 @@ def test_cli_sweep_on_a_running_scheduler(client, tmp_path, capsys):
     addr = client.scheduler.address
     assert main(["sweep", str(scene), "--out", str(tmp_path / "o"), "--scheduler", addr]) == 0
     out = capsys.readouterr().out
-    assert "2 runs: 2 ok, 0 errors" in out
+    assert "2 runs: 2 ok, 0 stopped, 0 errors" in out
     assert len(pd.read_csv(tmp_path / "o" / CSV)) == 2
     with pytest.raises(SystemExit) as e:
         main(["sweep", str(scene), "--scheduler", addr, "--workers", "2"])
