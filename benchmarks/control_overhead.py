@@ -77,7 +77,7 @@ def main():
             for _ in range(a.repeat):
                 t = time.perf_counter(); stress_iteration(sol, u, f_ext); ts.append(time.perf_counter() - t)
                 t = time.perf_counter(); K = strain_iteration(sol, cp, u, tau, g); tn.append(time.perf_counter() - t)
-                lu = sol.linear.lu_of_current()
+                lu = sol.linear.factor_of_current()
                 t = time.perf_counter(); state_stability(K, cp.g[sol.free], lu, eig=False); tst.append(time.perf_counter() - t)
             for _ in range(max(3, a.repeat // 5)):
                 t = time.perf_counter(); state_stability(K, cp.g[sol.free], lu, eig=True); tse.append(time.perf_counter() - t)

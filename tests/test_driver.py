@@ -229,30 +229,64 @@ def test_unknown_linear_solver_is_a_clear_error():
         linear_solve.LinearSolver("gmres", krylov_maxiter=0)
 
 
-def test_auto_falls_back_to_splu_without_pypardiso(monkeypatch):
-    """With pypardiso not importable, 'auto' (even above the size threshold)
-    resolves to SuperLU and solves; asking for 'pardiso' explicitly is a
-    ValueError that says what to install."""
+def test_pardiso_is_only_used_when_asked_for(monkeypatch):
+    """'auto' never needs pypardiso (it chooses between the SuperLU
+    orderings); asking for 'pardiso' without it is a ValueError that says
+    what to install."""
     import sys
     monkeypatch.setitem(sys.modules, "pypardiso", None)      # import pypardiso -> ImportError
-    monkeypatch.setattr(linear_solve, "AUTO_PARDISO_DOFS", 0)
+    monkeypatch.setattr(linear_solve, "AUTO_ND_DOFS", 0)
     assert not pardiso_available()
     sol, mm = setup("medium1", linear_solver="auto")
-    assert sol.linear_solver == "splu"
-    sol.set_isotropic(1.0)
-    rec = sol.solve_step(principal_to_fe(1.1, 0.9, 0.0))
-    assert rec["residuals"][-1] < 1e-8
+    assert sol.linear_solver == "splu-nd"
     with pytest.raises(ValueError, match="'pardiso' needs pypardiso"):
         setup("medium1", linear_solver="pardiso")
     assert linear_solve.LinearSolver("bicgstab", n=10**6).name == "bicgstab+splu"
 
 
 def test_auto_resolves_by_size():
-    """'auto' is SuperLU for small systems (no MKL import), PARDISO above
-    AUTO_PARDISO_DOFS free DOFs where pypardiso imports."""
-    assert linear_solve.LinearSolver("auto", n=linear_solve.AUTO_PARDISO_DOFS).name == "splu"
-    big = linear_solve.LinearSolver("auto", n=linear_solve.AUTO_PARDISO_DOFS + 1).name
-    assert big == ("pardiso" if pardiso_available() else "splu")
+    """'auto' is SuperLU with its minimum-degree ordering up to AUTO_ND_DOFS
+    free DOFs and SuperLU on the nested-dissection ordering above (which
+    needs the DOF coordinates: without them it stays 'splu')."""
+    n = linear_solve.AUTO_ND_DOFS
+    xy = np.zeros((2, n + 1))
+    assert linear_solve.LinearSolver("auto", n=n, coords=xy[:, :n]).name == "splu"
+    assert linear_solve.LinearSolver("auto", n=n + 1, coords=xy).name == "splu-nd"
+    assert linear_solve.LinearSolver("auto", n=n + 1).name == "splu"
+
+
+def test_nested_dissection_superlu_equals_superlu_on_a_sliding_tangent():
+    """splu-nd solves the same non-symmetric tangent (contacts sliding) as
+    SuperLU with MMD to round-off, with Kᵀ too, gives the same sign(det K),
+    and its ordering is a permutation that keeps each node's DOFs together;
+    a Newton step taken with either lands on the same state."""
+    from skfem_granular.fe.linear_solve import _NestedDissectionSuperLU, _SuperLU
+    out = {}
+    for name in ("splu", "splu-nd"):
+        sol, mm = setup("medium2", linear_solver=name)
+        sol.set_isotropic(1.0)
+        for s1 in (1.2, 1.35, 1.42):                          # into partial and gross slip
+            rec = sol.solve_step(principal_to_fe(s1, 2.0 - s1, 30.0))
+            sol.commit()
+        out[name] = (sol.u.copy(), rec, sol.last_tangent)
+    np.testing.assert_allclose(out["splu-nd"][0], out["splu"][0], rtol=0, atol=1e-12 * np.abs(out["splu"][0]).max())
+    K = out["splu"][2]
+    assert abs(K - K.T).max() > 1e-6 * abs(K).max()          # non-symmetric: contacts slide
+    rng = np.random.default_rng(1)
+    b = rng.standard_normal(K.shape[0])
+    a, nd = _SuperLU(), _NestedDissectionSuperLU(sol.doflocs[:, sol.free])
+    a.factor(K)
+    nd.factor(K)
+    for f in ("solve", "solve_t"):
+        x, y = getattr(a, f)(b), getattr(nd, f)(b)
+        np.testing.assert_allclose(y, x, rtol=0, atol=1e-10 * np.abs(x).max())
+    assert nd.det_sign() == a.det_sign() != 0
+    p = nd._perm
+    assert np.array_equal(np.sort(p), np.arange(K.shape[0]))
+    node_of = np.unique(np.round(sol.doflocs[:, sol.free].T, 12), axis=0, return_inverse=True)[1].ravel()
+    # consecutive DOFs in the ordering share a node, or start a new one never seen before
+    runs = node_of[p][np.r_[True, np.diff(node_of[p]) != 0]]
+    assert runs.size == np.unique(node_of).size
 
 
 def test_singular_tangent_is_a_newton_failure():
@@ -261,8 +295,8 @@ def test_singular_tangent_is_a_newton_failure():
     from skfem_granular.fe.newton import NewtonFailure
     from skfem_granular.fe.linear_solve import SingularTangent
     A = scipy.sparse.csr_matrix(np.array([[2.0, 1.0, 0.0], [1.0, 0.5, 0.0], [0.0, 0.0, 1.0]]))
-    for name in ["splu", "splu-colamd"] + (["pardiso"] if pardiso_available() else []):
-        ls = linear_solve.LinearSolver(name)
+    for name in ["splu", "splu-colamd", "splu-nd"] + (["pardiso"] if pardiso_available() else []):
+        ls = linear_solve.LinearSolver(name, coords=np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]))
         with pytest.raises(SingularTangent):
             ls.factor(A)
     assert issubclass(SingularTangent, RuntimeError) and not issubclass(SingularTangent, NewtonFailure)

@@ -1,9 +1,15 @@
 """The linear solve of the Newton correction K du = -r on the free DOFs: direct (SuperLU,
-PARDISO) and Krylov methods, chosen by name (docs/linear_solve.md).
+SuperLU on a nested-dissection ordering, PARDISO) and Krylov methods, chosen by name
+(docs/linear_solve.md).
+
+Every direct solver offers ``factor(A)``, ``solve(b)`` (b (n,) or (n, k)); the SuperLU
+ones also ``solve_t(b)`` (with Aᵀ) and ``det_sign()`` (sign of det A), which the
+stability monitors use (:mod:`skfem_granular.fe.stability`).
 """
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 
@@ -14,16 +20,22 @@ class SingularTangent(RuntimeError):
 # --------------------------------------------------------------------------- #
 # linear solvers of the Newton correction K du = −r on the free DOFs
 # --------------------------------------------------------------------------- #
-# Measured choices (docs/linear_solve.md, benchmarks/linear_solve.py): below
-# AUTO_PARDISO_DOFS free DOFs SuperLU is as fast as PARDISO and costs no import
-# (pypardiso + MKL take ~0.5 s to import and load); above it PARDISO with the
-# symbolic analysis done once per pattern is several times faster.
-AUTO_PARDISO_DOFS = 20_000
+# Measured choices (docs/linear_solve.md, benchmarks/linear_solve_scale.py):
+# below AUTO_ND_DOFS free DOFs SuperLU's own minimum-degree ordering is as
+# fast as anything (≤ 0.3 s a factorisation); above it SuperLU on a nested-
+# dissection ordering with diagonal preference is 1.4–2× faster on regular
+# tangents and 30–65× faster on the near-singular tangents of a failing step,
+# where MMD's threshold pivoting leaves the diagonal and the fill grows five-
+# fold (128 s and 3.5 GB for one factorisation of 99k DOFs).  PARDISO (the
+# optional extra) is no faster than that and is used only when asked for.
+AUTO_ND_DOFS = 10_000
 
 
 LINEAR_SOLVERS = {
-    "auto": "pardiso above AUTO_PARDISO_DOFS free DOFs when pypardiso imports, else splu",
+    "auto": "splu up to AUTO_ND_DOFS free DOFs, splu-nd above",
     "splu": "SuperLU (scipy), minimum-degree ordering of AᵀA + A (MMD_AT_PLUS_A)",
+    "splu-nd": "SuperLU of P K Pᵀ, P a geometric nested dissection of the node graph (once per pattern), "
+               "natural column order, symmetric mode, diagonal pivot threshold 0.01",
     "splu-colamd": "SuperLU with scipy's default COLAMD ordering (the driver's solver before issue 9)",
     "pardiso": "Intel MKL PARDISO through pypardiso, ordering and symbolic analysis once per pattern",
     "gmres": "GMRES on the consistent tangent, preconditioned by the SuperLU factors of an earlier "
@@ -68,6 +80,169 @@ class _SuperLU:
 
     def solve(self, b):
         return self._lu.solve(b)
+
+    def solve_t(self, b):
+        return self._lu.solve(np.asarray(b, dtype=float), trans="T")
+
+    def det_sign(self):
+        return _det_sign_of_superlu(self._lu)
+
+
+def _parity(perm):
+    """+1/−1: the parity of a permutation (cycle decomposition, O(n))."""
+    perm = np.asarray(perm)
+    seen = np.zeros(perm.size, dtype=bool)
+    transpositions = 0
+    for i in range(perm.size):
+        if seen[i]:
+            continue
+        j, length = i, 0
+        while not seen[j]:
+            seen[j] = True
+            j = perm[j]
+            length += 1
+        transpositions += length - 1
+    return -1 if transpositions % 2 else 1
+
+
+def _det_sign_of_superlu(lu):
+    """sign(det A) of a SuperLU factorisation Pr A Pc = L U (L unit lower):
+    sign(∏ diag U) · parity(Pr) · parity(Pc); 0 if a pivot is zero."""
+    d = lu.U.diagonal()
+    if np.any(d == 0):
+        return 0
+    s = -1 if np.count_nonzero(d < 0) % 2 else 1
+    return s * _parity(lu.perm_r) * _parity(lu.perm_c)
+
+
+# ------------------------------------------------------ nested dissection
+def node_graph(A, dof_node):
+    """The node graph (CSR, no diagonal, symmetric) of A's sparsity, the
+    DOFs grouped into nodes by ``dof_node`` (DOF → node index)."""
+    m = int(dof_node.max()) + 1
+    C = A.tocoo()
+    G = sp.csr_matrix((np.ones(C.nnz, np.int8), (dof_node[C.row], dof_node[C.col])), shape=(m, m))
+    G = (G + G.T).tocsr()
+    G.setdiag(0)
+    G.eliminate_zeros()
+    G.sort_indices()
+    return G
+
+
+def geometric_nested_dissection(G, xy, leaf=64):
+    """A fill-reducing node ordering by nested dissection with coordinate
+    bisection: a part is split across its longer extent at the mesh line
+    nearest the median coordinate (that line's nodes are the separator when
+    no edge crosses it), else at the median with the left half's boundary
+    nodes as separator; the order is part, part, separator, recursively,
+    down to ``leaf`` nodes.  G: node graph; xy (d, n): node coordinates."""
+    n = G.shape[0]
+    out = np.empty(n, dtype=np.int64)
+    side = np.zeros(n, dtype=np.int8)
+    stack = [(np.arange(n), n)]
+    while stack:
+        idx, end = stack.pop()
+        if idx.size <= leaf:
+            out[end - idx.size:end] = idx
+            continue
+        p = xy[:, idx]
+        x = p[int(np.argmax(np.ptp(p, axis=1)))]
+        c = np.median(x)
+        c0 = x[np.argmin(np.abs(x - c))]
+        tol = 1e-9 * max(1.0, abs(c0))
+        lo, hi, on = x < c0 - tol, x > c0 + tol, np.abs(x - c0) <= tol
+        S = None
+        if lo.any() and hi.any():
+            side[idx[hi]] = 1
+            if not side[G[idx[lo]].indices].any():        # the line separates
+                S, A_, B_ = idx[on], idx[lo], idx[hi]
+            side[idx[hi]] = 0
+        if S is None:                                     # the boundary of the left half
+            left = x < c
+            if left.all() or not left.any():
+                out[end - idx.size:end] = idx
+                continue
+            L = idx[left]
+            side[idx[~left]] = 1
+            sub = G[L]
+            rows = np.repeat(np.arange(L.size), np.diff(sub.indptr))
+            sep = np.zeros(L.size, bool)
+            sep[rows[side[sub.indices] == 1]] = True
+            side[idx[~left]] = 0
+            S, A_, B_ = L[sep], L[~sep], idx[~left]
+        out[end - S.size:end] = S
+        e = end - S.size
+        stack.append((B_, e))
+        stack.append((A_, e - B_.size))
+    return out
+
+
+class _NestedDissectionSuperLU:
+    """Direct solve by SuperLU of P A Pᵀ.
+
+    P: a geometric nested dissection of the node graph (the DOFs of one node
+    kept together), from the DOF coordinates ``coords`` (d, n), computed
+    once per sparsity pattern together with the gather map A.data → the CSC
+    data of P A Pᵀ, so a factorisation is one gather plus ``splu``.  SuperLU
+    runs with the natural column order, symmetric mode and a diagonal pivot
+    threshold of 0.01: it keeps P and prefers diagonal pivots, so the fill
+    stays that of the symmetric ordering on the non-symmetric tangents of
+    sliding contacts too.  det(P A Pᵀ) = det A; Aᵀx = b is solved as
+    x[p] = LUᵀ⁻¹ b[p]."""
+
+    name = "splu-nd"
+
+    def __init__(self, coords, thresh=0.01):
+        if coords is None:
+            raise ValueError("linear_solver 'splu-nd' needs the DOF coordinates (the Solver passes them)")
+        self.coords = np.asarray(coords, dtype=float)
+        self.thresh = float(thresh)
+        self._pattern = None
+        self._lu = None
+
+    def _order(self, A):
+        _, dof_node = np.unique(np.round(self.coords.T, 12), axis=0, return_inverse=True)
+        dof_node = dof_node.ravel()
+        G = node_graph(A, dof_node)
+        xy = np.zeros((self.coords.shape[0], G.shape[0]))
+        xy[:, dof_node] = self.coords
+        node_perm = geometric_nested_dissection(G, xy)
+        rank = np.empty_like(node_perm)
+        rank[node_perm] = np.arange(node_perm.size)
+        return np.argsort(rank[dof_node], kind="stable")
+
+    def factor(self, A):
+        A = A.tocsr()
+        p = self._pattern
+        if p is None or not (np.array_equal(p[0], A.indptr) and np.array_equal(p[1], A.indices)):
+            perm = self._order(A)
+            T = sp.csr_matrix((np.arange(1, A.nnz + 1, dtype=float), A.indices, A.indptr), shape=A.shape)
+            T = T[perm][:, perm].tocsc()
+            T.sort_indices()
+            self._perm, self._map, self._csc = perm, T.data.astype(np.int64) - 1, (T.indices, T.indptr)
+            self._pattern = (A.indptr.copy(), A.indices.copy())
+        Ap = sp.csc_matrix((A.data[self._map], *self._csc), shape=A.shape)
+        try:
+            self._lu = spla.splu(Ap, permc_spec="NATURAL", diag_pivot_thresh=self.thresh,
+                                 options=dict(SymmetricMode=True))
+        except RuntimeError as exc:                       # "Factor is exactly singular"
+            self._lu = None
+            raise SingularTangent(str(exc)) from None
+
+    def _permuted(self, b, trans):
+        b = np.asarray(b, dtype=float)
+        x = np.empty_like(b)
+        x[self._perm] = self._lu.solve(np.ascontiguousarray(b[self._perm]), trans=trans)
+        return x
+
+    def solve(self, b):
+        return self._permuted(b, "N")
+
+    def solve_t(self, b):
+        return self._permuted(b, "T")
+
+    def det_sign(self):
+        return _det_sign_of_superlu(self._lu)
 
 
 class _Pardiso:
@@ -125,9 +300,11 @@ class _Pardiso:
             pass
 
 
-def _direct(name):
+def _direct(name, coords=None):
     if name == "splu":
         return _SuperLU("MMD_AT_PLUS_A")
+    if name == "splu-nd":
+        return _NestedDissectionSuperLU(coords)
     if name == "splu-colamd":
         return _SuperLU("COLAMD")
     if name == "pardiso":
@@ -151,14 +328,17 @@ class LinearSolver:
     short.  ``stats`` counts factorisations, solves and Krylov iterations.
 
     Stability monitors (:mod:`skfem_granular.fe.stability`) need sign(det K)
-    and solves with Kᵀ of the *current* tangent: :meth:`lu_of_current`
-    returns a SuperLU factorisation of it when this solver holds one
-    (``splu``, ``splu-colamd``, and Krylov right after a refactorisation),
-    else None; the monitors then factor the tangent themselves (once per
-    converged step, not per iteration).
+    and solves with Kᵀ of the *current* tangent: :meth:`factor_of_current`
+    returns the direct solver holding a SuperLU factorisation of it
+    (``splu``, ``splu-colamd``, ``splu-nd``, and Krylov right after a
+    refactorisation), else None; the monitors then factor the tangent
+    themselves (once per converged step, not per iteration).
+
+    ``coords`` (d, n): the coordinates of the n DOFs, for the nested-
+    dissection ordering of ``splu-nd`` (the Solver passes them).
     """
 
-    def __init__(self, name="auto", n=None, krylov_maxiter=10):
+    def __init__(self, name="auto", n=None, krylov_maxiter=10, coords=None):
         if name not in LINEAR_SOLVERS:
             raise ValueError(f"linear_solver must be one of {', '.join(map(repr, LINEAR_SOLVERS))}, "
                              f"got {name!r}")
@@ -174,9 +354,8 @@ class LinearSolver:
             raise ValueError("linear_solver 'pardiso' needs pypardiso (and MKL), which does not import here: "
                              "pip install 'skfem-granular[pardiso]', or choose 'auto' or 'splu'")
         if base == "auto":
-            big = n is None or n > AUTO_PARDISO_DOFS
-            base = "pardiso" if big and pardiso_available() else "splu"
-        self.direct = _direct(base)
+            base = "splu-nd" if (n is not None and n > AUTO_ND_DOFS and coords is not None) else "splu"
+        self.direct = _direct(base, coords)
         self.name = f"{name}+{base}" if self.krylov else base
         self._M = None                    # shape of the factored tangent (the preconditioner's, Krylov)
         self._A = None                    # the current tangent
@@ -217,10 +396,11 @@ class LinearSolver:
             xs.append(x)
         return xs[0] if b.ndim == 1 else np.column_stack(xs)
 
-    def lu_of_current(self):
-        """The SuperLU factorisation of the current tangent, or None."""
-        lu = getattr(self.direct, "_lu", None)
-        return lu if self._current else None
+    def factor_of_current(self):
+        """The direct solver when it holds a SuperLU factorisation of the
+        current tangent (with ``det_sign()`` and ``solve_t(b)``), else None."""
+        ok = self._current and getattr(self.direct, "_lu", None) is not None and hasattr(self.direct, "solve_t")
+        return self.direct if ok else None
 
     def _krylov(self, A, b, rtol):
         M = spla.LinearOperator(A.shape, matvec=self.direct.solve, dtype=float)

@@ -157,7 +157,7 @@ class Solver:
         self.F = traction_vectors(basis.mesh, basis.elem)
         fixed = support_dofs(basis, self.L)
         self.free = np.setdiff1d(np.arange(basis.N), fixed)
-        self.linear = LinearSolver(linear_solver, n=self.free.size)
+        self.linear = LinearSolver(linear_solver, n=self.free.size, coords=basis.doflocs[:, self.free])
         self.linear_solver = self.linear.name       # what "auto" resolved to
         self.doflocs = basis.doflocs
         self.tol = float(tol)

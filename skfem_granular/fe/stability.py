@@ -21,6 +21,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse.linalg as spla
 
+from skfem_granular.fe.linear_solve import SingularTangent, _SuperLU, _det_sign_of_superlu
+
 __all__ = ["BIFURCATION_THRESHOLD", "det_sign", "state_stability"]
 
 #: |ψ·g|/(‖ψ‖‖g‖) below this at a sign change of det K_ff: bifurcation
@@ -31,31 +33,10 @@ __all__ = ["BIFURCATION_THRESHOLD", "det_sign", "state_stability"]
 BIFURCATION_THRESHOLD = 1e-2
 
 
-def _parity(perm):
-    """+1/−1: the parity of a permutation (cycle decomposition, O(n))."""
-    perm = np.asarray(perm)
-    seen = np.zeros(perm.size, dtype=bool)
-    transpositions = 0
-    for i in range(perm.size):
-        if seen[i]:
-            continue
-        j, length = i, 0
-        while not seen[j]:
-            seen[j] = True
-            j = perm[j]
-            length += 1
-        transpositions += length - 1
-    return -1 if transpositions % 2 else 1
-
-
 def det_sign(lu):
     """sign(det A) of a SuperLU factorisation Pr A Pc = L U (L unit lower):
     sign(∏ diag U) · parity(Pr) · parity(Pc); 0 if a pivot is zero."""
-    d = lu.U.diagonal()
-    if np.any(d == 0):
-        return 0
-    s = -1 if np.count_nonzero(d < 0) % 2 else 1
-    return s * _parity(lu.perm_r) * _parity(lu.perm_c)
+    return _det_sign_of_superlu(lu)
 
 
 def _inverse_iteration(solve, n, iterations=4, seed=0):
@@ -70,18 +51,21 @@ def _inverse_iteration(solve, n, iterations=4, seed=0):
     return x
 
 
-def state_stability(K, g, lu=None, eig=True, K0_scale=1.0):
+def state_stability(K, g, factor=None, eig=True, K0_scale=1.0):
     """Stability record of the state whose tangent is K (free-free block):
     det_sign, eig_min (the eigenvalue of (K+Kᵀ)/2 nearest zero relative to
     ``K0_scale``; None when not computed or not converged) and mode_load
-    |ψ·g|/(‖ψ‖‖g‖).  ``lu``: a SuperLU factorisation of K if one is at hand."""
-    if lu is None:
+    |ψ·g|/(‖ψ‖‖g‖).  ``factor``: a direct solver holding a SuperLU
+    factorisation of K (``det_sign()``, ``solve_t(b)``), if one is at hand;
+    else K is factored here (SuperLU, minimum degree)."""
+    if factor is None:
+        factor = _SuperLU("MMD_AT_PLUS_A")
         try:
-            lu = spla.splu(K.tocsc(), permc_spec="MMD_AT_PLUS_A")
-        except RuntimeError:                      # exactly singular
+            factor.factor(K)
+        except SingularTangent:                    # exactly singular
             return dict(det_sign=0, eig_min=None, mode_load=None)
-    out = dict(det_sign=int(det_sign(lu)), eig_min=None, mode_load=None)
-    psi = _inverse_iteration(lambda b: lu.solve(np.asarray(b, dtype=float), trans="T"), g.size)
+    out = dict(det_sign=int(factor.det_sign()), eig_min=None, mode_load=None)
+    psi = _inverse_iteration(factor.solve_t, g.size)
     out["mode_load"] = float(abs(psi @ g) / max(np.linalg.norm(g), 1e-300))
     if eig:
         Ks = 0.5 * (K + K.T).tocsc()

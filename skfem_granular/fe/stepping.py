@@ -335,12 +335,12 @@ class StrainControl:
         K = self.solver.last_tangent
         if K is not None and rec["iterations"] > 0:
             gf = self.g[self.solver.free]
-            lu = self.solver.linear.lu_of_current()
+            fac = self.solver.linear.factor_of_current()
             want_eig = self.eig_every > 0 and (len(res.rows) % self.eig_every == 0)
             if self.K0_scale is None and self.eig_every > 0:
-                s0 = state_stability(K, gf, lu, eig=True)
+                s0 = state_stability(K, gf, fac, eig=True)
                 self.K0_scale = abs(s0["eig_min"]) if s0["eig_min"] else 1.0
-            st = state_stability(K, gf, lu, eig=want_eig, K0_scale=self.K0_scale or 1.0)
+            st = state_stability(K, gf, fac, eig=want_eig, K0_scale=self.K0_scale or 1.0)
         else:
             st = dict(det_sign=None, eig_min=None, mode_load=None)
         st.update(step=step, tau=row["tau"], gamma=row["gamma"])
