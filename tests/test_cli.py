@@ -83,6 +83,7 @@ def test_schema_prints_json_schema_and_text(capsys):
     assert d["$schema"].endswith("2020-12/schema") and d["additionalProperties"] is False
     tags = d["properties"]["loading"]["discriminator"]["mapping"]
     assert sorted(tags) == sorted(path_names())
-    assert d["$defs"]["MediumTable"]["properties"]["name"]["enum"] == list(media_names())
+    name = d["$defs"]["MediumTable"]["properties"]["name"]       # a name, or a list of names (sweeps)
+    assert name["anyOf"][0]["enum"] == name["anyOf"][1]["items"]["enum"] == list(media_names())
     assert main(["schema", "--text"]) == 0
     assert capsys.readouterr().out.strip() == schema_text().strip()

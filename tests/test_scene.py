@@ -152,6 +152,8 @@ BAD = [
     ({"material": {"E": "stiff"}}, "material.E"),
     ({"material": {"nu": 0.5}}, "material.nu"),
     ({"material": {"friction": -0.1}}, "material.friction"),
+    ({"material": {"friction": 0.0}}, "material.friction"),        # no frictional strength: refused
+    ({"medium": {"subdivide": 2.0}}, "medium.subdivide"),          # a TOML float, not an integer
     ({"material": {"preset": "granite"}}, "material.preset"),
     ({"medium": {"name": "medium6"}}, "medium.name"),
     ({"medium": {"subdivide": 0}}, "medium.subdivide"),
@@ -354,11 +356,14 @@ def test_json_schema_accepts_scenes_and_rejects_bad_ones():
     for d in good:
         load_scene(d)
         assert not list(v.iter_errors(d)), d
-    # cross-key checks are the validator's alone (and JSON has no NaN)
-    cross_key = [{"medium": {"name": "random"}},
-                 {"medium": {"name": "random", "cells": [4, 4], "angles": [10, float("nan")]}},
-                 {"medium": {"name": "medium1", "cells": [4, 4]}},
-                 {"loading": {"path": "pure-shear", "sigma0": 1, "alpha": 0, "targets": [0.4, 0.2]}}]
+    # checks comparing two values of a scene are the validator's alone (and
+    # JSON has no NaN); the rest of the cross-key checks the schema carries
+    # (a random medium needs cells, a named one takes none).  min_step > initial_step
+    # without loading.path: the schema used to reject it only for the missing
+    # path, which the validator fills in (tests/test_scene_json_schema.py)
+    cross_key = [{"medium": {"name": "random", "cells": [4, 4], "angles": [10, float("nan")]}},
+                 {"loading": {"path": "pure-shear", "sigma0": 1, "alpha": 0, "targets": [0.4, 0.2]}},
+                 {"loading": {"min_step": 0.1, "initial_step": 0.01}}]
     for d, _ in BAD:
         assert bool(list(v.iter_errors(d))) is (json.dumps(d) not in map(json.dumps, cross_key)), d
 

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Literal
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
 
 from skfem_granular.fe.stepping import StepControl
 from skfem_granular.figures.aggregate import plot_shear_curves
@@ -33,6 +33,12 @@ __all__ = ["PureShearLoading", "pure_shear", "strain_controlled_pure_shear"]
 class PureShearLoading(Controlled):
     """Isotropic σ0, then τ at constant mean stress, σ1 at α from the vertical
     (Figs. 50–54)."""
+    # the cross-key checks of _targets_needed, as JSON Schema (skfem-granular schema)
+    model_config = ConfigDict(json_schema_extra={"allOf": [
+        {"if": {"required": ["control"], "properties": {"control": {"enum": ["strain", "arc-length"]}}},
+         "then": {"propertyNames": {"not": {"const": "targets"}}, "properties": {"to_failure": {"const": True}}},
+         "else": {"if": {"required": ["to_failure"], "properties": {"to_failure": {"const": False}}},
+                  "then": {"required": ["targets"]}}}]})
     path: Literal["pure-shear"] = "pure-shear"
     sigma0: Sigma0 = Field(description="isotropic stress before shearing, kgf/cm²")
     alpha: Alpha = Field(description="angle of σ1 from the vertical, degrees")

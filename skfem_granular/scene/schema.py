@@ -53,7 +53,7 @@ __all__ = [
     "DEFAULT_SCENE", "DEFAULT_LOADING", "default_scene", "load_scene", "loads_scene", "validate_scene",
     "Scene", "RunSpec", "MaterialTable", "MediumTable", "YieldConeContact", "MDRContact", "OutputTable",
     "SceneError", "LAWS", "MATERIAL_PRESETS", "RANDOM_ONLY", "media_names", "path_names",
-    "schema_text", "schema_markdown", "json_schema",
+    "schema_text", "schema_markdown", "json_schema", "SWEEP_KEYS",
 ]
 
 #: Material presets.
@@ -82,9 +82,21 @@ class MaterialTable(Table):
     E: real(gt=0.0, unit="kgf/cm²") | None = Field(None, description="Young's modulus of the spheres, kgf/cm² "
                                                                      "(absent: the preset's)")
     nu: real(gt=-1.0, lt=0.5) | None = Field(None, description="Poisson's ratio (absent: the preset's)")
-    friction: real(ge=0.0) | None = Field(None, description="friction coefficient f (absent: the preset's)")
+    friction: real(gt=0.0) | None = Field(None, description="friction coefficient f of the contacts (absent: "
+                                                            "the preset's); f = 0 is refused: no frictional "
+                                                            "strength, outside the small-strain model")
     name: text() | None = Field(None, description="label (absent: the preset's name, or 'custom' if "
                                                   "E, nu or friction is given)")
+
+    @field_validator("friction", mode="before")
+    @classmethod
+    def _frictional(cls, v):
+        if isinstance(v, (int, float)) and not isinstance(v, bool) and v == 0:
+            raise key_error("", "f = 0 means no frictional strength: every contact slides at any tangential "
+                            "force, the aggregate has no shear strength beyond the contact geometry, and "
+                            "failure comes at strains (γ_f ≈ 0.35) where the small-strain model does not "
+                            "apply; give f > 0 (quartz: 0.5)", "number > 0")
+        return v
 
     @model_validator(mode="after")
     def _fill(self):
@@ -578,7 +590,8 @@ def _sections(static=False):
            ("[material]", "", list(_rows(MaterialTable))),
            ("[medium]", "", medium)]
     common = tuple(_ContactOptions.model_fields)
-    rows = list(_rows(YieldConeContact, skip=("max_groups",)))
+    rows = [(k, d, " | ".join(map(repr, LAWS)) if k == "law" else a, doc)      # law: every law, not
+            for k, d, a, doc in _rows(YieldConeContact, skip=("max_groups",))]  # this model's tag
     out.append(("[contact]", "keys of every law", rows[-1:] + rows[:-1]))
     for law, m in _CONTACTS.items():
         out.append((f"[contact] law = {law!r}", "its own options",
@@ -622,9 +635,85 @@ def schema_markdown() -> str:
     return "\n".join(out)
 
 
+#: Keys a sweep scene may hold as a list of values, one run per value
+#: (:data:`skfem_granular.app.sweep.SWEEP_KEYS`, docs/sweeps.md; a test keeps
+#: the two equal).  The JSON Schema accepts the lists, since a scene file may
+#: be a sweep scene; ``skfem-granular run`` rejects them at the keys that take
+#: one value (medium.*, material.*), with a hint to use ``sweep``.
+SWEEP_KEYS = ("medium.name", "medium.cells", "medium.seed", "material.E", "material.nu",
+              "material.friction", "loading.sigma0", "loading.alpha", "loading.amplitudes")
+_META = ("default", "description", "title")
+
+
+def _sweep_list(prop: dict) -> dict:
+    """``prop`` (a key of one value) or a non-empty list of such values."""
+    one = {k: v for k, v in prop.items() if k not in _META}
+    alts = [a for a in one.get("anyOf", [one]) if a.get("type") != "null"]
+    item = alts[0] if len(alts) == 1 else {"anyOf": alts}
+    return {**{k: prop[k] for k in _META if k in prop},
+            "anyOf": [item, {"type": "array", "minItems": 1, "items": item}]}
+
+
+def _forbid(keys) -> dict:
+    """Keys that must be absent (an error naming the key: 'cells' should not
+    be valid under {'enum': [...]})."""
+    return {"propertyNames": {"not": {"enum": list(keys)}}}
+
+
+def _tagged(prop: dict, tag: str, refs: dict, untagged: str) -> dict:
+    """A discriminated union as if/then on the tag (one model's errors, each
+    naming its key, instead of 'not valid under any of the given schemas');
+    without the tag, ``untagged`` (the model the validator overlays)."""
+    out = {k: v for k, v in prop.items() if k != "oneOf"}
+    out.update(type="object", properties={tag: {"enum": list(refs)}})
+    out["allOf"] = [{"if": {"required": [tag], "properties": {tag: {"const": t}}}, "then": {"$ref": r}}
+                    for t, r in refs.items()] + [{"if": {"not": {"required": [tag]}},
+                                                  "then": {"$ref": untagged}}]
+    return out
+
+
 def json_schema() -> dict:
     """JSON Schema (draft 2020-12) of a scene file, for editors (e.g. with
-    the Even Better TOML extension); ``skfem-granular schema`` prints it."""
+    the Even Better TOML extension); ``skfem-granular schema`` prints it.
+
+    It accepts and rejects what :func:`validate_scene` does (and, for a sweep
+    scene, what ``skfem-granular sweep`` does), except the checks that
+    compare two values of the scene (``targets`` increasing, ``min_step <=
+    initial_step <= max_step``, ``amplitude`` below σ0, a balanced rule's
+    cell count) and NaN, which JSON Schema cannot express.  ``integer`` is a
+    TOML integer: ``subdivide = 2.0`` is a float and rejected."""
     s = Scene.model_json_schema()
+    defs = s["$defs"]
+    # [loading] and [contact]: if/then on the tag; without it, the default model
+    # with the keys the validator fills in (DEFAULT_LOADING) no longer required
+    ld, ct = s["properties"]["loading"], s["properties"]["contact"]
+    default_path = DEFAULT_LOADING["path"]
+    name = ld["discriminator"]["mapping"][default_path].rsplit("/", 1)[1]
+    overlay = dict(defs[name], title=name + "Overlay",
+                   required=[k for k in defs[name].get("required", []) if k not in DEFAULT_LOADING])
+    if not overlay["required"]:
+        overlay.pop("required")
+    defs[name + "Overlay"] = overlay
+    s["properties"]["loading"] = _tagged(ld, "path", ld["discriminator"]["mapping"],
+                                         f"#/$defs/{name}Overlay")
+    law = _DEFAULT_CONTACT["law"]
+    s["properties"]["contact"] = _tagged(ct, "law", ct["discriminator"]["mapping"],
+                                         ct["discriminator"]["mapping"][law])
+    # sweep scenes: lists at the sweep keys (those of [loading] are lists already)
+    for dotted in SWEEP_KEYS:
+        table, key = dotted.split(".")
+        if table == "loading":
+            continue
+        props = defs[type(Scene.model_fields[table].default).__name__]["properties"]
+        props[key] = _sweep_list(props[key])
+    # [medium]: a random medium needs cells; a named one takes none of the random keys
+    med = defs["MediumTable"]
+    is_random = {"anyOf": [{"const": "random"}, {"type": "array", "contains": {"const": "random"}}]}
+    med["allOf"] = [
+        {"if": {"required": ["name"], "properties": {"name": is_random}},
+         "then": {"required": ["cells"]}, "else": _forbid(RANDOM_ONLY)},
+        {"if": {"required": ["rule"], "properties": {"rule": {"const": "uniform"}}},
+         "then": _forbid(["angles"])},
+    ]
     return {"$schema": "https://json-schema.org/draft/2020-12/schema", "title": "skfem-granular scene",
             **{k: v for k, v in s.items() if k != "title"}}
