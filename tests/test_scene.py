@@ -350,7 +350,10 @@ def test_json_schema_accepts_scenes_and_rejects_bad_ones():
     from skfem_granular.scene.schema import json_schema
     schema = json_schema()
     jsonschema.Draft202012Validator.check_schema(schema)
-    v = jsonschema.Draft202012Validator(schema)
+    # integer = a TOML integer (subdivide = 2.0 is a TOML float)
+    tc = jsonschema.Draft202012Validator.TYPE_CHECKER.redefine(
+        "integer", lambda c, x: isinstance(x, int) and not isinstance(x, bool))
+    v = jsonschema.validators.extend(jsonschema.Draft202012Validator, type_checker=tc)(schema)
     good = [_toml_dict(SCENE_TOML), default_scene().to_dict(),
             {"loading": {"path": "moduli", "sigma0": 1, "ratios": [1, 2], "probe_sign": "unload"}}]
     for d in good:
