@@ -87,3 +87,56 @@ def test_schema_prints_json_schema_and_text(capsys):
     assert name["anyOf"][0]["enum"] == name["anyOf"][1]["items"]["enum"] == list(media_names())
     assert main(["schema", "--text"]) == 0
     assert capsys.readouterr().out.strip() == schema_text().strip()
+
+
+def test_run_unwritable_out_is_one_line_exit_2(tmp_path, monkeypatch, capsys):
+    """A read-only or full output directory: one line naming it and the OS
+    reason, exit 2 (as for one that cannot be created), no traceback.  The
+    OSError is injected where summary.json is written (the tests run as root,
+    for whom chmod does not make a directory read-only)."""
+    import errno
+    from skfem_granular.app import run as run_mod
+
+    def refuse(path, summary):
+        raise OSError(errno.EROFS, "Read-only file system", str(path))
+
+    monkeypatch.setattr(run_mod, "write_summary", refuse)
+    out = tmp_path / "ro"
+    assert main(["run", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(out) in err[0] and "Read-only file system" in err[0]
+
+
+def test_run_refuses_a_mesh_too_large_before_building_it(tmp_path, monkeypatch, capsys):
+    """cells = [1000, 1000]: refused in well under 2 s, before any mesh is
+    built, with the estimate and the limit, naming medium.cells and
+    medium.subdivide; exit 2."""
+    import time
+    from skfem_granular.app import run as run_mod
+    from skfem_granular.fe import media
+
+    monkeypatch.setattr(media, "available_memory", lambda: 16 * 2**30)
+    monkeypatch.setattr(run_mod, "build_mesh", lambda *a, **k: pytest.fail("a mesh was built"))
+    monkeypatch.setattr(run_mod, "_medium", lambda *a, **k: pytest.fail("a medium was generated"))
+    p = tmp_path / "big.toml"
+    p.write_text('[medium]\nname = "random"\ncells = [1000, 1000]\n')
+    t0 = time.perf_counter()
+    with pytest.raises(SystemExit) as e:
+        main(["run", str(p), "--out", str(tmp_path / "o")])
+    assert time.perf_counter() - t0 < 2.0 and e.value.code == 2
+    err = capsys.readouterr().err
+    assert "medium.cells = [1000, 1000]" in err and "medium.subdivide = 1" in err
+    assert "16.0 GiB available" in err and "GiB of memory" in err
+    assert not (tmp_path / "o" / "summary.json").exists()
+
+
+def test_memory_estimate_is_above_the_measured_peaks():
+    """The estimate errs high against the peak RSS measured with SuperLU
+    (isotropic runs on random media; fe.media._MEM_BASE), and the default
+    scene passes on any machine with 1 GiB free."""
+    from skfem_granular.fe.media import check_mesh_memory, run_memory_estimate
+    for n, mb in ((32, 269), (64, 462), (96, 839), (128, 1422)):
+        assert mb * 2**20 * 0.85 < run_memory_estimate(n * n) < 1.3 * mb * 2**20 + 2**28
+    assert check_mesh_memory((4, 4), 1, available=2**30) < 2**30
+    with pytest.raises(ValueError, match=r"medium\.cells = \[64, 64\] with medium\.subdivide = 4"):
+        check_mesh_memory((64, 64), 4, available=2**30)

@@ -126,9 +126,10 @@ def cmd_run(args, parser):
     print(f"skfem-granular run: {what}")
     print(f"units: stress kgf/cm² (1 kgf/cm² = {PSI_PER_KGF_CM2:.4f} psi = {KPA_PER_KGF_CM2:g} kPa), "
           "strain dimensionless")
-    last = {"t": time.perf_counter()}
+    last = {"t": time.perf_counter(), "label": None, "step": 0}
 
     def progress(label, row):
+        last["label"], last["step"] = label, row["step"]
         now = time.perf_counter()
         if now - last["t"] > 2.0:
             last["t"] = now
@@ -139,6 +140,13 @@ def cmd_run(args, parser):
         summary, _ = run_scene(sc, out=out, progress=progress)
     except ValueError as exc:
         parser.error(str(exc))
+    except OSError as exc:      # exit 2, as for an output directory that cannot be created (_ensure_dir)
+        print(f"skfem-granular run: error: cannot write to output directory {out!r}: "
+              f"{exc.strerror or exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(_interrupted(out, sc, last["label"], last["step"]), file=sys.stderr)
+        return 130
     print(f"{'run':<28} {'tau_f/s0':>9} {'tau_f':>9} {'gamma_f':>10} {'slid':>5} {'steps':>5} "
           f"{'newton':>6} {'max res':>8} {'merge err':>9} {'time s':>7}")
     for e in summary["runs"]:
@@ -158,6 +166,18 @@ def cmd_run(args, parser):
     print(f"total wall time {summary['wall_time_s']:.2f} s")
     print(f"wrote {os.path.join(out, 'summary.json')} and per-run history.csv under {out}")
     return 0
+
+
+def _interrupted(out, sc, label, step):
+    """The line of a run stopped by Ctrl-C: where it stopped and what it left
+    (summary.json names the run in progress; history.csv is flushed per step)."""
+    where = f"after step {step} of {label}" if label else "before the first step"
+    kept = [f"{os.path.join(out, 'summary.json')} (in_progress names the run)"]
+    if label:
+        kept.append(f"{os.path.join(out, label, 'history.csv')} (steps 1–{step})")
+        if sc.output.vtu:
+            kept.append(f"{os.path.join(out, label, 'solution.pvd')} (the VTU files written)")
+    return f"interrupted {where}; kept: " + ", ".join(kept) + " and the runs finished before it"
 
 
 def cmd_schema(args, parser):

@@ -20,7 +20,7 @@ from skfem_granular.fe.stepping import StepControl
 from skfem_granular.loading import registry as paths
 from skfem_granular.loading.history import HISTORY_COLUMNS
 from skfem_granular.materials import KPA_PER_KGF_CM2, PSI_PER_KGF_CM2
-from skfem_granular.fe.media import build_mesh, load_medium, random_medium
+from skfem_granular.fe.media import build_mesh, check_mesh_memory, load_medium, random_medium
 from skfem_granular.scene.schema import load_scene
 from skfem_granular.figures.stress_map import stress_map_png, stress_ratio_fields
 from skfem_granular.io.results import HistoryWriter, write_summary
@@ -156,6 +156,8 @@ def run_scene(scene=None, out=None, progress=None):
     sc = default_scene() if scene is None else load_scene(scene)
     t0 = time.perf_counter()
     runs = sc.runs()
+    # a mesh too large for this machine is refused here, before anything is built or written
+    check_mesh_memory(sc.medium.cells, sc.medium.subdivide, n_qp=sc.medium.quadrature_order ** 2)
     entries, hists = [], {}
     if out is not None:
         Path(out).mkdir(parents=True, exist_ok=True)
