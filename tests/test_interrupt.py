@@ -70,3 +70,41 @@ def test_killed_run_leaves_readable_history_and_pvd(tmp_path):
     import json
     s = json.loads((out / "summary.json").read_text())
     assert s.get("in_progress") == "cyclic-shear_s1_a45_tc0.3"
+
+
+@pytest.mark.skipif(os.name != "posix", reason="needs POSIX signals")
+def test_ctrl_c_exits_130_with_what_was_kept(tmp_path):
+    """Ctrl-C (SIGINT) during `run`: exit 130, no traceback, one line naming
+    the step and the run it stopped in and what is left; history.csv holds
+    at least that many steps and summary.json names the run in progress."""
+    scene = tmp_path / "long.toml"
+    scene.write_text(SCENE)
+    out = tmp_path / "out"
+    p = subprocess.Popen([sys.executable, "-m", "skfem_granular", "run", str(scene), "--out", str(out)],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    hist = out / "cyclic-shear_s1_a45_tc0.3" / "history.csv"
+    t0 = time.time()
+    try:
+        while time.time() - t0 < 120:
+            if hist.exists() and len(hist.read_text().splitlines()) > 12:
+                break
+            if p.poll() is not None:
+                pytest.fail("the run ended before it could be interrupted")
+            time.sleep(0.2)
+        else:
+            pytest.fail("no history written within 120 s")
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 130, err
+    assert "Traceback" not in err
+    line = [ln for ln in err.splitlines() if ln.startswith("interrupted")]
+    assert len(line) == 1 and "of cyclic-shear_s1_a45_tc0.3; kept: " in line[0], err
+    step = int(line[0].split("after step ")[1].split()[0])
+    assert step >= 10 and "history.csv" in line[0] and "summary.json" in line[0] and "solution.pvd" in line[0]
+    rows = [ln for ln in hist.read_text().splitlines()[2:] if ln.count(",") == hist.read_text().splitlines()[1].count(",")]
+    assert len(rows) >= step
+    import json
+    assert json.loads((out / "summary.json").read_text()).get("in_progress") == "cyclic-shear_s1_a45_tc0.3"
