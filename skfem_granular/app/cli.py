@@ -13,17 +13,37 @@ Units: kgf, cm.  Bad argument values exit with status 2 and a message.
 """
 from __future__ import annotations
 
-import argparse
-import os
-import sys
+import time
+
+_T_CLI = time.perf_counter()         # first line of the command line: what the user waits starts here
+
+
+def _since_process_start():
+    """Seconds from the process's start to now (Linux: /proc; elsewhere from
+    the import of this module, which misses only the interpreter's start)."""
+    try:
+        with open("/proc/self/stat") as f:
+            start = int(f.read().rsplit(")", 1)[1].split()[19])       # field 22: start time in ticks
+        with open("/proc/uptime") as f:
+            up = float(f.read().split()[0])
+        return max(0.0, up - start / os.sysconf("SC_CLK_TCK"))
+    except (OSError, ValueError, IndexError, AttributeError):
+        return 0.0
+
+
+import argparse  # noqa: E402
+import os  # noqa: E402
+import sys  # noqa: E402
+
+#: process start, on the perf_counter clock
+_T_START = _T_CLI - _since_process_start()
 
 from skfem_granular import __version__
-from skfem_granular.app.run import run_scene
-from skfem_granular.app.sweep import SweepError, expand, run_hint, sweep
-from skfem_granular.figures import arrays as figures_arrays
-from skfem_granular.figures.contact import verification_figure
 from skfem_granular.materials import KPA_PER_KGF_CM2, PSI_PER_KGF_CM2
-from skfem_granular.scene.schema import default_scene, json_schema, load_scene, schema_text
+
+# Each subcommand imports what it uses when it runs (``python -X importtime``):
+# ``schema`` and ``--help`` need no FE stack, ``arrays`` and ``scm`` no
+# scikit-fem or numba, ``run`` no Dask and no matplotlib until its figure.
 
 
 def _positive_int(name, lo=1):
@@ -58,6 +78,7 @@ def _fmt(x):
 
 
 def cmd_contact(args, parser):
+    from skfem_granular.figures.contact import verification_figure
     _ensure_dir(parser, args.out)
     path = os.path.join(args.out, "contact_verification.png")
     opts = {"springs": args.springs}
@@ -88,57 +109,70 @@ def cmd_contact(args, parser):
     return 0
 
 
-def _figures(args, parser, funcname):
+def _files_table(paths, out):
+    print(f"{'figure':<32} directory")
+    for v in paths:
+        print(f"{os.path.basename(str(v)):<32} {os.path.dirname(str(v)) or out}")
+
+
+def cmd_arrays(args, parser):
+    """Chapter 5 figures of the regular arrays and a table of their values."""
+    import numpy as np
+    from skfem_granular.figures.arrays import write_array_figures
+    from skfem_granular.materials import QUARTZ_TABLE3
+    from skfem_granular.packings import regular_arrays as ra
     _ensure_dir(parser, args.out)
     try:
-        fn = getattr(figures_arrays, funcname)
-    except (ImportError, AttributeError) as exc:
-        print(f"skfem-granular: error: skfem_granular.figures_arrays.{funcname} is not available: {exc}",
-              file=sys.stderr)
-        return 1
-    try:
-        out = fn(args.out)
+        paths = write_array_figures(args.out)
     except ValueError as exc:
         parser.error(str(exc))
-    if isinstance(out, dict):
-        for k, v in out.items():
-            print(f"{k}: {v}")
-    elif isinstance(out, (list, tuple)):
-        for v in out:
-            print(v)
-    elif out is not None:
-        print(out)
-    print(f"output directory {args.out}")
+    m = ra.psi_material(QUARTZ_TABLE3)
+    print("regular arrays of quartz spheres (Table 3), isotropic pressure σ0 in psi")
+    s0 = np.array([1.0, 10.0, 100.0, 1000.0])
+    sc, bcc = 100 * ra.threshold_strain("sc", s0, m), 100 * ra.threshold_strain("bcc", s0, m)
+    head = f"{'σ0 (psi)':>9}  {'threshold strain sc (%)':>23}  {'bcc (%)':>9}"
+    print(head)
+    print("-" * len(head))
+    for s, a_, b_ in zip(s0, sc, bcc):
+        print(f"{s:>9g}  {a_:>23.3e}  {b_:>9.3e}")
+    f = np.array([0.3, 0.5, 0.7])
+    head = f"{'friction f':>10}  " + "  ".join(f"{'σ22/σ0 ' + k:>11}" for k in ra.KINDS) + f"  {'Mohr–Coulomb':>12}"
+    print("obliquity at triaxial failure")
+    print(head)
+    print("-" * len(head))
+    for fi in f:
+        vals = "  ".join(f"{float(ra.failure_obliquity(k, fi)):>11.3f}" for k in ra.KINDS)
+        print(f"{fi:>10.2f}  {vals}  {float(ra.mohr_coulomb_obliquity(fi)):>12.3f}")
+    _files_table(paths, args.out)
     return 0
 
 
-def cmd_run(args, parser):
-    """Run a scene; print τ_f/σ0 per run and where the files went."""
-    import time
+def cmd_scm(args, parser):
+    """Figures of the self-consistent model and a table of G*/G_Hardin–Richart."""
+    from skfem_granular.figures.arrays import RATIO_SIGMA0_PSI, write_scm_figures
+    _ensure_dir(parser, args.out)
     try:
-        sc = default_scene() if args.scene is None else load_scene(args.scene)
-    except ValueError as exc:
-        parser.error(str(exc) + ("" if args.scene is None else run_hint(args.scene)))
-    out = args.out if args.out is not None else sc.output.dir
-    _ensure_dir(parser, out)
-    what = "built-in default scene (medium 2, σ0 = 1 kgf/cm², pure shear α = 0° to failure)" \
-        if args.scene is None else args.scene
-    print(f"skfem-granular run: {what}")
-    print(f"units: stress kgf/cm² (1 kgf/cm² = {PSI_PER_KGF_CM2:.4f} psi = {KPA_PER_KGF_CM2:g} kPa), "
-          "strain dimensionless")
-    last = {"t": time.perf_counter()}
-
-    def progress(label, row):
-        now = time.perf_counter()
-        if now - last["t"] > 2.0:
-            last["t"] = now
-            print(f"  {label}: step {row['step']}, tau {row['tau']:.4f}, gamma {row['gamma']:.3e}, "
-                  f"slid {row['slid_fraction']:.2f}", file=sys.stderr, flush=True)
-
-    try:
-        summary, _ = run_scene(sc, out=out, progress=progress)
+        paths, info = write_scm_figures(args.out, verbose=False)
     except ValueError as exc:
         parser.error(str(exc))
+    print("self-consistent model, quartz spheres (Table 3): phase fractions, ν*, and G* against "
+          "Hardin–Richart (Eq. 1, uncycled sand) at σ0 in psi")
+    head = (f"{'e':>5}  {'c_sc':>6}  {'c_bcc':>6}  {'c_fcc':>6}  {'ν*':>7}  "
+            + "  ".join(f"{'G*/G_HR ' + format(s, 'g'):>12}" for s in RATIO_SIGMA0_PSI))
+    print(head)
+    print("-" * len(head))
+    for e, ratio in info["ratio"].items():
+        c = [float(x) for x in info["fractions"][e]]
+        nu = float(info["nu_star"][e])
+        vals = "  ".join(f"{float(ratio[s]):>12.2f}" for s in RATIO_SIGMA0_PSI)
+        print(f"{e:>5.2f}  {c[0]:>6.3f}  {c[1]:>6.3f}  {c[2]:>6.3f}  {nu:>7.4f}  {vals}")
+    _files_table(paths, args.out)
+    return 0
+
+
+def _run_table(summary):
+    """The result table of a run: one line per run (τ_f/σ0, τ_f, γ_f, steps,
+    Newton iterations, residual, merge error, computation time)."""
     print(f"{'run':<28} {'tau_f/s0':>9} {'tau_f':>9} {'gamma_f':>10} {'slid':>5} {'steps':>5} "
           f"{'newton':>6} {'max res':>8} {'merge err':>9} {'time s':>7}")
     for e in summary["runs"]:
@@ -153,22 +187,72 @@ def cmd_run(args, parser):
                   f"{e['newton_iterations']:6d} {e['max_residual']:8.1e} {me:9.1e} {e['wall_time_s']:7.2f}")
         if e.get("message"):
             print(f"  {e['message']}")
-    print("  max res: largest relative Newton residual of a converged step; merge err: bound of the "
-          "history merges (relative, in δ; docs/history.md)")
-    print(f"total wall time {summary['wall_time_s']:.2f} s")
+    print("  tau_f, s0 in kgf/cm²; max res: largest relative Newton residual of a converged step; "
+          "merge err: bound of the history merges (relative, in δ; docs/history.md); time s: the computation")
+    render = sum((e.get("stress_map") or {}).get("render_time_s", 0.0) for e in summary["runs"])
+    print(f"run time {summary['wall_time_s']:.2f} s" + (f" (stress maps rendered in {render:.2f} s more)"
+                                                         if render else ""), flush=True)
+
+
+def cmd_run(args, parser, t_start=None):
+    """Run a scene; print τ_f/σ0 per run as soon as the runs are done, then
+    draw the figures the scene asks for and say where the files went."""
+    from skfem_granular.app.run import run_scene
+    from skfem_granular.app.sweep import run_hint
+    from skfem_granular.scene.schema import default_scene, load_scene
+    t_start = time.perf_counter() if t_start is None else t_start
+    try:
+        sc = default_scene() if args.scene is None else load_scene(args.scene)
+    except ValueError as exc:
+        parser.error(str(exc) + ("" if args.scene is None else run_hint(args.scene)))
+    out = args.out if args.out is not None else sc.output.dir
+    _ensure_dir(parser, out)
+    what = "built-in default scene (medium 2, σ0 = 1 kgf/cm², pure shear α = 0° to failure)" \
+        if args.scene is None else args.scene
+    print(f"skfem-granular run: {what}")
+    print(f"units: stress kgf/cm² (1 kgf/cm² = {PSI_PER_KGF_CM2:.4f} psi = {KPA_PER_KGF_CM2:g} kPa), "
+          "strain dimensionless", flush=True)
+    t_runs = time.perf_counter()
+    last = {"t": t_runs}
+
+    def progress(label, row):
+        now = time.perf_counter()
+        if now - last["t"] > 2.0:
+            last["t"] = now
+            print(f"  {label}: step {row['step']}, tau {row['tau']:.4f}, gamma {row['gamma']:.3e}, "
+                  f"slid {row['slid_fraction']:.2f}", file=sys.stderr, flush=True)
+
+    def on_result(summary, _hists):
+        _run_table(summary)
+        if sc.output.plots and sc.path.figures is not None:
+            print("drawing the figures…", flush=True)
+
+    try:
+        summary, _ = run_scene(sc, out=out, progress=progress, on_result=on_result)
+    except ValueError as exc:
+        parser.error(str(exc))
+    for f in summary.get("figures") or []:
+        print(f"wrote {f}")
     print(f"wrote {os.path.join(out, 'summary.json')} and per-run history.csv under {out}")
+    now = time.perf_counter()
+    fig = summary.get("figure_time_s", 0.0)
+    print(f"total wall time {now - t_start:.2f} s (start-up and imports {t_runs - t_start:.2f} s, "
+          f"runs {summary['wall_time_s']:.2f} s, figures {fig:.2f} s)")
     return 0
 
 
 def cmd_schema(args, parser):
     """Print the scene schema: JSON Schema (default) or the plain-text table."""
     import json
+    from skfem_granular.scene.schema import json_schema, schema_text
     print(schema_text() if args.text else json.dumps(json_schema(), indent=2, ensure_ascii=False))
     return 0
 
 
 def cmd_sweep(args, parser):
     """Expand a sweep scene, run it on Dask, print the status counts and the table."""
+    from skfem_granular.app.sweep import SweepError, expand, sweep
+    from skfem_granular.scene.schema import load_scene
     if args.scheduler is not None and args.workers is not None:
         parser.error("--workers applies to the local cluster only; with --scheduler the cluster has its workers")
     try:
@@ -236,12 +320,20 @@ def build_parser():
     c.add_argument("--substeps", type=_positive_int("--substeps", 1), default=None,
                    help="substeps per plotted segment of 0.05 kgf, both laws (default: yield-cone 20, mdr 2)")
     c.set_defaults(func=cmd_contact)
-    a = sub.add_parser("arrays", help="figures of the regular arrays (Chapter 5)")
+    a = sub.add_parser("arrays", help="figures of the regular arrays (Chapter 5) and a table of their values",
+                       description="Draw the Chapter 5 figures of the sc, bcc and fcc arrays of quartz spheres "
+                                   "(Figs. 27, 30, 32, 33: threshold strain, G_max against stress ratio, "
+                                   "Poisson's ratio, obliquity at failure) into OUT and print the threshold "
+                                   "strains and failure obliquities as a table.")
     a.add_argument("--out", type=_outdir, default="out", help="output directory (default: out)")
-    a.set_defaults(func=lambda args, parser: _figures(args, parser, "write_array_figures"))
-    s = sub.add_parser("scm", help="figures of the self-consistent model")
+    a.set_defaults(func=cmd_arrays)
+    s = sub.add_parser("scm", help="figures of the self-consistent model and a table of G*/G_Hardin-Richart",
+                       description="Draw the self-consistent model's figures (Figs. 41–43: G* against σ0 "
+                                   "beside Hardin–Richart for e = 0.46, 0.54, 0.58; Fig. 44: isotropic "
+                                   "compression) into OUT and print the phase fractions, ν* and G*/G_HR as "
+                                   "a table.")
     s.add_argument("--out", type=_outdir, default="out", help="output directory (default: out)")
-    s.set_defaults(func=lambda args, parser: _figures(args, parser, "write_scm_figures"))
+    s.set_defaults(func=cmd_scm)
     sc = sub.add_parser("schema", help="the JSON Schema of scene files (for editors)",
                         description="Print the JSON Schema of scene files (TOML), generated from the scene "
                                     "models; with --text, every key with its default and allowed values.")
@@ -251,11 +343,16 @@ def build_parser():
 
 
 def main(argv=None):
+    """``skfem-granular`` with ``argv`` (default: the process's arguments; then
+    ``run`` counts its total wall time from the process's start)."""
+    t_start = _T_START if argv is None else time.perf_counter()
     parser, subs = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "command", None):
         parser.print_help()
         return 2
+    if args.func is cmd_run:
+        return cmd_run(args, subs[args.command], t_start=t_start)
     return args.func(args, subs[args.command])
 
 

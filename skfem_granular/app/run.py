@@ -121,12 +121,14 @@ def run_one(run, out_dir=None, progress=None):
             writer.close()
         if pvd is not None:
             pvd.close()
+    hist = {c: res.array(c) for c in HISTORY_COLUMNS} if res.rows else {c: np.zeros(0) for c in HISTORY_COLUMNS}
+    wall = time.perf_counter() - t0                  # the computation; the stress map's render apart
     if rdir is not None and run.output.stress_map and res.rows:
+        t1 = time.perf_counter()
         entry_map = _stress_map(solver, mm, res.rows[-1], rdir / "stress_map.png")
+        entry_map["render_time_s"] = time.perf_counter() - t1
     else:
         entry_map = None
-    hist = {c: res.array(c) for c in HISTORY_COLUMNS} if res.rows else {c: np.zeros(0) for c in HISTORY_COLUMNS}
-    wall = time.perf_counter() - t0
     entry = dict(label=run.label, parameters=run.to_dict(), failure=res.failure, wall_time_s=wall,
                  steps=res.steps, newton_iterations=res.newton_iterations, cut_steps=res.cut_steps,
                  line_search_cuts=res.line_search_cuts, linear_solver=solver.linear_solver,
@@ -144,14 +146,18 @@ def run_one(run, out_dir=None, progress=None):
     return entry, hist
 
 
-def run_scene(scene=None, out=None, progress=None):
+def run_scene(scene=None, out=None, progress=None, on_result=None):
     """Run every path of a scene.
 
     scene : dict, path to a TOML file, Scene, or None for the built-in default
         (medium 2, σ0 = 1 kgf/cm², pure shear α = 0° to failure).
     out : output directory, or None to write nothing.
+    on_result : called as ``on_result(summary, histories)`` once every run is
+        known and summary.json is written, before the figures are drawn (the
+        command line prints its result table there).
     Returns ``(summary, histories)``: the summary dict (also written as
-    ``summary.json``) and {label: {column: array}}.
+    ``summary.json``) and {label: {column: array}}.  ``wall_time_s`` is the
+    computation; drawing the figures is ``figure_time_s``.
     """
     sc = default_scene() if scene is None else load_scene(scene)
     t0 = time.perf_counter()
@@ -174,8 +180,13 @@ def run_scene(scene=None, out=None, progress=None):
     summary.pop("in_progress", None)
     if out is not None:
         write_summary(Path(out) / "summary.json", summary)
+    if on_result is not None:
+        on_result(summary, hists)
+    if out is not None:
         figures = sc.path.figures
         if sc.output.plots and figures is not None:
+            t1 = time.perf_counter()
             summary["figures"] = figures(Path(out), entries, hists)
+            summary["figure_time_s"] = time.perf_counter() - t1
             write_summary(Path(out) / "summary.json", summary)
     return summary, hists

@@ -109,10 +109,52 @@ def threads():
 
 _POOL = {}
 
+#: Entry kernels already checked for a cold cache in this process.
+_CHECKED = set()
+#: What the user is told when an entry kernel is about to be compiled.
+COMPILE_NOTICE = "compiling the contact kernel {name} (first run after an install, about 20 s)…"
+
+
+def cache_is_warm(fn):
+    """True when numba will load ``fn`` (an entry kernel) rather than compile
+    it: compiled already in this process, or its cache index
+    (``__pycache__/kernel.<name>-<line>.py311.nbi``, or under NUMBA_CACHE_DIR)
+    exists and matches this source file.  Numba compiles a kernel without an
+    explicit signature at its first call, and only the kernels called: a
+    pure-shear run compiles ``series_shear`` and what it calls, not
+    ``force_legs``."""
+    if fn.signatures:
+        return True
+    if not _CACHE:
+        return False
+    try:
+        return bool(fn._cache._cache_file._load_index())
+    except Exception:          # numba internals moved: say nothing rather than fail
+        return True
+
+
+def announce_compile(fn, stream=None):
+    """Once per entry kernel and process: if ``fn`` is about to be compiled
+    (:func:`cache_is_warm` false), print :data:`COMPILE_NOTICE` to ``stream``
+    (default stderr).  Returns True when it printed."""
+    if fn in _CHECKED:
+        return False
+    _CHECKED.add(fn)
+    if cache_is_warm(fn):
+        return False
+    import sys
+    name = getattr(fn, "__name__", "kernel")
+    print(COMPILE_NOTICE.format(name=name), file=stream or sys.stderr, flush=True)
+    return True
+
 
 def run_chunks(fn, n, *args, min_chunk=2048):
     """fn(*args, i0, i1) over [0, n) split into contiguous ranges run in
-    threads (the kernels release the GIL); returns the sum of the results."""
+    threads (the kernels release the GIL); returns the sum of the results.
+    The first call of an entry kernel whose cache is cold says so
+    (:func:`announce_compile`)."""
+    if fn not in _CHECKED:
+        announce_compile(fn)
     nt = min(threads(), max(1, n // min_chunk))
     if nt <= 1:
         return fn(*args, 0, n)

@@ -18,13 +18,11 @@ from pydantic import Field, model_validator
 
 from skfem_granular.fe.stepping import StepControl
 from skfem_granular.figures.aggregate import plot_shear_curves
-from skfem_granular.figures.dynamic import plot_dynamic
 from skfem_granular.io.vtk import LoadClock, tau_of_row
 from skfem_granular.loading.axes import first_slip_prediction, principal_to_fe
 from skfem_granular.loading.history import ShearHistory, small_strain_shear_modulus
 from skfem_granular.loading.legs import shear_under_strain, stress_leg
 from skfem_granular.loading.registry import Alpha, Controlled, LoadPath, Sigma0, register
-from skfem_granular.materials import KPA_PER_KGF_CM2
 from skfem_granular.scene.keys import boolean, key_error, real, values
 
 __all__ = ["PureShearLoading", "pure_shear", "strain_controlled_pure_shear"]
@@ -117,9 +115,11 @@ def _summary(ctx, res, hist):
 
 
 def _figures(out, entries, hists):
-    """(σ1 − σ2) against γ of every run (like Fig. 50) and the monotonic
-    secant G/G_max = (τ/γ)/G_max of each run beside the published sand
-    curves (:func:`skfem_granular.figures.dynamic.plot_dynamic`)."""
+    """shear_curves.png: (σ1 − σ2) against γ of every run (like Fig. 50),
+    failure marked.  The secant G/G_max of a monotonic run is not drawn here
+    (it is the cyclic paths' dynamic_properties.png); from Python it is
+    :func:`skfem_granular.figures.dynamic.plot_dynamic` on the history's
+    ``tau / gamma / G_max``."""
     out = Path(out)
     curves = []
     for e in entries:
@@ -129,19 +129,7 @@ def _figures(out, entries, hists):
                            failure=None if not fail else {"gamma": fail["gamma"], "tau": fail["tau"]}))
     p1 = out / "shear_curves.png"
     plot_shear_curves(p1, curves, title="pure shear at constant mean stress (like Fig. 50)")
-    paths = [str(p1)]
-    dyn = []
-    for e in entries:
-        h = hists[e["label"]]
-        if e.get("G_max") and h["gamma"].size:
-            dyn.append(dict(label=f"{e['label']} (monotonic)", gamma=h["gamma"],
-                            G_ratio=(h["tau"] / h["gamma"]) / e["G_max"], damping=None, style="-"))
-    if dyn:
-        s0 = entries[0]["parameters"]["sigma0"]
-        p2 = out / "dynamic_properties.png"
-        plot_dynamic(p2, dyn, mean_stress_kpa=s0 * KPA_PER_KGF_CM2)
-        paths.append(str(p2))
-    return paths
+    return [str(p1)]
 
 
 register(LoadPath(PureShearLoading, _run,

@@ -37,7 +37,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-from scipy.optimize import brentq
 
 from skfem_granular.materials import QUARTZ_1964
 from skfem_granular.contact import closed_forms as cf
@@ -315,6 +314,7 @@ def _tau_of_gamma(gamma, N, material, R):
     fN = material.friction * N
     target = gamma * R
     fun = lambda T: float(cf.mindlin_loading(T, N, material, R)) - target  # noqa: E731
+    from scipy.optimize import brentq       # here: scipy.optimize costs 0.2-0.4 s to import
     return brentq(fun, 0.0, fN, xtol=fN * 1e-16, rtol=4.0 * np.finfo(float).eps,
                   maxiter=500)
 
