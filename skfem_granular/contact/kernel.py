@@ -125,10 +125,11 @@ def cache_is_warm(fn):
     ``force_legs``."""
     if fn.signatures:
         return True
-    if not _CACHE:
+    cache = getattr(fn, "_cache", None)
+    if not _CACHE or type(cache).__name__ == "NullCache":     # no disk cache: compiled at every start
         return False
     try:
-        return bool(fn._cache._cache_file._load_index())
+        return bool(cache._cache_file._load_index())
     except Exception:          # numba internals moved: say nothing rather than fail
         return True
 
