@@ -82,7 +82,8 @@ def test_figure_functions_keep_the_backend_and_avoid_pyplot(drawn):
 def test_every_png_has_the_package_dpi(drawn):
     from PIL import Image
     paths = drawn["paths"]
-    assert len(paths) == 20 and len(set(paths)) == 20
+    # 19: pure shear draws shear_curves.png only (dynamic_properties.png is the cyclic-shear path's)
+    assert len(paths) == 19 and len(set(paths)) == 19
     for p in paths:
         with Image.open(p) as im:
             assert im.format == "PNG", p
