@@ -47,6 +47,13 @@ __all__ = ["NewtonFailure", "Solver", "LoadControl", "LinearConstraint", "ArcLen
 #: arc-length control); the last trial is taken.
 LINE_SEARCH_CUTS = 4
 
+#: A Newton loop without line search (stress control) stalls when the best
+#: residual of its last ``stall_window`` iterations is not below this
+#: fraction of the best one before them: the step fails there instead of at
+#: the iteration cap (under strain and arc-length control the line search
+#: can still break a cycle, and no stall is declared).
+STALL_FACTOR = 0.5
+
 
 class NewtonFailure(RuntimeError):
     """A load step whose Newton iteration did not converge."""
@@ -150,7 +157,7 @@ class Solver:
     """
 
     def __init__(self, basis, material, L, tol=1e-8, tol_u=1e-8, max_iterations=25,
-                 linear_solver="auto"):
+                 linear_solver="auto", stall_window=5):
         self.asm = Assembler(basis)
         self.material = material
         self.L = float(L)
@@ -167,6 +174,7 @@ class Solver:
         self.u_trial = None
         self.last_tangent = None                    # K_ff of the last Newton iteration (stability monitors)
         self.timing = dict(iterations=0, seconds=0.0)
+        self.stall_window = stall_window
         self.on_isotropic = None                    # callback(σ0) after set_isotropic (a run's step 0)
 
     def set_isotropic(self, sigma0):
@@ -243,6 +251,11 @@ class Solver:
             if it >= 3 and rn > 10 * res[1] and rn > 1e-3:
                 mat.revert()
                 raise NewtonFailure(f"diverging after {it} iterations (residual {rn:.3e}, first {res[1]:.3e})")
+            w = self.stall_window
+            if w and not line_search and it >= 2 * w and min(res[-w:]) > STALL_FACTOR * min(res[:-w]):
+                mat.revert()
+                raise NewtonFailure(f"stalled after {it} iterations (residual {rn:.3e}: the best of the last {w} "
+                                    f"is not below {STALL_FACTOR} × the best before)")
             K = self.asm.stiffness(D, fr)
             self.last_tangent = K
             try:
