@@ -300,3 +300,25 @@ def test_singular_tangent_is_a_newton_failure():
         with pytest.raises(SingularTangent):
             ls.factor(A)
     assert issubclass(SingularTangent, RuntimeError) and not issubclass(SingularTangent, NewtonFailure)
+
+
+def test_a_stalled_newton_fails_early_and_changes_nothing_else():
+    """Under load control a step whose Newton residual stops falling (the best
+    of the last 5 iterations not below half the best before) fails there
+    instead of at the iteration cap: a random 16 × 16 medium to failure gives
+    the same history row for row and the same bracketed τ_f, with fewer
+    factorisations (the failing steps beyond the limit load stop early)."""
+    from skfem_granular.fe.media import random_medium
+    out = {}
+    for w in (5, None):
+        mm = build_mesh(random_medium(cells=(16, 16), seed=0))
+        b = mm.basis()
+        s = Solver(b, ArrayElementMaterial(mm.beta, b.X.shape[1]), mm.L, max_iterations=30, stall_window=w)
+        h = pure_shear(s, 1.0, 30.0, StepControl())
+        out[w] = (h, s.linear.stats["factorizations"])
+    (h5, f5), (h0, f0) = out[5], out[None]
+    assert h5.failure["tau"] == h0.failure["tau"] and h5.failure["bracket"] == h0.failure["bracket"]
+    assert [r["gamma"] for r in h5.rows] == [r["gamma"] for r in h0.rows]
+    assert h5.newton_iterations == h0.newton_iterations
+    assert f5 < 0.8 * f0
+    assert "stalled" in h5.failure["reason"] or "diverging" in h5.failure["reason"]
