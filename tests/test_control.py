@@ -10,7 +10,7 @@ from skfem_granular.fe.stepping import StrainControl
 from skfem_granular.loading.axes import gamma_weights, strain_vector
 from skfem_granular.fe.newton import Solver
 from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
-from skfem_granular.scene.keys import SceneError
+from skfem_granular.key_types import SceneError
 from skfem_granular.loading import (StepControl, cyclic_shear, cyclic_shear_strain, principal_to_fe, pure_shear,
                                    strain_controlled_pure_shear)
 from skfem_granular.fe.media import build_mesh, load_medium

@@ -250,7 +250,7 @@ def test_a_path_is_added_by_one_registry_entry():
     from typing import Literal
     from pydantic import Field
     from skfem_granular.loading import registry as paths
-    from skfem_granular.scene.keys import Stepping, integer
+    from skfem_granular.key_types import Stepping, integer
     from skfem_granular.scene.schema import json_schema
 
     class Demo(Stepping):
@@ -326,7 +326,7 @@ def test_random_cells_are_columns_then_rows():
 
 def test_errors_name_key_and_allowed_range():
     """Every problem is reported, one line each, as 'key: message (allowed: …)'."""
-    from skfem_granular.scene.keys import SceneError
+    from skfem_granular.key_types import SceneError
     with pytest.raises(SceneError) as e:
         load_scene({"material": {"nu": 0.7}, "output": {"every": 0}})
     lines = str(e.value).splitlines()
@@ -337,7 +337,7 @@ def test_errors_name_key_and_allowed_range():
 
 def test_defaults_have_one_source():
     """StepControl's defaults are the scene's (they used to disagree)."""
-    from skfem_granular.scene.keys import Stepping
+    from skfem_granular.key_types import Stepping
     from skfem_granular.loading import StepControl
     c, d = StepControl(), default_scene().loading
     for k in ("initial_step", "max_step", "min_step", "failure_resolution", "max_steps"):

@@ -32,7 +32,7 @@ import numpy as np
 
 from skfem_granular.fe.newton import LINE_SEARCH_CUTS, ArcLength, LinearConstraint, NewtonFailure
 from skfem_granular.fe.stability import state_stability
-from skfem_granular.scene.keys import Stepping, default_of
+from skfem_granular.key_types import Stepping, default_of
 
 __all__ = ["StepControl", "LoadHistory", "march", "StressControl", "StrainControl", "ArcLengthControl"]
 
@@ -44,7 +44,7 @@ def _default(key):
 @dataclass
 class StepControl:
     """Adaptive stepping.  The defaults are the scene's ([loading] keys of
-    :class:`skfem_granular.scene.keys.Stepping`, the one place they are
+    :class:`skfem_granular.key_types.Stepping`, the one place they are
     set); step sizes are fractions of the leg's load scale.  ``grow`` and
     ``easy_iterations``: a step converged in at most ``easy_iterations``
     Newton iterations makes the next one ``grow`` times larger."""

@@ -16,7 +16,7 @@ from skfem_granular.loading.history import CyclicIsotropicHistory
 from skfem_granular.loading.legs import straight_leg
 from skfem_granular.loading.registry import (Control, Cycles, LoadPath, Sigma0, StepsPerCycle, Stress, register,
                                              stress_only)
-from skfem_granular.scene.keys import Stepping, key_error
+from skfem_granular.key_types import Stepping, key_error
 
 __all__ = ["CyclicIsotropicLoading", "cyclic_isotropic"]
 

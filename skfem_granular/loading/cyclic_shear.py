@@ -23,7 +23,7 @@ from skfem_granular.loading.history import CyclicShearHistory, small_strain_shea
 from skfem_granular.loading.legs import shear_start, straight_leg, strain_leg
 from skfem_granular.loading.registry import Alpha, Controlled, Cycles, LoadPath, Sigma0, StepsPerCycle, register
 from skfem_granular.materials import KPA_PER_KGF_CM2
-from skfem_granular.scene.keys import key_error, real, values
+from skfem_granular.key_types import key_error, real, values
 
 __all__ = ["CyclicShearLoading", "cyclic_shear", "cyclic_shear_strain", "loop_measures"]
 

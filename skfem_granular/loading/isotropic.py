@@ -11,7 +11,7 @@ from skfem_granular.fe.stepping import LoadHistory, StepControl
 from skfem_granular.io.vtk import LoadClock, mean_stress_of_row
 from skfem_granular.loading.legs import stress_leg
 from skfem_granular.loading.registry import Control, LoadPath, Stress, fmt, register, stress_only
-from skfem_granular.scene.keys import Stepping, values
+from skfem_granular.key_types import Stepping, values
 
 __all__ = ["IsotropicLoading", "isotropic"]
 

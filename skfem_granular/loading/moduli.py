@@ -21,7 +21,7 @@ from skfem_granular.loading.legs import straight_leg
 from skfem_granular.loading.registry import Alpha, Control, LoadPath, Sigma0, register, stress_only
 from skfem_granular.materials import QUARTZ_1964
 from skfem_granular.packings.regular_arrays import sc_moduli
-from skfem_granular.scene.keys import Stepping, choice, real, values
+from skfem_granular.key_types import Stepping, choice, real, values
 
 __all__ = ["ModuliLoading", "moduli", "uniform_stress_moduli", "PROBE_SIGNS"]
 

@@ -23,7 +23,7 @@ from skfem_granular.loading.axes import first_slip_prediction, principal_to_fe
 from skfem_granular.loading.history import ShearHistory, small_strain_shear_modulus
 from skfem_granular.loading.legs import shear_under_strain, stress_leg
 from skfem_granular.loading.registry import Alpha, Controlled, LoadPath, Sigma0, register
-from skfem_granular.scene.keys import boolean, key_error, real, values
+from skfem_granular.key_types import boolean, key_error, real, values
 
 __all__ = ["PureShearLoading", "pure_shear", "strain_controlled_pure_shear"]
 

@@ -39,7 +39,7 @@ from typing import Any, Callable
 
 from pydantic import Field, model_validator
 
-from skfem_granular.scene.keys import Stepping, choice, default_of, integer, key_error, real, values
+from skfem_granular.key_types import Stepping, choice, default_of, integer, key_error, real, values
 
 __all__ = ["LoadPath", "PathContext", "reached", "REGISTRY", "BUILTIN", "register", "unregister", "on_change", "get", "names",
            "Stress", "Sigma0", "Alpha", "Cycles", "StepsPerCycle", "Control", "GammaMax", "Controlled",

@@ -1,15 +1,15 @@
 """Scenes: the TOML description of a job, its pydantic schema and its errors
 (docs/scenes.md).
 
-:mod:`.keys` holds the key types every table is built from (and
-:class:`SceneError`); :mod:`.schema` the tables, the scene and its loaders.
-``load_scene``, ``validate_scene``, ``default_scene``, ``schema_text`` … are
-reached from here; the schema is imported on first use, because the load
-paths that build its [loading] union import :mod:`.keys` themselves.
+:mod:`skfem_granular.key_types` holds the key types every table is built
+from (and :class:`SceneError`); :mod:`.schema` the tables, the scene and
+its loaders.  ``load_scene``, ``validate_scene``, ``default_scene``,
+``schema_text`` … are reached from here; the schema is imported on first
+use (it builds its [loading] union from the load paths' registry).
 """
 import importlib
 
-from skfem_granular.scene.keys import SceneError  # noqa: F401  (re-exported)
+from skfem_granular.key_types import SceneError  # noqa: F401  (re-exported)
 
 
 def __getattr__(name):

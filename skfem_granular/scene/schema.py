@@ -45,7 +45,7 @@ from skfem_granular.loading import registry as _paths
 from skfem_granular.contact import law as _law, mdr as _mdr, law_registry as _laws, yield_cone as _yc
 from skfem_granular.contact.mdr import MDRLaw
 from skfem_granular.contact.yield_cone import YieldConeLaw
-from skfem_granular.scene.keys import (Allowed, SceneError, Stepping, Table, allowed_of, boolean, choice, default_of, integer, key_error, real, text, values)
+from skfem_granular.key_types import (Allowed, SceneError, Stepping, Table, allowed_of, boolean, choice, default_of, integer, key_error, real, text, values)
 from skfem_granular.materials import Material, QUARTZ_1964, QUARTZ_TABLE3
 from skfem_granular.fe.media import REPORT_ANGLES, available_media, load_medium
 
