@@ -6,7 +6,7 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.integrate import quad
 
-from skfem_granular import QUARTZ_TABLE3, Material
+from skfem_granular import QUARTZ_TABLE3
 from skfem_granular.packings import regular_arrays as A
 from skfem_granular.contact import closed_forms as cf, hertz
 

@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from skfem_granular.materials import Material, QUARTZ_1964
+from skfem_granular.materials import QUARTZ_1964
 from skfem_granular.contact import closed_forms as cf
 
 M = QUARTZ_1964

@@ -7,7 +7,6 @@ import skfem as fe
 from skfem_granular import QUARTZ_1964
 from skfem_granular.contact import hertz
 from skfem_granular.fe import linear_solve
-from skfem_granular.fe.newton import NewtonFailure
 from skfem_granular.fe.linear_solve import LINEAR_SOLVERS, pardiso_available
 from skfem_granular.fe.assembly import Assembler, traction_vectors
 from skfem_granular.fe.newton import Solver
