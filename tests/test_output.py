@@ -7,7 +7,8 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from skfem_granular.io.results import (HISTORY_COLUMNS, HISTORY_UNITS, HistoryWriter, clear_run_dir, to_jsonable,
+from skfem_granular.loading.history import HISTORY_COLUMNS, HISTORY_UNITS
+from skfem_granular.io.results import (HistoryWriter, clear_run_dir, to_jsonable,
                                        units_path, write_summary)
 from skfem_granular.io.vtk import PVDWriter
 from skfem_granular.io.progress import Progress, print_progress
@@ -20,13 +21,13 @@ def _read_history(path):
 
 def test_history_readable_while_open(tmp_path):
     p = tmp_path / "run" / "history.csv"
-    with HistoryWriter(p) as w:
+    with HistoryWriter(p, columns=HISTORY_COLUMNS, units=HISTORY_UNITS) as w:
         first = p.read_text(encoding="utf-8").splitlines()
         assert first == [",".join(HISTORY_COLUMNS)]          # no comment line: the names, then rows
         units = json.loads(units_path(p).read_text(encoding="utf-8"))
         assert units_path(p).name == "history_units.json" and units["file"] == "history.csv"
         assert list(units["columns"]) == list(HISTORY_COLUMNS)
-        assert units["columns"]["sigma_xx"]["unit"] == "kgf/cm²" and "tension" in units["columns"]["sigma_xx"]["sign"]
+        assert units["columns"]["sxx"]["unit"] == "kgf/cm²" and "tension" in units["columns"]["sxx"]["sign"]
         for k in range(3):
             row = {c: 0.1 * k + i for i, c in enumerate(HISTORY_COLUMNS)}
             row["step"] = k
@@ -36,9 +37,9 @@ def test_history_readable_while_open(tmp_path):
             assert a.shape == (k + 1,)
             assert a["step"][-1] == k
             assert a["gamma"][-1] == pytest.approx(0.1 * k + HISTORY_COLUMNS.index("gamma"))
-        w.write({"step": 3, "sigma_1": np.float64(1.25), "slid_fraction": np.float32(0.5)})
+        w.write({"step": 3, "sigma1": np.float64(1.25), "slid_fraction": np.float32(0.5)})
     a = _read_history(p)
-    assert a.shape == (4,) and np.isnan(a["sigma_xx"][-1]) and a["sigma_1"][-1] == 1.25
+    assert a.shape == (4,) and np.isnan(a["sxx"][-1]) and a["sigma1"][-1] == 1.25
     assert w.rows == 4 and w.closed
     with pytest.raises(ValueError):
         w.write({"step": 4})

@@ -23,35 +23,6 @@ from pathlib import Path
 import numpy as np
 
 
-#: Default history columns (one row per accepted step).  Applied stresses
-#: σxx σyy σxy, average strains εxx εyy γxy, principal σ1 σ2 ε1 ε2,
-#: γ = ε1 − ε2, and the fraction of contacts/elements sliding.
-HISTORY_COLUMNS = (
-    "step", "sigma_xx", "sigma_yy", "sigma_xy", "eps_xx", "eps_yy", "gamma_xy",
-    "sigma_1", "sigma_2", "eps_1", "eps_2", "gamma", "slid_fraction",
-)
-
-
-#: Units and signs of :data:`HISTORY_COLUMNS` (the sidecar of a default
-#: :class:`HistoryWriter`): column → {unit, sign, description}.
-_FE = "FE signs: tension positive"
-_CP = "compression positive"
-HISTORY_UNITS = {
-    "step": dict(unit="-", sign="", description="step number (0: the consolidated start)"),
-    "sigma_xx": dict(unit="kgf/cm²", sign=_FE, description="applied stress σxx"),
-    "sigma_yy": dict(unit="kgf/cm²", sign=_FE, description="applied stress σyy"),
-    "sigma_xy": dict(unit="kgf/cm²", sign=_FE, description="applied stress σxy"),
-    "eps_xx": dict(unit="-", sign=_FE, description="average strain εxx"),
-    "eps_yy": dict(unit="-", sign=_FE, description="average strain εyy"),
-    "gamma_xy": dict(unit="-", sign=_FE, description="average engineering shear strain γxy"),
-    "sigma_1": dict(unit="kgf/cm²", sign=_CP, description="major principal stress"),
-    "sigma_2": dict(unit="kgf/cm²", sign=_CP, description="minor principal stress"),
-    "eps_1": dict(unit="-", sign=_CP, description="principal strain along σ1"),
-    "eps_2": dict(unit="-", sign=_CP, description="principal strain along σ2"),
-    "gamma": dict(unit="-", sign=_CP, description="γ = ε1 − ε2"),
-    "slid_fraction": dict(unit="-", sign="", description="fraction of elements sliding"),
-}
-
 #: The names :func:`clear_run_dir` removes from a run's directory: every file
 #: this package writes there, and nothing else (fnmatch patterns; ``{base}``
 #: is the VTU basename).
@@ -141,11 +112,11 @@ class HistoryWriter:
     ``units``: column → {"unit", "sign", "description"} (or a plain string),
     written atomically as the sidecar :func:`units_path` (``<stem>_units.json``)
     when the CSV is opened; every column must have an entry.  ``None``
-    writes no sidecar.  The default is :data:`HISTORY_UNITS` for the default
-    columns and no sidecar for others.
+    writes no sidecar.  (A run's columns and units are those of
+    :mod:`skfem_granular.loading.history`.)
     """
 
-    def __init__(self, path, columns=HISTORY_COLUMNS, units=HISTORY_UNITS):
+    def __init__(self, path, columns, units=None):
         columns = tuple(columns)
         if not columns:
             raise ValueError("HistoryWriter needs at least one column")
@@ -158,8 +129,6 @@ class HistoryWriter:
         self.columns = columns
         self.rows = 0
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        if units is HISTORY_UNITS and columns != tuple(HISTORY_COLUMNS):
-            units = None
         if units is not None:
             if isinstance(units, str) or not hasattr(units, "items"):
                 raise TypeError("units must be a mapping column → {unit, sign, description} (or None)")
