@@ -153,7 +153,10 @@ class Solver:
     :data:`~skfem_granular.fe.linear_solve.LINEAR_SOLVERS`; an unknown name
     is a ValueError listing them; after construction ``linear_solver`` holds
     the solver actually used (e.g. "splu", "gmres+splu": what "auto"
-    resolved to), reported in each run's summary.
+    resolved to), reported in each run's summary.  ``stall_window``: a
+    Newton loop without line search fails once the best residual of its
+    last ``stall_window`` iterations is not below :data:`STALL_FACTOR` × the
+    best before them (None: only divergence and ``max_iterations`` end it).
     """
 
     def __init__(self, basis, material, L, tol=1e-8, tol_u=1e-8, max_iterations=25,
@@ -174,6 +177,9 @@ class Solver:
         self.u_trial = None
         self.last_tangent = None                    # K_ff of the last Newton iteration (stability monitors)
         self.timing = dict(iterations=0, seconds=0.0)
+        if stall_window is not None and (isinstance(stall_window, bool) or not isinstance(stall_window, int)
+                                         or stall_window < 1):
+            raise ValueError(f"stall_window must be None or an integer >= 1, got {stall_window!r}")
         self.stall_window = stall_window
         self.on_isotropic = None                    # callback(σ0) after set_isotropic (a run's step 0)
 
