@@ -18,7 +18,7 @@ from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Fie
 from pydantic_core import PydanticCustomError
 
 __all__ = ["SceneError", "Allowed", "Table", "key_error", "allowed_of", "real", "integer", "boolean",
-           "choice", "text", "values", "Stepping", "default_of"]
+           "choice", "text", "values", "Stepping", "default_of", "LINEAR_SOLVERS"]
 
 
 class SceneError(ValueError):
@@ -184,6 +184,21 @@ class _ArraySchema:
 _step = real(gt=0.0, le=1.0)
 
 
+#: The values of ``[loading] linear_solver`` and what each does (the solvers
+#: themselves: :mod:`skfem_granular.fe.linear_solve`; docs/linear_solve.md).
+LINEAR_SOLVERS = {
+    "auto": "splu up to 10 000 free DOFs (skfem_granular.fe.linear_solve.AUTO_ND_DOFS), splu-nd above",
+    "splu": "SuperLU (scipy), minimum-degree ordering of AᵀA + A (MMD_AT_PLUS_A)",
+    "splu-nd": "SuperLU of P K Pᵀ, P a geometric nested dissection of the node graph (once per pattern), "
+               "natural column order, symmetric mode, diagonal pivot threshold 0.01",
+    "splu-colamd": "SuperLU with scipy's default COLAMD ordering (the driver's solver before issue 9)",
+    "pardiso": "Intel MKL PARDISO through pypardiso, ordering and symbolic analysis once per pattern",
+    "gmres": "GMRES on the consistent tangent, preconditioned by the SuperLU factors of an earlier "
+             "tangent; refactored when GMRES needs more than krylov_maxiter iterations",
+    "bicgstab": "BiCGSTAB, otherwise as gmres",
+}
+
+
 class Stepping(Table):
     """[loading] keys every path has: the adaptive load stepping and Newton
     (report Chapter 8).  Step sizes are fractions of the leg's load scale:
@@ -198,9 +213,10 @@ class Stepping(Table):
     max_iterations: integer(1, 1000) = Field(30, description="Newton iterations per load step")
     failure_resolution: real(gt=0.0, le=0.1) = Field(
         1e-3, description="relative bracket on the limit load (τ_f) when bisecting failure")
-    linear_solver: choice("auto", "splu", "splu-colamd", "pardiso", "gmres", "bicgstab") = Field(
+    linear_solver: choice(*LINEAR_SOLVERS) = Field(
         "auto", description="linear solver of every Newton iteration (docs/linear_solve.md): 'auto' = "
-                            "SuperLU, PARDISO above 20 000 free DOFs when the pardiso extra is installed")
+                            "SuperLU (minimum degree) up to 10 000 free DOFs, SuperLU on a nested-dissection "
+                            "ordering above; 'pardiso' only with the pardiso extra")
 
     @model_validator(mode="after")
     def _step_order(self):

@@ -38,3 +38,13 @@ def test_stress_control_names_its_solver():
     a, b = _run("stress", "splu"), _run("stress", "bicgstab")
     assert a["linear_solver"] == "splu" and b["linear_solver"] == "bicgstab+splu"
     assert b["failure"]["ratio"] == pytest.approx(a["failure"]["ratio"], abs=2 * 1e-3 * a["failure"]["ratio"])
+
+
+def test_the_nested_dissection_solver_is_a_scene_choice_and_changes_nothing():
+    """`linear_solver = "splu-nd"` (what 'auto' picks above 10 000 free DOFs)
+    in a scene: the strain-controlled peak equals SuperLU's own ordering's to
+    1e-6, with the same det-sign sequence (det(P K Pᵀ) = det K)."""
+    a, b = _run("strain", "splu"), _run("strain", "splu-nd")
+    assert b["linear_solver"] == "splu-nd"
+    assert b["failure"]["tau"] == pytest.approx(a["failure"]["tau"], rel=1e-6)
+    assert b["failure"]["det_sign"] == a["failure"]["det_sign"]

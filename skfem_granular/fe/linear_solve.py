@@ -12,6 +12,8 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from skfem_granular.key_types import LINEAR_SOLVERS  # noqa: F401  (the names and what each does)
+
 
 class SingularTangent(RuntimeError):
     """The factorisation met a zero pivot (or PARDISO had to perturb one)."""
@@ -31,17 +33,6 @@ class SingularTangent(RuntimeError):
 AUTO_ND_DOFS = 10_000
 
 
-LINEAR_SOLVERS = {
-    "auto": "splu up to AUTO_ND_DOFS free DOFs, splu-nd above",
-    "splu": "SuperLU (scipy), minimum-degree ordering of AᵀA + A (MMD_AT_PLUS_A)",
-    "splu-nd": "SuperLU of P K Pᵀ, P a geometric nested dissection of the node graph (once per pattern), "
-               "natural column order, symmetric mode, diagonal pivot threshold 0.01",
-    "splu-colamd": "SuperLU with scipy's default COLAMD ordering (the driver's solver before issue 9)",
-    "pardiso": "Intel MKL PARDISO through pypardiso, ordering and symbolic analysis once per pattern",
-    "gmres": "GMRES on the consistent tangent, preconditioned by the SuperLU factors of an earlier "
-             "tangent; refactored when GMRES needs more than krylov_maxiter iterations",
-    "bicgstab": "BiCGSTAB, otherwise as gmres",
-}
 
 
 _MKL_LOADS = []                 # [True] once MKL's runtime has loaded in this process
