@@ -12,8 +12,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.integrate import quad
-from scipy.optimize import brentq
 
 from skfem_granular.packings import regular_arrays as arrays
 from skfem_granular.materials import QUARTZ_TABLE3, Material, kgf_cm2_to_psi, KPA_PER_KGF_CM2
@@ -110,6 +108,7 @@ def mean_porosity(lam):
     x e^{−xu}/(1 − e^{−x}) (x = λΔ; mirrored for x < 0), with a break point at
     the decay length 1/|x| so that strongly skewed densities are resolved.
     """
+    from scipy.integrate import quad   # scipy.integrate/optimize: 0.3 s to import, only here
     d = E_MAX - E_MIN
     x = lam * d
     n_of = lambda u: (E_MIN + d * u) / (1.0 + E_MIN + d * u)
@@ -133,6 +132,7 @@ def solve_lambda(mean, variable="porosity"):
     The mean is monotone decreasing in λ; brentq on x = λΔ ∈ [−600, 600].  Returns
     ±inf at (or beyond the resolution of) the limits e_fcc / e_sc.
     """
+    from scipy.optimize import brentq
     d = E_MAX - E_MIN
     if variable == "porosity":
         m = check_porosity(mean, "mean porosity")
@@ -219,6 +219,7 @@ def _beta(nu):
 def _phase_s(u, alpha, k):
     """s_i = (σ_i/σ0)^{1/3} from Eq. 56 with K_i = k_i s_i (scaled):
     α k s³ + u(1−α)s² − k = 0, the unique root in (0, α^{−1/3}]."""
+    from scipy.optimize import brentq
     out = np.empty_like(k)
     for i, ki in enumerate(k):
         f = lambda s: alpha * ki * s ** 3 + u * (1 - alpha) * s * s - ki
@@ -228,6 +229,7 @@ def _phase_s(u, alpha, k):
 
 def _solve_scaled(c, k, g, tol=1e-13):
     """Scaled SC solution (u = K*/M0, v = G*/M0, s_i, ν*) for fractions c."""
+    from scipy.optimize import brentq
     mask = c > 0
     c, k, g = c[mask], k[mask], g[mask]
 
