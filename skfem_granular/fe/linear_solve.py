@@ -76,7 +76,7 @@ class _SuperLU:
         return self._lu.solve(np.asarray(b, dtype=float), trans="T")
 
     def det_sign(self):
-        return _det_sign_of_superlu(self._lu)
+        return det_sign(self._lu)
 
 
 def _parity(perm):
@@ -96,7 +96,7 @@ def _parity(perm):
     return -1 if transpositions % 2 else 1
 
 
-def _det_sign_of_superlu(lu):
+def det_sign(lu):
     """sign(det A) of a SuperLU factorisation Pr A Pc = L U (L unit lower):
     sign(∏ diag U) · parity(Pr) · parity(Pc); 0 if a pivot is zero."""
     d = lu.U.diagonal()
@@ -233,7 +233,7 @@ class _NestedDissectionSuperLU:
         return self._permuted(b, "T")
 
     def det_sign(self):
-        return _det_sign_of_superlu(self._lu)
+        return det_sign(self._lu)
 
 
 class _Pardiso:

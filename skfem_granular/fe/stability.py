@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from skfem_granular.fe.linear_solve import SingularTangent, _SuperLU, _det_sign_of_superlu
+from skfem_granular.fe.linear_solve import SingularTangent, _SuperLU, det_sign
 
 __all__ = ["BIFURCATION_THRESHOLD", "det_sign", "state_stability"]
 
@@ -31,12 +31,6 @@ __all__ = ["BIFURCATION_THRESHOLD", "det_sign", "state_stability"]
 #: unit vector by O(1/√n) ≈ 0.06 for n = 256, so 1e-2 separates "by
 #: symmetry zero" from "generic".
 BIFURCATION_THRESHOLD = 1e-2
-
-
-def det_sign(lu):
-    """sign(det A) of a SuperLU factorisation Pr A Pc = L U (L unit lower):
-    sign(∏ diag U) · parity(Pr) · parity(Pc); 0 if a pivot is zero."""
-    return _det_sign_of_superlu(lu)
 
 
 def _inverse_iteration(solve, n, iterations=4, seed=0):
