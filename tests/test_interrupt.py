@@ -26,6 +26,19 @@ every = 1
 """
 
 
+def _wait_for_steps(p, hist, *also):
+    """Wait (at most 120 s) until the running process p has written more than
+    12 lines of history (and the files ``also``); fail if it ends first."""
+    t0 = time.time()
+    while time.time() - t0 < 120:
+        if hist.exists() and all(f.exists() for f in also) and len(hist.read_text().splitlines()) > 12:
+            return
+        if p.poll() is not None:
+            pytest.fail("the run ended before it could be interrupted")
+        time.sleep(0.2)
+    pytest.fail("no history written within 120 s")
+
+
 @pytest.mark.skipif(os.name != "posix", reason="needs POSIX signals")
 def test_killed_run_leaves_readable_history_and_pvd(tmp_path):
     scene = tmp_path / "long.toml"
@@ -35,16 +48,8 @@ def test_killed_run_leaves_readable_history_and_pvd(tmp_path):
                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     hist = out / "cyclic-shear_s1_a45_tc0.3" / "history.csv"
     pvd = hist.parent / "solution.pvd"
-    t0 = time.time()
     try:
-        while time.time() - t0 < 120:
-            if hist.exists() and pvd.exists() and len(hist.read_text().splitlines()) > 12:
-                break
-            if p.poll() is not None:
-                pytest.fail("the run ended before it could be interrupted")
-            time.sleep(0.2)
-        else:
-            pytest.fail("no history written within 120 s")
+        _wait_for_steps(p, hist, pvd)
         p.send_signal(signal.SIGKILL)
         p.wait(timeout=30)
     finally:
@@ -85,16 +90,8 @@ def test_ctrl_c_exits_130_with_what_was_kept(tmp_path):
     p = subprocess.Popen([sys.executable, "-m", "skfem_granular", "run", str(scene), "--out", str(out)],
                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     hist = out / "cyclic-shear_s1_a45_tc0.3" / "history.csv"
-    t0 = time.time()
     try:
-        while time.time() - t0 < 120:
-            if hist.exists() and len(hist.read_text().splitlines()) > 12:
-                break
-            if p.poll() is not None:
-                pytest.fail("the run ended before it could be interrupted")
-            time.sleep(0.2)
-        else:
-            pytest.fail("no history written within 120 s")
+        _wait_for_steps(p, hist)
         p.send_signal(signal.SIGINT)
         _, err = p.communicate(timeout=60)
     finally:
