@@ -1,0 +1,500 @@
+"""The 3-D element material: a simple cubic array of spheres per element
+(report §5.1, Eqs. 18–21; the 3-D extension of the element of §7.2,
+Eqs. 62–63 and Appendix C, subroutine UMAT).
+
+Every quadrature point holds one sc array whose axes (1, 2, 3) are the rows
+of a per-element rotation matrix Q (global components).  In the array's
+axes, compression positive inside the law, sphere radius R, A = 4R²:
+
+* contact i (normal e_i, i = 1, 2, 3) carries the Hertz normal force
+  N_i = A σ_ii at the approach α_i = 2R ε_ii (explicit, path independent,
+  never tensile: N_i ≤ 0 is an open contact with no force and no shear);
+* the three shears τ = (σ12, σ13, σ23) load the contacts with tangential
+  2-vectors T_i = A P_i τ:  T₁ = A(σ12, σ13) (along e2, e3),
+  T₂ = A(σ12, σ23) (along e1, e3), T₃ = A(σ13, σ23) (along e1, e2);
+* the relative tangential displacements δ_i (2-vectors in the same
+  components) satisfy the three compatibility equations (engineering γ)
+
+      2Rγ12 = δ₁·e₂ + δ₂·e₁,   2Rγ13 = δ₁·e₃ + δ₃·e₁,   2Rγ23 = δ₂·e₃ + δ₃·e₂,
+
+  i.e. Σ_i P_iᵀ δ_i = 2R γ, the 3-D form of δ_A + δ_B = 2Rγ12 (Eq. 63).
+  With γ13 = γ23 = 0 and no history out of the (1, 2) plane, σ13 = σ23 = 0
+  and σ12 is the 2-D element's series of contacts 1, 2.
+
+Every contact follows the yield-cone law (report Eqs. 9–17) along a straight
+force leg from its committed state to T_i (one leg per load step, in the
+law's substeps); its history makes ∂δ_i/∂T_i a full 2 × 2 matrix, so the three
+shears couple.
+
+The point problem (per quadrature point, vectorised over points)
+-----------------------------------------------------------------
+The admissible set is the intersection of three cylinders in τ space,
+|P_i τ| ≤ f σ_ii (the Coulomb cone |T_i| ≤ f N_i, Eq. 9).  A contact on its
+cylinder slides: T_i = f N_i n_i with n_i = P_iτ/|P_iτ|, and it takes the
+extra displacement λ_i n_i along the slip direction (associated slip in the
+tangential plane, λ_i ≥ 0).  This is a multi-surface return map in τ space
+with the contacts as the active set S (Simo & Hughes):
+
+    R(τ, λ) = Σ_i P_iᵀ [δ_i(T_i) + λ_i n_i] − 2Rγ = 0,
+    φ_i(τ) = A|P_iτ| − ρ f N_i = 0            (i ∈ S),
+    λ_i ≥ 0,  φ_i ≤ 0,  λ_i φ_i = 0           (complementarity),
+
+where a sliding contact's δ_i is the law's end displacement of the leg to
+ρ f N_i n_i (ρ = 1 − 2·10⁻¹³: the law's limit circle is approached from
+inside, as in the 2-D element), so δ_i depends on τ only through the
+direction n_i.  It is solved by Newton's method on (τ, λ_S) with the exact
+Jacobian (∂δ_i/∂T_i, ∂δ_i/∂N_i of the law's leg by complex step), an
+admissibility guard (a step of τ is shortened so that every contact not in S
+stays inside its cylinder) and active-set updates: a contact whose iterate is
+on its cylinder and whose Newton step points outward joins S; a contact in S
+whose λ_i turns negative leaves it.  Converged when the step is below
+``tol`` (relative to f·max σ_ii and to the contacts' elastic slip fN/H0) with
+an unchanged set.  An open contact fixes its two shears to zero and drops
+the two compatibility equations it enters (its δ takes the kinematics, as in
+the 2-D element).
+
+Consistent tangent: with x = (τ, λ_S) and the converged Jacobian J = ∂(R, φ)/∂x,
+dx = J⁻¹ (2R dγ − ∂(R, φ)/∂N dN), dN_i = −k_i 2R dε_ii (FE signs): the
+6 × 6 tangent has the Hertz diagonal k_i 2R/A, dτ/dγ = 2R (J⁻¹)_ττ and the
+coupling dτ/dε_ii; in gross slip it is the reduced system of the same
+equations.  Without slip J = A Σ_i P_iᵀ (∂δ_i/∂T_i) P_i.
+
+No tension: with f ≤ 1/√2 (f = 0.5 here) every admissible stress of the cell
+is compressive in all directions (its shears are at most fσ_ii/√2 each).
+
+FE conventions at this module's boundary: tension positive, Voigt strain
+[εxx, εyy, εzz, γyz, γxz, γxy] (engineering shear; the order of
+:mod:`skfem_granular.fe.voigt`), stress [σxx, σyy, σzz, σyz, σxz, σxy];
+units kgf, cm, kgf/cm².  Rotations by :func:`skfem_granular.fe.voigt.strain_transform`:
+ε_axes = Tε ε, σ = Tεᵀ σ_axes, D = Tεᵀ D_axes Tε.  Results do not depend on R.
+
+Every call of the contact law goes through :class:`ConeLegs` (one place to
+swap in a compiled kernel).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from skfem_granular.materials import Material, QUARTZ_1964, check_radius
+from skfem_granular.contact import hertz
+from skfem_granular.contact.law_registry import make_law
+from skfem_granular.fe import voigt
+
+#: contact i carries the shears SHEARS_OF[i] (indices into τ = (σ12, σ13, σ23))
+#: as its two tangential components; shear k is carried by contacts PAIR[k].
+SHEARS_OF = np.array([[0, 1], [0, 2], [1, 2]])
+PAIR = np.array([[0, 1], [0, 2], [1, 2]])
+#: Voigt index (FE order xx, yy, zz, yz, xz, xy) of the shears σ12, σ13, σ23
+VOIGT_OF_SHEAR = np.array([5, 4, 3])
+#: a sliding contact's force is ρ f N (inside the law's failure circle)
+RHO = 1.0 - 2e-13
+_H = 1e-30                      # complex step
+
+
+class ConeLegs:
+    """The only place the cell calls the contact law (the yield-cone law,
+    :class:`skfem_granular.contact.yield_cone.YieldConeLaw`, numpy backend):
+    straight force legs of m contacts with a 2-component tangential force,
+    their derivatives, and the gross-slip state.  Forces kgf, displacements
+    cm, compression positive."""
+
+    def __init__(self, law):
+        self.law = law
+        self.f = law.f
+
+    def initial(self, m, N0):
+        """m virgin contacts under the normal force N0 (m,)."""
+        return self.law.initial_state(m, N0)
+
+    @staticmethod
+    def take(state, idx):
+        return state.take(idx)
+
+    def _path(self, s, N1, T1):
+        N0, T0 = s.N, s.T
+        k = self.law.substeps
+        for j in range(1, k + 1):
+            w = j / k
+            s = self.law._force_substep(s, N0 + w * (N1 - N0), T0 + w * (T1 - T0))
+        return s
+
+    def leg(self, state, N1, T1):
+        """A straight force leg of every contact from ``state`` to (N1 (m,),
+        T1 (m, 2)).  Returns (δ (m, 2), ∂δ/∂T (m, 2, 2) with [a, b] = ∂δ_a/∂T_b,
+        ∂δ/∂N (m, 2), new state): one vectorised pass of 3m complex contacts
+        (complex step in Tx, Ty and N; exact to round-off)."""
+        m = state.n
+        big = type(state)(*(np.concatenate([getattr(state, k)] * 3) for k in state.__slots__))
+        Nc = np.concatenate([N1, N1, N1 + 1j * _H]).astype(complex)
+        Tc = np.concatenate([T1, T1, T1]).astype(complex)
+        Tc[:m, 0] += 1j * _H
+        Tc[m:2 * m, 1] += 1j * _H
+        s = self._path(big, Nc, Tc)
+        d = s.delta
+        delta = np.real(d[:m]).copy()
+        dT = np.stack([np.imag(d[:m]), np.imag(d[m:2 * m])], axis=2) / _H
+        dN = np.imag(d[2 * m:]) / _H
+        return delta, dT, dN, s.take(np.arange(m)).real_part()
+
+    def gross_slip(self, state, mask, N, e, delta):
+        """Contacts ``mask`` of ``state`` in gross slip: T = fN e (e (m, 2)
+        unit), every circle tangent at T, carrying δ (m, 2).  In place."""
+        self.law._set_gross_slip(state, mask, N, self.f * N, e, delta)
+        state.delta[mask] = delta[mask]
+        return state
+
+    @staticmethod
+    def set_delta(state, mask, delta):
+        state.delta[mask] = delta[mask]
+        return state
+
+    @staticmethod
+    def groups(state):
+        return np.asarray(state.ng)
+
+
+@dataclass
+class ElementState3D:
+    """The state of every quadrature point (n = n_el·n_qp), kept twice.
+
+    contacts: the law states of the 3n contacts (contact-major: contact i of
+    point p at i·n + p); strain (6, n_el, n_qp): FE strain; N (n, 3): normal
+    forces (kgf); tau (n, 3): σ12, σ13, σ23 in the array's axes (kgf/cm²);
+    slip, open (n, 3): gross slip and open flags per contact; lam (n, 3):
+    the slip multipliers λ_i (cm) of the last step."""
+
+    contacts: object
+    strain: np.ndarray
+    N: np.ndarray
+    tau: np.ndarray
+    slip: np.ndarray
+    open: np.ndarray
+    lam: np.ndarray
+
+
+def check_rotations(rotations, tol=1e-10):
+    """(n_el, 3, 3) float array of proper rotations (rows: the array's axes
+    in global components); ValueError naming ``rotations`` otherwise."""
+    Q = np.asarray(rotations, dtype=float)
+    if Q.ndim == 2:
+        Q = Q[None]
+    if Q.ndim != 3 or Q.shape[1:] != (3, 3) or Q.shape[0] < 1:
+        raise ValueError(f"rotations must have shape (n_el, 3, 3), got {np.shape(rotations)}")
+    if not np.all(np.isfinite(Q)):
+        raise ValueError("rotations must be finite")
+    err = np.abs(np.einsum("eij,ekj->eik", Q, Q) - np.eye(3)).max(axis=(1, 2))
+    det = np.linalg.det(Q)
+    bad = (err > tol) | (det < 0)
+    if np.any(bad):
+        e = int(np.flatnonzero(bad)[0])
+        raise ValueError(f"rotations[{e}] must be a proper rotation (Q Qᵀ = I to {tol:g}, det Q = +1), "
+                         f"got |Q Qᵀ − I| = {err[e]:.3g}, det = {det[e]:.6g}")
+    return Q
+
+
+class ArrayElementMaterial3D:
+    """sc-array material (3-D) at every quadrature point of a mesh.
+
+    Parameters
+    ----------
+    rotations : (n_el, 3, 3) proper rotation of each element's array (rows:
+        the array's axes 1, 2, 3 in global components).
+    n_qp : quadrature points per element.
+    material : sphere material (default QUARTZ_1964).
+    radius : sphere radius R (cm; results do not depend on it).
+    law_options : options of the yield-cone law (checked by the law), e.g.
+        ``substeps`` of every load step (default 1 here).
+    tol : relative tolerance of the point solve (default 1e-12);
+        max_iterations : its iteration cap (RuntimeError beyond it).
+
+    Implements the cell protocol :class:`skfem_granular.fe.cells.protocol.Cell`
+    (``n_voigt = 6``; ``initial_strain`` is NaN until :meth:`set_isotropic`).
+    """
+
+    n_voigt = 6
+    initial_strain = float("nan")
+
+    def __init__(self, rotations, n_qp, material: Material = QUARTZ_1964, radius=1.0, law_options=None,
+                 tol=1e-12, max_iterations=60):
+        Q = check_rotations(rotations)
+        if isinstance(n_qp, bool) or not isinstance(n_qp, (int, np.integer)) or n_qp < 1:
+            raise ValueError(f"n_qp must be an integer >= 1, got {n_qp!r}")
+        if not (isinstance(tol, (int, float)) and 0 < tol < 1e-3):
+            raise ValueError(f"tol must be a number in (0, 1e-3), got {tol!r}")
+        if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)) \
+                or not 1 <= max_iterations <= 10000:
+            raise ValueError(f"max_iterations must be an integer in [1, 10000], got {max_iterations!r}")
+        self.n_el = Q.shape[0]
+        self.n_qp = int(n_qp)
+        self.n = self.n_el * self.n_qp
+        self.material = material
+        self.R = check_radius(radius)
+        self.area = 4.0 * self.R * self.R
+        self.tol = float(tol)
+        self.max_iterations = int(max_iterations)
+        opts = {"substeps": 1, **(law_options or {})}
+        self.legs = ConeLegs(make_law("yield-cone", material=material, radius=self.R, **opts))
+        self.f = self.legs.f
+        self.rotations = Q
+        Te = voigt.strain_transform(Q)                                    # (n_el, 6, 6)
+        self.Tr = np.repeat(Te[:, None], self.n_qp, axis=1).reshape(self.n, 6, 6)
+        self.committed: ElementState3D | None = None
+        self.trial: ElementState3D | None = None
+        self.last_iterations = 0
+        self.iterations_total = 0
+
+    # ------------------------------------------------------------- state
+    def set_isotropic(self, sigma0):
+        """Committed state exactly under isotropic compression σ0 > 0
+        (kgf/cm²), no tangential history.  Returns the FE strain
+        (6, n_el, n_qp) (εxx = εyy = εzz = −α(4R²σ0)/(2R), no shear)."""
+        sigma0 = float(sigma0)
+        if not (sigma0 > 0 and np.isfinite(sigma0)):
+            raise ValueError(f"sigma0 must be > 0 (kgf/cm², compression), got {sigma0!r}")
+        N0 = sigma0 * self.area
+        e0 = float(hertz.approach(N0, self.material, self.R)) / (2 * self.R)
+        strain = np.zeros((6, self.n_el, self.n_qp))
+        strain[:3] = -e0
+        self.initial_strain = -e0
+        z = np.zeros((self.n, 3))
+        self.committed = ElementState3D(contacts=self.legs.initial(3 * self.n, np.full(3 * self.n, N0)),
+                                        strain=strain, N=np.full((self.n, 3), N0), tau=z.copy(),
+                                        slip=np.zeros((self.n, 3), bool), open=np.zeros((self.n, 3), bool),
+                                        lam=z.copy())
+        self.trial = None
+        return strain.copy()
+
+    def commit(self):
+        if self.trial is None:
+            raise RuntimeError("commit() without a trial state: call integrate() first")
+        self.committed, self.trial = self.trial, None
+
+    def revert(self):
+        self.trial = None
+
+    # ------------------------------------------------------- point problem
+    def _contacts_of(self, idx):
+        """Indices of the 3 contacts of the points idx in the contact-major state."""
+        return np.concatenate([idx, idx + self.n, idx + 2 * self.n])
+
+    def _system(self, cs, N, tau, act, lam, gam, free, opn):
+        """Residual (m, 6) and Jacobian (m, 6, 6) of the point problem in
+        x = (τ, λ) at m points, with dR/dN (m, 6, 3) and the contact legs.
+        Frozen unknowns (shears of open contacts, λ of contacts not in S)
+        get identity rows (their residual is the unknown itself)."""
+        m = N.shape[0]
+        A, f = self.area, self.f
+        Tv = A * tau[:, SHEARS_OF]                                         # (m, 3, 2)
+        Tn = np.sqrt(np.sum(Tv * Tv, axis=2))
+        pos = Tn > 0
+        nv = np.where(pos[..., None], Tv / np.where(pos, Tn, 1.0)[..., None], np.array([1.0, 0.0]))
+        Nl = np.where(opn, 0.0, N)
+        Tlim = RHO * f * Nl
+        Te = np.where(act[..., None], Tlim[..., None] * nv, Tv)
+        Te = np.where(opn[..., None], 0.0, Te)
+        delta, C, dN, states = self.legs.leg(cs, Nl.T.ravel(), Te.transpose(1, 0, 2).reshape(3 * m, 2))
+        delta = delta.reshape(3, m, 2).transpose(1, 0, 2)
+        C = C.reshape(3, m, 2, 2).transpose(1, 0, 2, 3)
+        dN = dN.reshape(3, m, 2).transpose(1, 0, 2)
+        lam_a = np.where(act, lam, 0.0)
+        d_eff = delta + lam_a[..., None] * nv
+        R = np.zeros((m, 6))
+        J = np.zeros((m, 6, 6))
+        dRdN = np.zeros((m, 6, 3))
+        eye2 = np.eye(2)
+        proj = eye2 - nv[..., :, None] * nv[..., None, :]
+        Tns = np.where(pos, Tn, 1.0)
+        M_slide = np.einsum("mcab,mcbd->mcad", C * Tlim[..., None, None] + lam_a[..., None, None] * eye2,
+                            proj) * (A / Tns)[..., None, None]
+        M = np.where(act[..., None, None], M_slide, A * C)                # dδ_eff,i/d(P_i τ)
+        dNe = dN + np.where(act[..., None], np.einsum("mcab,mcb->mca", C, RHO * f * nv), 0.0)
+        for i in range(3):
+            for a in range(2):
+                ka = SHEARS_OF[i, a]
+                R[:, ka] += d_eff[:, i, a]
+                dRdN[:, ka, i] += dNe[:, i, a]
+                J[:, ka, 3 + i] += np.where(act[:, i], nv[:, i, a], 0.0)
+                J[:, 3 + i, ka] += np.where(act[:, i], A * nv[:, i, a], 0.0)
+                for b in range(2):
+                    J[:, ka, SHEARS_OF[i, b]] += M[:, i, a, b]
+        R[:, :3] -= 2 * self.R * gam
+        R[:, 3:] = np.where(act, Tn - Tlim, lam)
+        dRdN[:, 3:, :] = np.where(act[:, :, None], -RHO * f * np.eye(3), 0.0)
+        frozen = np.concatenate([~free, ~act], axis=1)                   # (m, 6)
+        R = np.where(frozen, np.concatenate([tau, lam], axis=1), R)
+        J = np.where(frozen[:, :, None], np.eye(6), J)
+        dRdN = np.where(frozen[:, :, None], 0.0, dRdN)
+        return R, J, dRdN, delta, states, nv
+
+    def _solve(self, comm, N, gam):
+        """Newton with active set on (τ, λ) at every point (module docstring).
+        Returns (τ, λ, S, open, free)."""
+        n, A, f = self.n, self.area, self.f
+        opn = N <= 0
+        free = ~(opn[:, PAIR[:, 0]] | opn[:, PAIR[:, 1]])
+        cap = RHO * f * np.where(opn, 0.0, N) / A                         # |P_i τ| ≤ cap_i
+        tau = np.where(free, comm.tau, 0.0)
+        a = tau[:, SHEARS_OF]
+        an = np.sqrt(np.sum(a * a, axis=2))
+        over = np.where(~opn & (an > cap), cap / np.where(an > 0, an, 1.0), 1.0)
+        tau = tau * over.min(axis=1)[:, None]
+        act = comm.slip & ~opn
+        lam = np.zeros((n, 3))
+        tau_scale = f * np.max(np.where(opn, 0.0, N), axis=1) / A + 1e-300
+        H0 = hertz.tangential_stiffness(np.where(opn, 1.0, N), self.material, self.R)
+        lam_scale = np.max(np.where(opn, 0.0, f * N / H0), axis=1) + 1e-300
+        conv = np.zeros(n, dtype=bool)
+        it = 0
+        for it in range(1, self.max_iterations + 1):
+            idx = np.flatnonzero(~conv)
+            if idx.size == 0:
+                it -= 1
+                break
+            self.iterations_total += idx.size
+            cs = self.legs.take(comm.contacts, self._contacts_of(idx))
+            ti, li, ai, oi, fi = tau[idx], lam[idx], act[idx], opn[idx], free[idx]
+            R, J, _, _, _, _ = self._system(cs, N[idx], ti, ai, li, gam[idx], fi, oi)
+            dx = -np.linalg.solve(J, R[..., None])[..., 0]
+            dt, dl = dx[:, :3], dx[:, 3:]
+            ci = cap[idx]
+            # active-set changes: join (on the cylinder, pushed out), leave (λ < 0)
+            p = ti[:, SHEARS_OF]
+            q = dt[:, SHEARS_OF]
+            pn = np.sqrt(np.sum(p * p, axis=2))
+            on = ~ai & ~oi & (pn >= ci * (1 - 1e-10))
+            join = on & (np.sum(p * q, axis=2) > 0)
+            leave = ai & (li + dl < 0)
+            change = np.any(join | leave, axis=1)
+            # admissibility guard for the contacts not in S
+            pp = np.sum(p * p, axis=2)
+            pq = np.sum(p * q, axis=2)
+            qq = np.sum(q * q, axis=2)
+            outside = np.sum((p + q) ** 2, axis=2) > ci * ci
+            disc = np.sqrt(np.maximum(pq * pq - qq * (pp - ci * ci), 0.0))
+            s_i = np.where(outside & ~ai & ~oi & (qq > 0), (-pq + disc) / np.where(qq > 0, qq, 1.0), 1.0)
+            s = np.clip(s_i.min(axis=1), 0.0, 1.0)
+            s = np.where(change, 0.0, s)
+            tau[idx] = ti + s[:, None] * dt
+            lam[idx] = np.where(change[:, None], np.where(join, 0.0, li), li + dl)
+            act[idx] = (ai | join) & ~leave
+            lam[idx] = np.where(act[idx], lam[idx], 0.0)
+            err = np.maximum(np.abs(dt).max(axis=1) / tau_scale[idx],
+                             np.abs(np.where(ai, dl, 0.0)).max(axis=1) / lam_scale[idx])
+            conv[idx] = ~change & (s == 1.0) & (err <= self.tol)
+        if not np.all(conv):
+            i = int(np.flatnonzero(~conv)[0])
+            raise RuntimeError(f"sc-array 3-D point solve did not converge in {self.max_iterations} iterations "
+                               f"at point {i} (element {i // self.n_qp})")
+        self.last_iterations = it
+        return tau, lam, act, opn, free
+
+    # ----------------------------------------------------------- integrate
+    def integrate(self, strain):
+        """Stress and consistent tangent for the total FE strain
+        (6, n_el, n_qp).  Returns (stress (6, n_el, n_qp) kgf/cm²,
+        D (6, 6, n_el, n_qp)) in global axes, tension positive; stores the
+        trial state."""
+        if self.committed is None:
+            raise RuntimeError("set the initial state first (set_isotropic)")
+        strain = np.asarray(strain, dtype=float)
+        if strain.shape != (6, self.n_el, self.n_qp):
+            raise ValueError(f"strain must have shape (6, {self.n_el}, {self.n_qp}), got {strain.shape}")
+        if not np.all(np.isfinite(strain)):
+            raise ValueError("strain must be finite")
+        n, R, A = self.n, self.R, self.area
+        eg = np.moveaxis(strain, 0, -1).reshape(n, 6)
+        ea = np.einsum("nij,nj->ni", self.Tr, eg)
+        alpha = 2 * R * (-ea[:, :3])                                        # approaches (n, 3)
+        N = hertz.force(alpha, self.material, R)
+        k = hertz.stiffness(alpha, self.material, R)
+        gam = ea[:, VOIGT_OF_SHEAR]                                        # γ12, γ13, γ23
+        comm = self.committed
+        tau, lam, act, opn, free = self._solve(comm, N, gam)
+        # the converged point: legs, states and tangent
+        Rs, J, dRdN, delta, states, nv = self._system(comm.contacts, N, tau, act, lam, gam, free, opn)
+        rhs = np.zeros((n, 6, 6))
+        rhs[:, :3, :3] = np.where(free[:, :, None], 2 * R * np.eye(3), 0.0)     # −∂R/∂γ
+        rhs[:, :, 3:] = -dRdN
+        sol = np.linalg.solve(J, rhs)                                           # dx/d(γ, N)
+        dtau_dgam = sol[:, :3, :3]
+        dtau_dN = sol[:, :3, 3:]
+        # contact states: gross slip on S, kinematics of the open contacts
+        mask = act.T.ravel()
+        Nl = np.where(opn, 0.0, N)
+        d_all = delta + np.where(act, lam, 0.0)[..., None] * nv
+        if np.any(mask):
+            states = self.legs.gross_slip(states, mask, Nl.T.ravel(), nv.transpose(1, 0, 2).reshape(3 * n, 2),
+                                          d_all.transpose(1, 0, 2).reshape(3 * n, 2))
+        if np.any(opn):
+            for i in range(3):
+                for a in range(2):
+                    kk = SHEARS_OF[i, a]
+                    j = PAIR[kk, 1] if PAIR[kk, 0] == i else PAIR[kk, 0]
+                    b = int(np.flatnonzero(SHEARS_OF[j] == kk)[0])
+                    d_all[:, i, a] = np.where(opn[:, i], 2 * R * gam[:, kk] - d_all[:, j, b], d_all[:, i, a])
+            states = self.legs.set_delta(states, opn.T.ravel(), d_all.transpose(1, 0, 2).reshape(3 * n, 2))
+        # stress and tangent in the array's axes (FE signs), then global
+        sax = np.zeros((n, 6))
+        sax[:, :3] = -Nl / A
+        sax[:, VOIGT_OF_SHEAR] = tau
+        Dax = np.zeros((n, 6, 6))
+        Dax[:, [0, 1, 2], [0, 1, 2]] = k * 2 * R / A
+        V = VOIGT_OF_SHEAR
+        Dax[:, V[:, None], V[None, :]] = dtau_dgam
+        Dax[:, V[:, None], np.arange(3)[None, :]] = dtau_dN * (-k * 2 * R)[:, None, :]
+        sg = np.einsum("nji,nj->ni", self.Tr, sax)
+        Dg = np.einsum("nki,nkl,nlj->nij", self.Tr, Dax, self.Tr)
+        stress = np.moveaxis(sg.reshape(self.n_el, self.n_qp, 6), -1, 0)
+        D = np.transpose(Dg.reshape(self.n_el, self.n_qp, 6, 6), (2, 3, 0, 1))
+        self.trial = ElementState3D(contacts=states, strain=strain.copy(), N=Nl, tau=tau, slip=act.copy(),
+                                    open=opn, lam=np.where(act, lam, 0.0))
+        return stress, D
+
+    # -------------------------------------------------------- accessor
+    def fields(self, which="committed"):
+        """Per-point arrays of the committed (or ``which="trial"``) state,
+        shaped (…, n_el, n_qp):
+
+        strain (6, …): FE strain [εxx, εyy, εzz, γyz, γxz, γxy] (tension
+        positive); stress (6, …): global FE stress (kgf/cm², tension
+        positive); stress_axes (6, …): the same in the array's axes;
+        N (3, …): contact normal forces (kgf, compression positive);
+        T (3, 2, …): tangential forces T_i (kgf, components as in the module
+        docstring); delta (3, 2, …): tangential displacements δ_i (cm);
+        slip, open (3, …): gross slip and open flags per contact."""
+        st = self.committed if which == "committed" else self.trial
+        if which not in ("committed", "trial"):
+            raise ValueError(f"which must be 'committed' or 'trial', got {which!r}")
+        if st is None:
+            raise RuntimeError(f"no {which} state (set_isotropic / integrate first)")
+        sh = (self.n_el, self.n_qp)
+        n = self.n
+        sax = np.zeros((n, 6))
+        sax[:, :3] = -st.N / self.area
+        sax[:, VOIGT_OF_SHEAR] = st.tau
+        sg = np.einsum("nji,nj->ni", self.Tr, sax)
+        T = self.area * st.tau[:, SHEARS_OF]                                   # (n, 3, 2)
+        delta = np.real(st.contacts.delta).reshape(3, n, 2)
+        return dict(
+            strain=np.array(st.strain, copy=True),
+            stress=np.moveaxis(sg.reshape(*sh, 6), -1, 0),
+            stress_axes=np.moveaxis(sax.reshape(*sh, 6), -1, 0),
+            N=st.N.T.reshape(3, *sh).copy(),
+            T=np.transpose(T, (1, 2, 0)).reshape(3, 2, *sh),
+            delta=np.transpose(delta, (0, 2, 1)).reshape(3, 2, *sh).copy(),
+            slip=st.slip.T.reshape(3, *sh).copy(),
+            open=st.open.T.reshape(3, *sh).copy(),
+        )
+
+    def history(self, which="committed"):
+        """Yield-cone groups per contact (largest, mean); the numpy law never
+        merges, so merges and merge errors are zero."""
+        st = self.committed if which == "committed" else self.trial
+        out = dict(groups_max=0, groups_mean=0.0, merges=0, merge_error=0.0, merge_error_single=0.0)
+        if st is None:
+            return out
+        g = self.legs.groups(st.contacts)
+        out.update(groups_max=int(g.max(initial=0)), groups_mean=float(g.mean()) if g.size else 0.0)
+        return out
