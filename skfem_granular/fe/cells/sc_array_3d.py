@@ -138,11 +138,48 @@ class ConeLegs:
         dN = np.imag(d[2 * m:]) / _H
         return delta, dT, dN, s.take(np.arange(m)).real_part()
 
+    def slide_leg(self, state, N1, e, rho):
+        """Legs of sliding contacts to their limit point ρ f N1 e (e (m, 2)
+        unit): (δ (m, 2), dδ/dθ (m, 2), dδ/dN1 (m, 2), new state), θ the angle
+        of e (de/dθ = t, e rotated by +90°) and dδ/dN1 the total derivative
+        (the limit point moves with N1).  The derivatives are central
+        differences of :meth:`leg` (one pass of 5m contacts): the complex
+        step through the law's closed forms loses its accuracy within
+        ~10⁻⁹ fN of the failure circle (huge compliance density times
+        vanishing drag), while the function itself stays smooth there
+        (its tangential slope tends to the elastic fN/H0)."""
+        m = state.n
+        t = np.stack([-e[:, 1], e[:, 0]], axis=1)
+        hth, hN = 1e-7, 1e-7
+        c, sn = np.cos(hth), np.sin(hth)
+        ep = c * e + sn * t
+        em = c * e - sn * t
+        f = self.f
+        Ns = np.concatenate([N1, N1, N1, N1 * (1 + hN), N1 * (1 - hN)])
+        Es = np.concatenate([e, ep, em, e, e])
+        big = type(state)(*(np.concatenate([getattr(state, k)] * 5) for k in state.__slots__))
+        d, _, _, s = self.leg(big, Ns, rho * f * Ns[:, None] * Es)
+        d = d.reshape(5, m, 2)
+        dth = (d[1] - d[2]) / (2 * hth)
+        dN = (d[3] - d[4]) / (2 * hN * np.where(N1 > 0, N1, 1.0))[:, None]
+        return d[0].copy(), dth, dN, s.take(np.arange(m))
+
     def gross_slip(self, state, mask, N, e, delta):
         """Contacts ``mask`` of ``state`` in gross slip: T = fN e (e (m, 2)
         unit), every circle tangent at T, carrying δ (m, 2).  In place."""
         self.law._set_gross_slip(state, mask, N, self.f * N, e, delta)
         state.delta[mask] = delta[mask]
+        return state
+
+    @staticmethod
+    def put(state, idx, sub):
+        """``state`` with the contacts ``idx`` replaced by ``sub`` (group
+        storage grown to the larger capacity).  In place; returns it."""
+        G = max(state.capacity, sub.capacity)
+        state.pad(G)
+        sub.pad(G)
+        for k in state.__slots__:
+            getattr(state, k)[idx] = getattr(sub, k)
         return state
 
     @staticmethod
@@ -192,6 +229,51 @@ def check_rotations(rotations, tol=1e-10):
         raise ValueError(f"rotations[{e}] must be a proper rotation (Q Qᵀ = I to {tol:g}, det Q = +1), "
                          f"got |Q Qᵀ − I| = {err[e]:.3g}, det = {det[e]:.6g}")
     return Q
+
+
+def _slip_columns(p, pn):
+    """(m, 3, 3): column i = P_iᵀ n_i, the slip direction of contact i in τ
+    space (n_i = P_iτ/|P_iτ|; zero where P_iτ = 0)."""
+    m = p.shape[0]
+    nv = p / np.where(pn > 0, pn, 1.0)[..., None]
+    C = np.zeros((m, 3, 3))
+    for i in range(3):
+        for a in range(2):
+            C[:, SHEARS_OF[i, a], i] = nv[:, i, a]
+    return C
+
+
+def _independent(C, S, tol=1e-10):
+    """(m,) True where the slip columns of the contacts in S (m, 3) are
+    linearly independent (det of their Gram matrix > tol; columns are unit)."""
+    G = np.einsum("mki,mkj->mij", C, C)
+    both = S[:, :, None] & S[:, None, :]
+    G = np.where(both, G, np.eye(3))
+    return np.linalg.det(G) > tol
+
+
+def _joiners(cand, act, p, pn, N):
+    """Contacts that join the active set, weakest (smallest N) first, each
+    only if its slip direction is independent of those already sliding.  A
+    candidate that is not is *blocked*: in series with a sliding contact along
+    one shear (e.g. contacts 1 and 2 at equal N in simple shear γ12), its
+    cylinder is implied by the sliding one's and the split of the slip
+    between them is immaterial (the 2-D element lets the weak contact slide).
+    Returns (join, blocked), (m, 3) bool."""
+    C = _slip_columns(p, pn)
+    order = np.argsort(np.where(cand, N, np.inf), axis=1, kind="stable")
+    S = act.copy()
+    join = np.zeros_like(cand)
+    r = np.arange(cand.shape[0])
+    for k in range(3):
+        j = order[:, k]
+        c = cand[r, j]
+        trial = S.copy()
+        trial[r, j] |= c
+        ok = c & _independent(C, trial)
+        S[r[ok], j[ok]] = True
+        join[r[ok], j[ok]] = True
+    return join, cand & ~join
 
 
 class ArrayElementMaterial3D:
@@ -298,18 +380,28 @@ class ArrayElementMaterial3D:
         delta = delta.reshape(3, m, 2).transpose(1, 0, 2)
         C = C.reshape(3, m, 2, 2).transpose(1, 0, 2, 3)
         dN = dN.reshape(3, m, 2).transpose(1, 0, 2)
+        tv = np.stack([-nv[..., 1], nv[..., 0]], axis=-1)                 # n turned by +90°
+        dth = np.zeros((m, 3, 2))
+        sl = act.T.ravel()                                                 # contact-major
+        if np.any(sl):
+            w = np.flatnonzero(sl)
+            nvf = nv.transpose(1, 0, 2).reshape(3 * m, 2)
+            d_s, dth_s, dN_s, st_s = self.legs.slide_leg(self.legs.take(cs, w), Nl.T.ravel()[w], nvf[w], RHO)
+            states = self.legs.put(states, w, st_s)
+            ci, pi = np.divmod(w, m)
+            delta[pi, ci] = d_s
+            dth[pi, ci] = dth_s
+            dN[pi, ci] = dN_s
         lam_a = np.where(act, lam, 0.0)
         d_eff = delta + lam_a[..., None] * nv
         R = np.zeros((m, 6))
         J = np.zeros((m, 6, 6))
         dRdN = np.zeros((m, 6, 3))
-        eye2 = np.eye(2)
-        proj = eye2 - nv[..., :, None] * nv[..., None, :]
         Tns = np.where(pos, Tn, 1.0)
-        M_slide = np.einsum("mcab,mcbd->mcad", C * Tlim[..., None, None] + lam_a[..., None, None] * eye2,
-                            proj) * (A / Tns)[..., None, None]
+        # sliding: δ_eff = δ(ρ f N n) + λ n depends on τ through θ (dθ = A tᵀ dP_iτ / |T_i|)
+        M_slide = ((dth + lam_a[..., None] * tv)[..., :, None] * tv[..., None, :]) * (A / Tns)[..., None, None]
         M = np.where(act[..., None, None], M_slide, A * C)                # dδ_eff,i/d(P_i τ)
-        dNe = dN + np.where(act[..., None], np.einsum("mcab,mcb->mca", C, RHO * f * nv), 0.0)
+        dNe = dN                                                           # sliding: total, at fixed n
         for i in range(3):
             for a in range(2):
                 ka = SHEARS_OF[i, a]
@@ -359,24 +451,59 @@ class ArrayElementMaterial3D:
             dx = -np.linalg.solve(J, R[..., None])[..., 0]
             dt, dl = dx[:, :3], dx[:, 3:]
             ci = cap[idx]
-            # active-set changes: join (on the cylinder, pushed out), leave (λ < 0)
             p = ti[:, SHEARS_OF]
-            q = dt[:, SHEARS_OF]
             pn = np.sqrt(np.sum(p * p, axis=2))
+            # active-set changes: a contact on its cylinder whose step points out
+            # is tried with its cylinder as an equality: λ_j ≥ 0 → it joins S
+            # (no move this iteration); λ_j < 0 → it stays out and τ takes the
+            # constrained step (along the cylinder: projected Newton).  Changes
+            # below the tolerance are none (no cycling at a corner).
+            q = dt[:, SHEARS_OF]
             on = ~ai & ~oi & (pn >= ci * (1 - 1e-10))
-            join = on & (np.sum(p * q, axis=2) > 0)
-            leave = ai & (li + dl < 0)
+            push = np.sum(p * q, axis=2) / np.where(pn > 0, pn, 1.0)
+            join, blocked = _joiners(on & (push > self.tol * tau_scale[idx, None]), ai, p, pn, N[idx])
+            along = np.zeros_like(join)
+            pj = np.flatnonzero(np.any(join, axis=1))
+            if pj.size:
+                Ja, Ra = J[pj].copy(), R[pj].copy()
+                jj = join[pj]
+                nvj = p[pj] / np.where(pn[pj] > 0, pn[pj], 1.0)[..., None]
+                for i in range(3):
+                    w = jj[:, i]
+                    Ja[w, 3 + i, :] = 0.0
+                    for a in range(2):
+                        ka = SHEARS_OF[i, a]
+                        Ja[w, ka, 3 + i] = nvj[w, i, a]
+                        Ja[w, 3 + i, ka] = self.area * nvj[w, i, a]
+                    Ra[w, 3 + i] = self.area * pn[pj][w, i] - RHO * self.f * N[idx][pj][w, i]
+                dxa = -np.linalg.solve(Ja, Ra[..., None])[..., 0]
+                neg = jj & (dxa[:, 3:] < 0)
+                proj = np.any(neg, axis=1)
+                dt[pj[proj]] = dxa[proj, :3]
+                along[pj[proj]] = jj[proj]
+                join[pj[proj]] = False
+            q = dt[:, SHEARS_OF]
+            leave = ai & (li + dl < -self.tol * lam_scale[idx, None])
             change = np.any(join | leave, axis=1)
-            # admissibility guard for the contacts not in S
+            # admissibility guard for the contacts not in S (a blocked contact's
+            # cylinder is implied by S, one stepped along is projected back)
             pp = np.sum(p * p, axis=2)
             pq = np.sum(p * q, axis=2)
             qq = np.sum(q * q, axis=2)
-            outside = np.sum((p + q) ** 2, axis=2) > ci * ci
+            outside = np.sum((p + q) ** 2, axis=2) > (ci * (1 + 1e-12)) ** 2
             disc = np.sqrt(np.maximum(pq * pq - qq * (pp - ci * ci), 0.0))
-            s_i = np.where(outside & ~ai & ~oi & (qq > 0), (-pq + disc) / np.where(qq > 0, qq, 1.0), 1.0)
+            guard = outside & ~ai & ~oi & ~blocked & ~along & (qq > 0)
+            s_i = np.where(guard, (-pq + disc) / np.where(qq > 0, qq, 1.0), 1.0)
             s = np.clip(s_i.min(axis=1), 0.0, 1.0)
             s = np.where(change, 0.0, s)
-            tau[idx] = ti + s[:, None] * dt
+            tn = ti + s[:, None] * dt
+            if np.any(along):
+                for i in range(3):
+                    pv = tn[:, SHEARS_OF[i]]
+                    r = np.sqrt(np.sum(pv * pv, axis=1))
+                    sc = np.where(along[:, i] & (r > ci[:, i]), ci[:, i] / np.where(r > 0, r, 1.0), 1.0)
+                    tn[:, SHEARS_OF[i]] = pv * sc[:, None]
+            tau[idx] = tn
             lam[idx] = np.where(change[:, None], np.where(join, 0.0, li), li + dl)
             act[idx] = (ai | join) & ~leave
             lam[idx] = np.where(act[idx], lam[idx], 0.0)
