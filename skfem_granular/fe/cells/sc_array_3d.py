@@ -90,6 +90,10 @@ PAIR = np.array([[0, 1], [0, 2], [1, 2]])
 VOIGT_OF_SHEAR = np.array([5, 4, 3])
 #: a sliding contact's force is ρ f N (inside the law's failure circle)
 RHO = 1.0 - 2e-13
+#: contacts not at their limit stay inside |T| ≤ ρ_band f N: closer to the
+#: failure circle the law's complex-step derivatives lose accuracy; the band
+#: between is modelled as on the limit, T = ρ f N n, with λ ≥ λ_min < 0
+RHO_BAND = 1.0 - 1e-6
 _H = 1e-30                      # complex step
 
 
@@ -138,16 +142,18 @@ class ConeLegs:
         dN = np.imag(d[2 * m:]) / _H
         return delta, dT, dN, s.take(np.arange(m)).real_part()
 
-    def slide_leg(self, state, N1, e, rho):
-        """Legs of sliding contacts to their limit point ρ f N1 e (e (m, 2)
-        unit): (δ (m, 2), dδ/dθ (m, 2), dδ/dN1 (m, 2), new state), θ the angle
-        of e (de/dθ = t, e rotated by +90°) and dδ/dN1 the total derivative
-        (the limit point moves with N1).  The derivatives are central
-        differences of :meth:`leg` (one pass of 5m contacts): the complex
-        step through the law's closed forms loses its accuracy within
-        ~10⁻⁹ fN of the failure circle (huge compliance density times
-        vanishing drag), while the function itself stays smooth there
-        (its tangential slope tends to the elastic fN/H0)."""
+    def slide_leg(self, state, N1, e, rho, rho_band):
+        """Legs of contacts at their limit point ρ f N1 e (e (m, 2) unit):
+        (δ (m, 2), dδ/dθ (m, 2), dδ/dN1 (m, 2), λ_min (m,), new state), θ the
+        angle of e (de/dθ = t, e turned by +90°), dδ/dN1 the total derivative
+        (the limit point moves with N1) and λ_min = −(δ(ρ) − δ(ρ_band))·e ≤ 0
+        the slip that takes δ back to the leg's end at ρ_band f N1 e.  The
+        derivatives are central differences of :meth:`leg` (one pass of 6m
+        contacts): the complex step through the law's closed forms loses its
+        accuracy near the failure circle (relative error ~1e-4 at 1e-7 fN from
+        it: huge compliance density times vanishing drag) while the function
+        itself stays smooth there (its slope along the circle tends to the
+        elastic fN/H0)."""
         m = state.n
         t = np.stack([-e[:, 1], e[:, 0]], axis=1)
         hth, hN = 1e-7, 1e-7
@@ -155,14 +161,16 @@ class ConeLegs:
         ep = c * e + sn * t
         em = c * e - sn * t
         f = self.f
-        Ns = np.concatenate([N1, N1, N1, N1 * (1 + hN), N1 * (1 - hN)])
-        Es = np.concatenate([e, ep, em, e, e])
-        big = type(state)(*(np.concatenate([getattr(state, k)] * 5) for k in state.__slots__))
-        d, _, _, s = self.leg(big, Ns, rho * f * Ns[:, None] * Es)
-        d = d.reshape(5, m, 2)
+        Ns = np.concatenate([N1, N1, N1, N1 * (1 + hN), N1 * (1 - hN), N1])
+        Es = np.concatenate([e, ep, em, e, e, e])
+        r = np.concatenate([np.full(5 * m, rho), np.full(m, rho_band)])
+        big = type(state)(*(np.concatenate([getattr(state, k)] * 6) for k in state.__slots__))
+        d, _, _, s = self.leg(big, Ns, (r * f * Ns)[:, None] * Es)
+        d = d.reshape(6, m, 2)
         dth = (d[1] - d[2]) / (2 * hth)
         dN = (d[3] - d[4]) / (2 * hN * np.where(N1 > 0, N1, 1.0))[:, None]
-        return d[0].copy(), dth, dN, s.take(np.arange(m))
+        lam_min = -np.sum((d[0] - d[5]) * e, axis=1)
+        return d[0].copy(), dth, dN, np.minimum(lam_min, 0.0), s.take(np.arange(m))
 
     def gross_slip(self, state, mask, N, e, delta):
         """Contacts ``mask`` of ``state`` in gross slip: T = fN e (e (m, 2)
@@ -199,14 +207,17 @@ class ElementState3D:
     contacts: the law states of the 3n contacts (contact-major: contact i of
     point p at i·n + p); strain (6, n_el, n_qp): FE strain; N (n, 3): normal
     forces (kgf); tau (n, 3): σ12, σ13, σ23 in the array's axes (kgf/cm²);
-    slip, open (n, 3): gross slip and open flags per contact; lam (n, 3):
-    the slip multipliers λ_i (cm) of the last step."""
+    slip, open (n, 3): gross slip (λ_i > 0) and open flags per contact;
+    limit (n, 3): contacts at their limit T = ρ f N n (the active set S,
+    gross slip or the band); lam (n, 3): the slip multipliers λ_i (cm) of
+    the last step."""
 
     contacts: object
     strain: np.ndarray
     N: np.ndarray
     tau: np.ndarray
     slip: np.ndarray
+    limit: np.ndarray
     open: np.ndarray
     lam: np.ndarray
 
@@ -343,7 +354,8 @@ class ArrayElementMaterial3D:
         z = np.zeros((self.n, 3))
         self.committed = ElementState3D(contacts=self.legs.initial(3 * self.n, np.full(3 * self.n, N0)),
                                         strain=strain, N=np.full((self.n, 3), N0), tau=z.copy(),
-                                        slip=np.zeros((self.n, 3), bool), open=np.zeros((self.n, 3), bool),
+                                        slip=np.zeros((self.n, 3), bool), limit=np.zeros((self.n, 3), bool),
+                                        open=np.zeros((self.n, 3), bool),
                                         lam=z.copy())
         self.trial = None
         return strain.copy()
@@ -382,13 +394,16 @@ class ArrayElementMaterial3D:
         dN = dN.reshape(3, m, 2).transpose(1, 0, 2)
         tv = np.stack([-nv[..., 1], nv[..., 0]], axis=-1)                 # n turned by +90°
         dth = np.zeros((m, 3, 2))
+        lam_min = np.zeros((m, 3))
         sl = act.T.ravel()                                                 # contact-major
         if np.any(sl):
             w = np.flatnonzero(sl)
             nvf = nv.transpose(1, 0, 2).reshape(3 * m, 2)
-            d_s, dth_s, dN_s, st_s = self.legs.slide_leg(self.legs.take(cs, w), Nl.T.ravel()[w], nvf[w], RHO)
+            d_s, dth_s, dN_s, lmin_s, st_s = self.legs.slide_leg(self.legs.take(cs, w), Nl.T.ravel()[w],
+                                                                 nvf[w], RHO, RHO_BAND)
             states = self.legs.put(states, w, st_s)
             ci, pi = np.divmod(w, m)
+            lam_min[pi, ci] = lmin_s
             delta[pi, ci] = d_s
             dth[pi, ci] = dth_s
             dN[pi, ci] = dN_s
@@ -418,7 +433,7 @@ class ArrayElementMaterial3D:
         R = np.where(frozen, np.concatenate([tau, lam], axis=1), R)
         J = np.where(frozen[:, :, None], np.eye(6), J)
         dRdN = np.where(frozen[:, :, None], 0.0, dRdN)
-        return R, J, dRdN, delta, states, nv
+        return R, J, dRdN, delta, states, nv, lam_min
 
     def _solve(self, comm, N, gam):
         """Newton with active set on (τ, λ) at every point (module docstring).
@@ -426,13 +441,14 @@ class ArrayElementMaterial3D:
         n, A, f = self.n, self.area, self.f
         opn = N <= 0
         free = ~(opn[:, PAIR[:, 0]] | opn[:, PAIR[:, 1]])
-        cap = RHO * f * np.where(opn, 0.0, N) / A                         # |P_i τ| ≤ cap_i
+        cap = RHO_BAND * f * np.where(opn, 0.0, N) / A                    # inside: |P_i τ| ≤ cap_i
         tau = np.where(free, comm.tau, 0.0)
+        act = comm.limit & ~opn
         a = tau[:, SHEARS_OF]
         an = np.sqrt(np.sum(a * a, axis=2))
-        over = np.where(~opn & (an > cap), cap / np.where(an > 0, an, 1.0), 1.0)
+        lim = np.where(act, cap * (RHO / RHO_BAND), cap)
+        over = np.where(~opn & (an > lim), lim / np.where(an > 0, an, 1.0), 1.0)
         tau = tau * over.min(axis=1)[:, None]
-        act = comm.slip & ~opn
         lam = np.zeros((n, 3))
         tau_scale = f * np.max(np.where(opn, 0.0, N), axis=1) / A + 1e-300
         H0 = hertz.tangential_stiffness(np.where(opn, 1.0, N), self.material, self.R)
@@ -446,63 +462,40 @@ class ArrayElementMaterial3D:
                 break
             self.iterations_total += idx.size
             cs = self.legs.take(comm.contacts, self._contacts_of(idx))
-            ti, li, ai, oi, fi = tau[idx], lam[idx], act[idx], opn[idx], free[idx]
-            R, J, _, _, _, _ = self._system(cs, N[idx], ti, ai, li, gam[idx], fi, oi)
+            ti, li, ai, oi, fi, ci = tau[idx], lam[idx], act[idx], opn[idx], free[idx], cap[idx]
+            R, J, _, _, _, _, lmin = self._system(cs, N[idx], ti, ai, li, gam[idx], fi, oi)
             dx = -np.linalg.solve(J, R[..., None])[..., 0]
             dt, dl = dx[:, :3], dx[:, 3:]
-            ci = cap[idx]
             p = ti[:, SHEARS_OF]
-            pn = np.sqrt(np.sum(p * p, axis=2))
-            # active-set changes: a contact on its cylinder whose step points out
-            # is tried with its cylinder as an equality: λ_j ≥ 0 → it joins S
-            # (no move this iteration); λ_j < 0 → it stays out and τ takes the
-            # constrained step (along the cylinder: projected Newton).  Changes
-            # below the tolerance are none (no cycling at a corner).
             q = dt[:, SHEARS_OF]
+            pn = np.sqrt(np.sum(p * p, axis=2))
+            # active-set changes (below the tolerance they are none: no cycling
+            # at a corner): a contact at its inside cap whose step points out
+            # joins S (weakest first, if independent); one in S whose λ falls
+            # below λ_min leaves it
             on = ~ai & ~oi & (pn >= ci * (1 - 1e-10))
             push = np.sum(p * q, axis=2) / np.where(pn > 0, pn, 1.0)
             join, blocked = _joiners(on & (push > self.tol * tau_scale[idx, None]), ai, p, pn, N[idx])
-            along = np.zeros_like(join)
-            pj = np.flatnonzero(np.any(join, axis=1))
-            if pj.size:
-                Ja, Ra = J[pj].copy(), R[pj].copy()
-                jj = join[pj]
-                nvj = p[pj] / np.where(pn[pj] > 0, pn[pj], 1.0)[..., None]
-                for i in range(3):
-                    w = jj[:, i]
-                    Ja[w, 3 + i, :] = 0.0
-                    for a in range(2):
-                        ka = SHEARS_OF[i, a]
-                        Ja[w, ka, 3 + i] = nvj[w, i, a]
-                        Ja[w, 3 + i, ka] = self.area * nvj[w, i, a]
-                    Ra[w, 3 + i] = self.area * pn[pj][w, i] - RHO * self.f * N[idx][pj][w, i]
-                dxa = -np.linalg.solve(Ja, Ra[..., None])[..., 0]
-                neg = jj & (dxa[:, 3:] < 0)
-                proj = np.any(neg, axis=1)
-                dt[pj[proj]] = dxa[proj, :3]
-                along[pj[proj]] = jj[proj]
-                join[pj[proj]] = False
-            q = dt[:, SHEARS_OF]
-            leave = ai & (li + dl < -self.tol * lam_scale[idx, None])
+            leave = ai & (li + dl < lmin - self.tol * lam_scale[idx, None])
             change = np.any(join | leave, axis=1)
-            # admissibility guard for the contacts not in S (a blocked contact's
-            # cylinder is implied by S, one stepped along is projected back)
+            # admissibility guard: the contacts not in S stay inside their cap
+            # (a blocked contact's cylinder is implied by S)
             pp = np.sum(p * p, axis=2)
             pq = np.sum(p * q, axis=2)
             qq = np.sum(q * q, axis=2)
             outside = np.sum((p + q) ** 2, axis=2) > (ci * (1 + 1e-12)) ** 2
             disc = np.sqrt(np.maximum(pq * pq - qq * (pp - ci * ci), 0.0))
-            guard = outside & ~ai & ~oi & ~blocked & ~along & (qq > 0)
+            guard = outside & ~ai & ~oi & ~blocked & (qq > 0)
             s_i = np.where(guard, (-pq + disc) / np.where(qq > 0, qq, 1.0), 1.0)
             s = np.clip(s_i.min(axis=1), 0.0, 1.0)
             s = np.where(change, 0.0, s)
             tn = ti + s[:, None] * dt
-            if np.any(along):
-                for i in range(3):
-                    pv = tn[:, SHEARS_OF[i]]
-                    r = np.sqrt(np.sum(pv * pv, axis=1))
-                    sc = np.where(along[:, i] & (r > ci[:, i]), ci[:, i] / np.where(r > 0, r, 1.0), 1.0)
-                    tn[:, SHEARS_OF[i]] = pv * sc[:, None]
+            for i in range(3):
+                # a contact leaving S goes back to its inside cap
+                pv = tn[:, SHEARS_OF[i]]
+                r = np.sqrt(np.sum(pv * pv, axis=1))
+                sc = np.where(leave[:, i] & (r > ci[:, i]), ci[:, i] / np.where(r > 0, r, 1.0), 1.0)
+                tn[:, SHEARS_OF[i]] = pv * sc[:, None]
             tau[idx] = tn
             lam[idx] = np.where(change[:, None], np.where(join, 0.0, li), li + dl)
             act[idx] = (ai | join) & ~leave
@@ -540,7 +533,7 @@ class ArrayElementMaterial3D:
         comm = self.committed
         tau, lam, act, opn, free = self._solve(comm, N, gam)
         # the converged point: legs, states and tangent
-        Rs, J, dRdN, delta, states, nv = self._system(comm.contacts, N, tau, act, lam, gam, free, opn)
+        Rs, J, dRdN, delta, states, nv, _ = self._system(comm.contacts, N, tau, act, lam, gam, free, opn)
         rhs = np.zeros((n, 6, 6))
         rhs[:, :3, :3] = np.where(free[:, :, None], 2 * R * np.eye(3), 0.0)     # −∂R/∂γ
         rhs[:, :, 3:] = -dRdN
@@ -548,12 +541,16 @@ class ArrayElementMaterial3D:
         dtau_dgam = sol[:, :3, :3]
         dtau_dN = sol[:, :3, 3:]
         # contact states: gross slip on S, kinematics of the open contacts
-        mask = act.T.ravel()
+        slip = act & (lam > 0)
         Nl = np.where(opn, 0.0, N)
         d_all = delta + np.where(act, lam, 0.0)[..., None] * nv
-        if np.any(mask):
-            states = self.legs.gross_slip(states, mask, Nl.T.ravel(), nv.transpose(1, 0, 2).reshape(3 * n, 2),
+        if np.any(slip):
+            states = self.legs.gross_slip(states, slip.T.ravel(), Nl.T.ravel(),
+                                          nv.transpose(1, 0, 2).reshape(3 * n, 2),
                                           d_all.transpose(1, 0, 2).reshape(3 * n, 2))
+        band = act & ~slip
+        if np.any(band):
+            states = self.legs.set_delta(states, band.T.ravel(), d_all.transpose(1, 0, 2).reshape(3 * n, 2))
         if np.any(opn):
             for i in range(3):
                 for a in range(2):
@@ -575,8 +572,8 @@ class ArrayElementMaterial3D:
         Dg = np.einsum("nki,nkl,nlj->nij", self.Tr, Dax, self.Tr)
         stress = np.moveaxis(sg.reshape(self.n_el, self.n_qp, 6), -1, 0)
         D = np.transpose(Dg.reshape(self.n_el, self.n_qp, 6, 6), (2, 3, 0, 1))
-        self.trial = ElementState3D(contacts=states, strain=strain.copy(), N=Nl, tau=tau, slip=act.copy(),
-                                    open=opn, lam=np.where(act, lam, 0.0))
+        self.trial = ElementState3D(contacts=states, strain=strain.copy(), N=Nl, tau=tau, slip=slip,
+                                    limit=act.copy(), open=opn, lam=np.where(act, lam, 0.0))
         return stress, D
 
     # -------------------------------------------------------- accessor
