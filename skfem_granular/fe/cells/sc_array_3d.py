@@ -209,7 +209,8 @@ class ElementState3D:
     forces (kgf); tau (n, 3): σ12, σ13, σ23 in the array's axes (kgf/cm²);
     slip, open (n, 3): gross slip (λ_i > 0) and open flags per contact;
     limit (n, 3): contacts at their limit T = ρ f N n (the active set S,
-    gross slip or the band); lam (n, 3): the slip multipliers λ_i (cm) of
+    gross slip or the band); tie (n, 3): the contact of S a contact at its
+    limit is tied to (in series along one shear), −1 if none; lam (n, 3): the slip multipliers λ_i (cm) of
     the last step."""
 
     contacts: object
@@ -218,6 +219,7 @@ class ElementState3D:
     tau: np.ndarray
     slip: np.ndarray
     limit: np.ndarray
+    tie: np.ndarray
     open: np.ndarray
     lam: np.ndarray
 
@@ -285,6 +287,21 @@ def _joiners(cand, act, p, pn, N):
         S[r[ok], j[ok]] = True
         join[r[ok], j[ok]] = True
     return join, cand & ~join
+
+
+def _partners(blocked, S, p, pn):
+    """(m, 3) int: for each blocked contact the contact of S it is in series
+    with along one shear (slip columns parallel), −1 if none."""
+    C = _slip_columns(p, pn)
+    out = np.full(blocked.shape, -1)
+    for j in range(3):
+        for i in range(3):
+            if i == j:
+                continue
+            par = np.abs(np.sum(C[:, :, i] * C[:, :, j], axis=1)) >= 1 - 1e-9
+            w = blocked[:, j] & S[:, i] & par & (out[:, j] < 0)
+            out[w, j] = i
+    return out
 
 
 class ArrayElementMaterial3D:
@@ -355,7 +372,7 @@ class ArrayElementMaterial3D:
         self.committed = ElementState3D(contacts=self.legs.initial(3 * self.n, np.full(3 * self.n, N0)),
                                         strain=strain, N=np.full((self.n, 3), N0), tau=z.copy(),
                                         slip=np.zeros((self.n, 3), bool), limit=np.zeros((self.n, 3), bool),
-                                        open=np.zeros((self.n, 3), bool),
+                                        tie=np.full((self.n, 3), -1), open=np.zeros((self.n, 3), bool),
                                         lam=z.copy())
         self.trial = None
         return strain.copy()
@@ -373,12 +390,15 @@ class ArrayElementMaterial3D:
         """Indices of the 3 contacts of the points idx in the contact-major state."""
         return np.concatenate([idx, idx + self.n, idx + 2 * self.n])
 
-    def _system(self, cs, N, tau, act, lam, gam, free, opn):
+    def _system(self, cs, N, tau, act, lam, gam, free, opn, tie):
         """Residual (m, 6) and Jacobian (m, 6, 6) of the point problem in
         x = (τ, λ) at m points, with dR/dN (m, 6, 3) and the contact legs.
         Frozen unknowns (shears of open contacts, λ of contacts not in S)
-        get identity rows (their residual is the unknown itself)."""
+        get identity rows (their residual is the unknown itself).  A contact
+        tied to one in S (``tie`` ≥ 0: in series with it along one shear) is
+        on its limit too, with λ equal to its partner's."""
         m = N.shape[0]
+        lim = act | (tie >= 0)
         A, f = self.area, self.f
         Tv = A * tau[:, SHEARS_OF]                                         # (m, 3, 2)
         Tn = np.sqrt(np.sum(Tv * Tv, axis=2))
@@ -386,7 +406,7 @@ class ArrayElementMaterial3D:
         nv = np.where(pos[..., None], Tv / np.where(pos, Tn, 1.0)[..., None], np.array([1.0, 0.0]))
         Nl = np.where(opn, 0.0, N)
         Tlim = RHO * f * Nl
-        Te = np.where(act[..., None], Tlim[..., None] * nv, Tv)
+        Te = np.where(lim[..., None], Tlim[..., None] * nv, Tv)
         Te = np.where(opn[..., None], 0.0, Te)
         delta, C, dN, states = self.legs.leg(cs, Nl.T.ravel(), Te.transpose(1, 0, 2).reshape(3 * m, 2))
         delta = delta.reshape(3, m, 2).transpose(1, 0, 2)
@@ -395,7 +415,7 @@ class ArrayElementMaterial3D:
         tv = np.stack([-nv[..., 1], nv[..., 0]], axis=-1)                 # n turned by +90°
         dth = np.zeros((m, 3, 2))
         lam_min = np.zeros((m, 3))
-        sl = act.T.ravel()                                                 # contact-major
+        sl = lim.T.ravel()                                                 # contact-major
         if np.any(sl):
             w = np.flatnonzero(sl)
             nvf = nv.transpose(1, 0, 2).reshape(3 * m, 2)
@@ -407,7 +427,7 @@ class ArrayElementMaterial3D:
             delta[pi, ci] = d_s
             dth[pi, ci] = dth_s
             dN[pi, ci] = dN_s
-        lam_a = np.where(act, lam, 0.0)
+        lam_a = np.where(lim, lam, 0.0)
         d_eff = delta + lam_a[..., None] * nv
         R = np.zeros((m, 6))
         J = np.zeros((m, 6, 6))
@@ -415,21 +435,31 @@ class ArrayElementMaterial3D:
         Tns = np.where(pos, Tn, 1.0)
         # sliding: δ_eff = δ(ρ f N n) + λ n depends on τ through θ (dθ = A tᵀ dP_iτ / |T_i|)
         M_slide = ((dth + lam_a[..., None] * tv)[..., :, None] * tv[..., None, :]) * (A / Tns)[..., None, None]
-        M = np.where(act[..., None, None], M_slide, A * C)                # dδ_eff,i/d(P_i τ)
+        M = np.where(lim[..., None, None], M_slide, A * C)                # dδ_eff,i/d(P_i τ)
         dNe = dN                                                           # sliding: total, at fixed n
         for i in range(3):
             for a in range(2):
                 ka = SHEARS_OF[i, a]
                 R[:, ka] += d_eff[:, i, a]
                 dRdN[:, ka, i] += dNe[:, i, a]
-                J[:, ka, 3 + i] += np.where(act[:, i], nv[:, i, a], 0.0)
+                J[:, ka, 3 + i] += np.where(lim[:, i], nv[:, i, a], 0.0)
                 J[:, 3 + i, ka] += np.where(act[:, i], A * nv[:, i, a], 0.0)
                 for b in range(2):
                     J[:, ka, SHEARS_OF[i, b]] += M[:, i, a, b]
         R[:, :3] -= 2 * self.R * gam
         R[:, 3:] = np.where(act, Tn - Tlim, lam)
         dRdN[:, 3:, :] = np.where(act[:, :, None], -RHO * f * np.eye(3), 0.0)
-        frozen = np.concatenate([~free, ~act], axis=1)                   # (m, 6)
+        tied = tie >= 0
+        if np.any(tied):
+            r = np.arange(m)
+            for j in range(3):
+                w = tied[:, j]
+                i = tie[w, j]
+                R[w, 3 + j] = lam[w, j] - lam[r[w], i]
+                J[w, 3 + j, :] = 0.0
+                J[w, 3 + j, 3 + j] = 1.0
+                J[r[w], 3 + j, 3 + i] = -1.0
+        frozen = np.concatenate([~free, ~lim], axis=1)                   # (m, 6)
         R = np.where(frozen, np.concatenate([tau, lam], axis=1), R)
         J = np.where(frozen[:, :, None], np.eye(6), J)
         dRdN = np.where(frozen[:, :, None], 0.0, dRdN)
@@ -437,16 +467,19 @@ class ArrayElementMaterial3D:
 
     def _solve(self, comm, N, gam):
         """Newton with active set on (τ, λ) at every point (module docstring).
-        Returns (τ, λ, S, open, free)."""
+        Returns (τ, λ, S, tie, open, free)."""
         n, A, f = self.n, self.area, self.f
+        r3 = np.arange(n)
         opn = N <= 0
         free = ~(opn[:, PAIR[:, 0]] | opn[:, PAIR[:, 1]])
         cap = RHO_BAND * f * np.where(opn, 0.0, N) / A                    # inside: |P_i τ| ≤ cap_i
         tau = np.where(free, comm.tau, 0.0)
-        act = comm.limit & ~opn
+        act = comm.limit & ~opn & (comm.tie < 0)
+        tie = np.where(~opn & (comm.tie >= 0), comm.tie, -1)
+        tie = np.where((tie >= 0) & act[r3[:, None], np.maximum(tie, 0)], tie, -1)
         a = tau[:, SHEARS_OF]
         an = np.sqrt(np.sum(a * a, axis=2))
-        lim = np.where(act, cap * (RHO / RHO_BAND), cap)
+        lim = np.where(act | (tie >= 0), cap * (RHO / RHO_BAND), cap)
         over = np.where(~opn & (an > lim), lim / np.where(an > 0, an, 1.0), 1.0)
         tau = tau * over.min(axis=1)[:, None]
         lam = np.zeros((n, 3))
@@ -460,55 +493,83 @@ class ArrayElementMaterial3D:
             if idx.size == 0:
                 it -= 1
                 break
-            self.iterations_total += idx.size
+            m = idx.size
+            r = np.arange(m)
+            self.iterations_total += m
             cs = self.legs.take(comm.contacts, self._contacts_of(idx))
             ti, li, ai, oi, fi, ci = tau[idx], lam[idx], act[idx], opn[idx], free[idx], cap[idx]
-            R, J, _, _, _, _, lmin = self._system(cs, N[idx], ti, ai, li, gam[idx], fi, oi)
+            tj = tie[idx]
+            R, J, _, _, _, _, lmin = self._system(cs, N[idx], ti, ai, li, gam[idx], fi, oi, tj)
             dx = -np.linalg.solve(J, R[..., None])[..., 0]
             dt, dl = dx[:, :3], dx[:, 3:]
             p = ti[:, SHEARS_OF]
             q = dt[:, SHEARS_OF]
             pn = np.sqrt(np.sum(p * p, axis=2))
+            tied = tj >= 0
             # active-set changes (below the tolerance they are none: no cycling
             # at a corner): a contact at its inside cap whose step points out
-            # joins S (weakest first, if independent); one in S whose λ falls
-            # below λ_min leaves it
-            on = ~ai & ~oi & (pn >= ci * (1 - 1e-10))
+            # joins S (weakest first, if independent; a dependent one in series
+            # with a contact of S along one shear is tied to it); a contact of S
+            # whose λ (with its tied partners') falls below λ_min leaves S
+            on = ~ai & ~tied & ~oi & (pn >= ci * (1 - 1e-10))
             push = np.sum(p * q, axis=2) / np.where(pn > 0, pn, 1.0)
             join, blocked = _joiners(on & (push > self.tol * tau_scale[idx, None]), ai, p, pn, N[idx])
-            leave = ai & (li + dl < lmin - self.tol * lam_scale[idx, None])
-            change = np.any(join | leave, axis=1)
+            new_tie = _partners(blocked, ai | join, p, pn)
+            lsum = li + dl
+            lms = lmin.copy()
+            for j in range(3):
+                w = tied[:, j]
+                np.add.at(lsum, (r[w], tj[w, j]), li[w, j] + dl[w, j])
+                np.add.at(lms, (r[w], tj[w, j]), lmin[w, j])
+            leave = ai & (lsum < lms - self.tol * lam_scale[idx, None])
+            # ties end with their partner or when the two stop being collinear
+            Cs = _slip_columns(p, pn)
+            part = np.maximum(tj, 0)
+            untie = np.zeros_like(tied)
+            for j in range(3):
+                w = tied[:, j]
+                cj = Cs[r, :, j]
+                ci_ = Cs[r, :, part[:, j]]
+                dot = np.abs(np.sum(cj * ci_, axis=1))
+                untie[:, j] = w & (leave[r, part[:, j]] | (dot < 1 - 1e-9))
+            change = np.any(join | leave | untie | (new_tie >= 0), axis=1)
             # admissibility guard: the contacts not in S stay inside their cap
-            # (a blocked contact's cylinder is implied by S)
+            # (a blocked or tied contact's cylinder is implied by S)
             pp = np.sum(p * p, axis=2)
             pq = np.sum(p * q, axis=2)
             qq = np.sum(q * q, axis=2)
             outside = np.sum((p + q) ** 2, axis=2) > (ci * (1 + 1e-12)) ** 2
             disc = np.sqrt(np.maximum(pq * pq - qq * (pp - ci * ci), 0.0))
-            guard = outside & ~ai & ~oi & ~blocked & (qq > 0)
+            guard = outside & ~ai & ~tied & ~oi & ~blocked & (qq > 0)
             s_i = np.where(guard, (-pq + disc) / np.where(qq > 0, qq, 1.0), 1.0)
             s = np.clip(s_i.min(axis=1), 0.0, 1.0)
             s = np.where(change, 0.0, s)
             tn = ti + s[:, None] * dt
+            back = leave | untie
             for i in range(3):
-                # a contact leaving S goes back to its inside cap
+                # a contact leaving S (or untied) goes back to its inside cap
                 pv = tn[:, SHEARS_OF[i]]
-                r = np.sqrt(np.sum(pv * pv, axis=1))
-                sc = np.where(leave[:, i] & (r > ci[:, i]), ci[:, i] / np.where(r > 0, r, 1.0), 1.0)
+                rr = np.sqrt(np.sum(pv * pv, axis=1))
+                sc = np.where(back[:, i] & (rr > ci[:, i]), ci[:, i] / np.where(rr > 0, rr, 1.0), 1.0)
                 tn[:, SHEARS_OF[i]] = pv * sc[:, None]
             tau[idx] = tn
-            lam[idx] = np.where(change[:, None], np.where(join, 0.0, li), li + dl)
-            act[idx] = (ai | join) & ~leave
-            lam[idx] = np.where(act[idx], lam[idx], 0.0)
+            ln = np.where(change[:, None], li, li + dl)
+            an_ = (ai | join) & ~leave
+            tn_ = np.where(untie, -1, tj)
+            tn_ = np.where(new_tie >= 0, new_tie, tn_)
+            ln = np.where(join | (new_tie >= 0), 0.0, ln)
+            lam[idx] = np.where(an_ | (tn_ >= 0), ln, 0.0)
+            act[idx] = an_
+            tie[idx] = tn_
             err = np.maximum(np.abs(dt).max(axis=1) / tau_scale[idx],
-                             np.abs(np.where(ai, dl, 0.0)).max(axis=1) / lam_scale[idx])
+                             np.abs(np.where(ai | tied, dl, 0.0)).max(axis=1) / lam_scale[idx])
             conv[idx] = ~change & (s == 1.0) & (err <= self.tol)
         if not np.all(conv):
             i = int(np.flatnonzero(~conv)[0])
             raise RuntimeError(f"sc-array 3-D point solve did not converge in {self.max_iterations} iterations "
                                f"at point {i} (element {i // self.n_qp})")
         self.last_iterations = it
-        return tau, lam, act, opn, free
+        return tau, lam, act, tie, opn, free
 
     # ----------------------------------------------------------- integrate
     def integrate(self, strain):
@@ -531,9 +592,9 @@ class ArrayElementMaterial3D:
         k = hertz.stiffness(alpha, self.material, R)
         gam = ea[:, VOIGT_OF_SHEAR]                                        # γ12, γ13, γ23
         comm = self.committed
-        tau, lam, act, opn, free = self._solve(comm, N, gam)
+        tau, lam, act, tie, opn, free = self._solve(comm, N, gam)
         # the converged point: legs, states and tangent
-        Rs, J, dRdN, delta, states, nv, _ = self._system(comm.contacts, N, tau, act, lam, gam, free, opn)
+        Rs, J, dRdN, delta, states, nv, _ = self._system(comm.contacts, N, tau, act, lam, gam, free, opn, tie)
         rhs = np.zeros((n, 6, 6))
         rhs[:, :3, :3] = np.where(free[:, :, None], 2 * R * np.eye(3), 0.0)     # −∂R/∂γ
         rhs[:, :, 3:] = -dRdN
@@ -541,14 +602,15 @@ class ArrayElementMaterial3D:
         dtau_dgam = sol[:, :3, :3]
         dtau_dN = sol[:, :3, 3:]
         # contact states: gross slip on S, kinematics of the open contacts
-        slip = act & (lam > 0)
+        lim = act | (tie >= 0)
+        slip = lim & (lam > 0)
         Nl = np.where(opn, 0.0, N)
-        d_all = delta + np.where(act, lam, 0.0)[..., None] * nv
+        d_all = delta + np.where(lim, lam, 0.0)[..., None] * nv
         if np.any(slip):
             states = self.legs.gross_slip(states, slip.T.ravel(), Nl.T.ravel(),
                                           nv.transpose(1, 0, 2).reshape(3 * n, 2),
                                           d_all.transpose(1, 0, 2).reshape(3 * n, 2))
-        band = act & ~slip
+        band = lim & ~slip
         if np.any(band):
             states = self.legs.set_delta(states, band.T.ravel(), d_all.transpose(1, 0, 2).reshape(3 * n, 2))
         if np.any(opn):
@@ -573,7 +635,7 @@ class ArrayElementMaterial3D:
         stress = np.moveaxis(sg.reshape(self.n_el, self.n_qp, 6), -1, 0)
         D = np.transpose(Dg.reshape(self.n_el, self.n_qp, 6, 6), (2, 3, 0, 1))
         self.trial = ElementState3D(contacts=states, strain=strain.copy(), N=Nl, tau=tau, slip=slip,
-                                    limit=act.copy(), open=opn, lam=np.where(act, lam, 0.0))
+                                    limit=lim, tie=tie, open=opn, lam=np.where(lim, lam, 0.0))
         return stress, D
 
     # -------------------------------------------------------- accessor
