@@ -113,6 +113,9 @@ def _states():
          d(2e-6, 1e-6, -1e-6, 0.5 * h, -0.3 * h, 0.4 * h)),
         ("gross slip", [d(0, 0, 0, 0.5 * h, 0, 0)], d(1e-6, 2e-6, -1e-6, 1.6 * h, 0, 0)),
         ("gross slip, diagonal", [d(0, 0, 0, 0.6 * h, 0.6 * h, 0)], d(-2e-6, -2e-6, -1e-6, 1.5 * h, 1.5 * h, 0)),
+        ("sliding in new directions", [d(0, 0, 0, 0.7 * h, -0.5 * h, 0.6 * h)],
+         d(1e-6, -2e-6, 1.5e-6, 1.8 * h, 1.8 * h, -1.8 * h)),
+        ("one sliding, turned", [d(0, 0, 0, 0.7 * h, -0.5 * h, 0.6 * h)], d(1e-6, -2e-6, 1.5e-6, 1.4 * h, 0.6 * h, -1.2 * h)),
         ("open contact", [d(0, 0, 0, 0.3 * h, 0.2 * h, 0.1 * h)],
          np.array([1.01 * e0[0], 0.9 * e0[1], 1e-5, 0, 0, 0]) + np.array([0, 0, 0, 0.5 * h, 0.4 * h, -0.3 * h])),
     ]
@@ -132,13 +135,13 @@ def test_tangent_is_the_derivative_of_the_stress(name, path, ea):
         assert not fl["slip"].any() and not fl["open"].any()
     elif name == "partial slip":
         assert not fl["slip"].any() and cell.history("trial")["groups_max"] > 2
-    elif name.startswith("gross"):
+    elif name.startswith(("gross", "sliding", "one sliding")):
         assert fl["slip"].any(axis=0).all() and not fl["open"].any()
     else:
         assert fl["open"][2].all() and not fl["open"][:2].any()
         np.testing.assert_array_equal(fl["stress_axes"][[2, 3, 4]], 0.0)
         assert np.abs(fl["stress_axes"][5]).min() > 0
-    h = 1e-4 * GT
+    h = 1e-6 * GT
     Dfd = np.zeros_like(D)
     for b in range(6):
         ep = eps.copy()
@@ -295,15 +298,3 @@ def test_isotropic_compression_through_the_solver_on_hex20():
         np.testing.assert_allclose(fl["stress"], -s1 * voigt.kronecker(3)[:, None, None] + 0 * fl["stress"],
                                    atol=1e-8 * s1)
 
-
-@pytest.mark.xfail(strict=True, reason="known limitation (module docstring): a contact that slides in a "
-                   "direction other than its leg's arrives at its failure circle through the law's drag at "
-                   "ρ fN, whose tangential compliance there varies on the scale (1 − ρ) fN; the point "
-                   "Newton then stalls and the tangent is not the central difference")
-def test_sliding_in_a_new_direction():
-    """Mixed shears after a mixed history: contacts sliding in directions
-    that turn within the step (fails today: no convergence in 60 iterations)."""
-    cell = ArrayElementMaterial3D(np.eye(3), 1, material=MAT)
-    ea0 = _iso(cell)
-    _run(cell, [ea0 + np.array([0, 0, 0, 0.7, -0.5, 0.6]) * GT])
-    cell.integrate(_axes_strain(cell, ea0 + 1.8 * np.array([0, 0, 0, 1, 1, -1]) * GT))

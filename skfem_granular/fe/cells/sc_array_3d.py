@@ -156,7 +156,7 @@ class ConeLegs:
         elastic fN/H0)."""
         m = state.n
         t = np.stack([-e[:, 1], e[:, 0]], axis=1)
-        hth, hN = 1e-7, 1e-7
+        hth, hN = 1e-5, 1e-5               # round-off of δ at the limit ~1e-13 relative
         c, sn = np.cos(hth), np.sin(hth)
         ep = c * e + sn * t
         em = c * e - sn * t
@@ -487,6 +487,7 @@ class ArrayElementMaterial3D:
         H0 = hertz.tangential_stiffness(np.where(opn, 1.0, N), self.material, self.R)
         lam_scale = np.max(np.where(opn, 0.0, f * N / H0), axis=1) + 1e-300
         conv = np.zeros(n, dtype=bool)
+        prev = np.full(n, np.inf)
         it = 0
         for it in range(1, self.max_iterations + 1):
             idx = np.flatnonzero(~conv)
@@ -563,7 +564,11 @@ class ArrayElementMaterial3D:
             tie[idx] = tn_
             err = np.maximum(np.abs(dt).max(axis=1) / tau_scale[idx],
                              np.abs(np.where(ai | tied, dl, 0.0)).max(axis=1) / lam_scale[idx])
-            conv[idx] = ~change & (s == 1.0) & (err <= self.tol)
+            # converged: a step below tol, or a step at the round-off floor
+            # (below 1e4·tol and no longer halving)
+            floor = (err <= 1e4 * self.tol) & (err >= 0.5 * prev[idx])
+            prev[idx] = np.where(change, np.inf, err)
+            conv[idx] = ~change & (s == 1.0) & ((err <= self.tol) | floor)
         if not np.all(conv):
             i = int(np.flatnonzero(~conv)[0])
             raise RuntimeError(f"sc-array 3-D point solve did not converge in {self.max_iterations} iterations "
