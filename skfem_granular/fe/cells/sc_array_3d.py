@@ -488,6 +488,7 @@ class ArrayElementMaterial3D:
         lam_scale = np.max(np.where(opn, 0.0, f * N / H0), axis=1) + 1e-300
         conv = np.zeros(n, dtype=bool)
         prev = np.full(n, np.inf)
+        tabu = np.zeros((n, 3), dtype=bool)
         it = 0
         for it in range(1, self.max_iterations + 1):
             idx = np.flatnonzero(~conv)
@@ -514,7 +515,8 @@ class ArrayElementMaterial3D:
             # whose λ (with its tied partners') falls below λ_min leaves S
             on = ~ai & ~tied & ~oi & (pn >= ci * (1 - 1e-10))
             push = np.sum(p * q, axis=2) / np.where(pn > 0, pn, 1.0)
-            join, blocked = _joiners(on & (push > self.tol * tau_scale[idx, None]), ai, p, pn, N[idx])
+            cand = on & (push > self.tol * tau_scale[idx, None]) & ~tabu[idx]
+            join, blocked = _joiners(cand, ai, p, pn, N[idx])
             new_tie = _partners(blocked, ai | join, p, pn)
             lsum = li + dl
             lms = lmin.copy()
@@ -541,12 +543,15 @@ class ArrayElementMaterial3D:
             qq = np.sum(q * q, axis=2)
             outside = np.sum((p + q) ** 2, axis=2) > (ci * (1 + 1e-12)) ** 2
             disc = np.sqrt(np.maximum(pq * pq - qq * (pp - ci * ci), 0.0))
-            guard = outside & ~ai & ~tied & ~oi & ~blocked & (qq > 0)
+            # a contact on its cap stepping along it (not out) is projected back
+            # radially after the step instead (projected Newton)
+            along = on & ~join & ~blocked
+            guard = outside & ~ai & ~tied & ~oi & ~blocked & ~along & (qq > 0)
             s_i = np.where(guard, (-pq + disc) / np.where(qq > 0, qq, 1.0), 1.0)
             s = np.clip(s_i.min(axis=1), 0.0, 1.0)
             s = np.where(change, 0.0, s)
             tn = ti + s[:, None] * dt
-            back = leave | untie
+            back = leave | untie | along
             for i in range(3):
                 # a contact leaving S (or untied) goes back to its inside cap
                 pv = tn[:, SHEARS_OF[i]]
@@ -562,6 +567,7 @@ class ArrayElementMaterial3D:
             lam[idx] = np.where(an_ | (tn_ >= 0), ln, 0.0)
             act[idx] = an_
             tie[idx] = tn_
+            tabu[idx] = leave                  # no rejoining in the next iteration
             err = np.maximum(np.abs(dt).max(axis=1) / tau_scale[idx],
                              np.abs(np.where(ai | tied, dl, 0.0)).max(axis=1) / lam_scale[idx])
             # converged: a step below tol, or a step at the round-off floor
@@ -569,6 +575,9 @@ class ArrayElementMaterial3D:
             floor = (err <= 1e4 * self.tol) & (err >= 0.5 * prev[idx])
             prev[idx] = np.where(change, np.inf, err)
             conv[idx] = ~change & (s == 1.0) & ((err <= self.tol) | floor)
+            if getattr(self, "_debug", None) is not None:                  # DEBUG
+                self._debug.append((idx.copy(), ti.copy(), ai.copy(), tj.copy(), li.copy(), R.copy(), err.copy(),
+                                    s.copy(), join.copy(), leave.copy(), untie.copy(), new_tie.copy(), pn / np.where(ci > 0, ci, 1)))
         if not np.all(conv):
             i = int(np.flatnonzero(~conv)[0])
             raise RuntimeError(f"sc-array 3-D point solve did not converge in {self.max_iterations} iterations "
