@@ -98,7 +98,8 @@ def test_plane_shear_is_the_2d_series_of_two_contacts():
             Dsc = np.abs(D2).max()
             assert np.abs(D3[np.ix_(i3, i3)][:, :, 0, 0] - D2[:, :, 0, 0]).max() <= 1e-10 * Dsc
             assert not c.fields()["slip"].any()
-    assert np.ptp([c.fields()["stress"][5, 0, 0] for c in cells]) == 0.0
+    # σ12 does not depend on ε33 (to round-off)
+    assert np.ptp([c.fields()["stress"][5, 0, 0] for c in cells]) <= 1e-13
 
 
 def _states():

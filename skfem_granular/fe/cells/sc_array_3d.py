@@ -94,6 +94,8 @@ RHO = 1.0 - 2e-13
 #: failure circle the law's complex-step derivatives lose accuracy; the band
 #: between is modelled as on the limit, T = ρ f N n, with λ ≥ λ_min < 0
 RHO_BAND = 1.0 - 1e-6
+#: largest step of the shears per point iteration, relative to f·max σ_ii
+TRUST = 0.25
 _H = 1e-30                      # complex step
 
 
@@ -242,6 +244,15 @@ def check_rotations(rotations, tol=1e-10):
         raise ValueError(f"rotations[{e}] must be a proper rotation (Q Qᵀ = I to {tol:g}, det Q = +1), "
                          f"got |Q Qᵀ − I| = {err[e]:.3g}, det = {det[e]:.6g}")
     return Q
+
+
+def _solve6(J, R):
+    """x with J x = R for (m, 6, 6), (m, 6); least squares (pseudo-inverse)
+    where J is singular."""
+    try:
+        return np.linalg.solve(J, R[..., None])[..., 0]
+    except np.linalg.LinAlgError:
+        return np.einsum("mij,mj->mi", np.linalg.pinv(J), R)
 
 
 def _slip_columns(p, pn):
@@ -502,7 +513,10 @@ class ArrayElementMaterial3D:
             ti, li, ai, oi, fi, ci = tau[idx], lam[idx], act[idx], opn[idx], free[idx], cap[idx]
             tj = tie[idx]
             R, J, _, _, _, _, lmin = self._system(cs, N[idx], ti, ai, li, gam[idx], fi, oi, tj)
-            dx = -np.linalg.solve(J, R[..., None])[..., 0]
+            dx = -_solve6(J, R)
+            # trust region: a step of τ at most TRUST · f·max σ_ii
+            big = np.abs(dx[:, :3]).max(axis=1) / (TRUST * tau_scale[idx])
+            dx = dx / np.maximum(big, 1.0)[:, None]
             dt, dl = dx[:, :3], dx[:, 3:]
             p = ti[:, SHEARS_OF]
             q = dt[:, SHEARS_OF]
@@ -575,13 +589,11 @@ class ArrayElementMaterial3D:
             floor = (err <= 1e4 * self.tol) & (err >= 0.5 * prev[idx])
             prev[idx] = np.where(change, np.inf, err)
             conv[idx] = ~change & (s == 1.0) & ((err <= self.tol) | floor)
-            if getattr(self, "_debug", None) is not None:                  # DEBUG
-                self._debug.append((idx.copy(), ti.copy(), ai.copy(), tj.copy(), li.copy(), R.copy(), err.copy(),
-                                    s.copy(), join.copy(), leave.copy(), untie.copy(), new_tie.copy(), pn / np.where(ci > 0, ci, 1)))
         if not np.all(conv):
-            i = int(np.flatnonzero(~conv)[0])
+            bad = np.flatnonzero(~conv)
+            i = int(bad[0])
             raise RuntimeError(f"sc-array 3-D point solve did not converge in {self.max_iterations} iterations "
-                               f"at point {i} (element {i // self.n_qp})")
+                               f"at {bad.size} of {n} points (first: point {i}, element {i // self.n_qp})")
         self.last_iterations = it
         return tau, lam, act, tie, opn, free
 
