@@ -500,6 +500,10 @@ class ArrayElementMaterial3D:
         conv = np.zeros(n, dtype=bool)
         prev = np.full(n, np.inf)
         tabu = np.zeros((n, 3), dtype=bool)
+        plain = np.zeros(n, dtype=bool)
+        fac = np.ones(n)
+        base_rn = np.full(n, np.inf)
+        base_t, base_dt, base_l, base_dl = (np.zeros((n, 3)) for _ in range(4))
         it = 0
         for it in range(1, self.max_iterations + 1):
             idx = np.flatnonzero(~conv)
@@ -513,6 +517,23 @@ class ArrayElementMaterial3D:
             ti, li, ai, oi, fi, ci = tau[idx], lam[idx], act[idx], opn[idx], free[idx], cap[idx]
             tj = tie[idx]
             R, J, _, _, _, _, lmin = self._system(cs, N[idx], ti, ai, li, gam[idx], fi, oi, tj)
+            # backtracking: a plain step that did not reduce the compatibility
+            # residual is halved (up to 6 times) from its base; the law's δ(T)
+            # has kinks (a circle just touched), where Newton alone can cycle
+            rn = np.abs(R[:, :3]).max(axis=1) / lam_scale[idx]
+            bt = plain[idx] & (rn >= base_rn[idx]) & (fac[idx] > 1.0 / 64)
+            if np.any(bt):
+                b = idx[bt]
+                fac[b] *= 0.5
+                tau[b] = base_t[b] + fac[b, None] * base_dt[b]
+                lam[b] = base_l[b] + fac[b, None] * base_dl[b]
+                k = ~bt
+                idx, ti, li, ai, oi, fi, ci, tj = idx[k], ti[k], li[k], ai[k], oi[k], fi[k], ci[k], tj[k]
+                R, J, lmin, rn = R[k], J[k], lmin[k], rn[k]
+                m = idx.size
+                r = np.arange(m)
+                if m == 0:
+                    continue
             dx = -_solve6(J, R)
             # trust region: a step of τ at most TRUST · f·max σ_ii
             big = np.abs(dx[:, :3]).max(axis=1) / (TRUST * tau_scale[idx])
@@ -572,6 +593,8 @@ class ArrayElementMaterial3D:
                 rr = np.sqrt(np.sum(pv * pv, axis=1))
                 sc = np.where(back[:, i] & (rr > ci[:, i]), ci[:, i] / np.where(rr > 0, rr, 1.0), 1.0)
                 tn[:, SHEARS_OF[i]] = pv * sc[:, None]
+            base_t[idx], base_dt[idx], base_rn[idx] = ti, tn - ti, rn
+            fac[idx] = 1.0
             tau[idx] = tn
             ln = np.where(change[:, None], li, li + dl)
             an_ = (ai | join) & ~leave
@@ -582,6 +605,8 @@ class ArrayElementMaterial3D:
             act[idx] = an_
             tie[idx] = tn_
             tabu[idx] = leave                  # no rejoining in the next iteration
+            base_l[idx], base_dl[idx] = li, lam[idx] - li
+            plain[idx] = ~change & (s == 1.0)
             err = np.maximum(np.abs(dt).max(axis=1) / tau_scale[idx],
                              np.abs(np.where(ai | tied, dl, 0.0)).max(axis=1) / lam_scale[idx])
             # converged: a step below tol, or a step at the round-off floor
