@@ -33,25 +33,48 @@ The admissible set is the intersection of three cylinders in τ space,
 cylinder slides: T_i = f N_i n_i with n_i = P_iτ/|P_iτ|, and it takes the
 extra displacement λ_i n_i along the slip direction (associated slip in the
 tangential plane, λ_i ≥ 0).  This is a multi-surface return map in τ space
-with the contacts as the active set S (Simo & Hughes):
+with the sliding contacts as the active set S (Simo & Hughes):
 
-    R(τ, λ) = Σ_i P_iᵀ [δ_i(T_i) + λ_i n_i] − 2Rγ = 0,
+    R(τ, λ) = Σ_i P_iᵀ [δ_i + λ_i n_i] − 2Rγ = 0,
     φ_i(τ) = A|P_iτ| − ρ f N_i = 0            (i ∈ S),
-    λ_i ≥ 0,  φ_i ≤ 0,  λ_i φ_i = 0           (complementarity),
+    λ_i ≥ λ_min,i,  |P_iτ| ≤ ρ_b f σ_ii (i ∉ S)   (complementarity),
 
-where a sliding contact's δ_i is the law's end displacement of the leg to
-ρ f N_i n_i (ρ = 1 − 2·10⁻¹³: the law's limit circle is approached from
-inside, as in the 2-D element), so δ_i depends on τ only through the
-direction n_i.  It is solved by Newton's method on (τ, λ_S) with the exact
-Jacobian (∂δ_i/∂T_i, ∂δ_i/∂N_i of the law's leg by complex step), an
-admissibility guard (a step of τ is shortened so that every contact not in S
-stays inside its cylinder) and active-set updates: a contact whose iterate is
-on its cylinder and whose Newton step points outward joins S; a contact in S
-whose λ_i turns negative leaves it.  Converged when the step is below
-``tol`` (relative to f·max σ_ii and to the contacts' elastic slip fN/H0) with
-an unchanged set.  An open contact fixes its two shears to zero and drops
-the two compatibility equations it enters (its δ takes the kinematics, as in
-the 2-D element).
+with δ_i the law's end displacement of the leg to T_i = A P_iτ (i ∉ S) or
+to ρ f N_i n_i (i ∈ S: δ_i depends on τ through the direction n_i only),
+ρ = 1 − 2·10⁻¹³ (the failure circle approached from inside, as in the 2-D
+element).  Contacts outside S stay inside |T_i| ≤ ρ_b f N_i, ρ_b = 1 − 10⁻⁶:
+closer to the failure circle the complex-step derivatives through the
+law's closed forms lose their accuracy (a huge compliance density times a
+vanishing drag: relative error ~1e-4 at 10⁻⁷ fN).  The thin band between is
+modelled as on the limit: T_i = ρ f N_i n_i with λ_min,i = −(δ_i(ρ) −
+δ_i(ρ_b))·n_i ≤ 0, so the displacement is continuous and the force is off
+by at most 10⁻⁶ fN there; gross slip (the ``slip`` flag, the gross-slip
+state of the law) is λ_i > 0, so the threshold of first sliding is exact.
+The derivatives of a contact in S (along n_i and in N_i) are central
+differences of its legs (steps 10⁻⁵), smooth there.
+
+Newton's method on (τ, λ_S): exact Jacobian (∂δ_i/∂T_i, ∂δ_i/∂N_i of the
+law's leg by complex step), a trust region on τ, an admissibility guard (a
+step is shortened so that the contacts outside S stay inside their cap; one
+on its cap that steps along it is projected back), backtracking of steps
+that do not reduce the compatibility residual, and active-set updates: a
+contact on its cap whose step points out joins S (weakest first, if its slip
+column P_iᵀn_i is independent of S's); a dependent one in series with a
+contact of S along one shear (e.g. contacts 1 and 2 at equal N in simple
+shear γ12: their cylinders coincide) is *tied* to it, slides with the same
+λ and does not add a constraint; a contact whose λ (with its tied partners')
+falls below λ_min leaves S and may not rejoin in the next iteration.
+Converged when the step is below ``tol`` (relative to f·max σ_ii and to the
+contacts' elastic slip fN/H0) with an unchanged set, or at the round-off
+floor.  An open contact fixes its two shears to zero and drops the two
+compatibility equations it enters (its δ takes the kinematics, as in the
+2-D element).
+
+Known limit: on random mixed-shear increments of 0.1 (0.4) γ_t from random
+histories, 0.2 % (1 %) of the point solves do not converge in 60 iterations
+(mostly 2-cycles of the active set, and Newton cycling at kinks of the law's
+δ(T), e.g. |ΔT| = f ΔN where an elastic leg turns into a drag); integrate
+then raises RuntimeError (the FE solver cuts the step).
 
 Consistent tangent: with x = (τ, λ_S) and the converged Jacobian J = ∂(R, φ)/∂x,
 dx = J⁻¹ (2R dγ − ∂(R, φ)/∂N dN), dN_i = −k_i 2R dε_ii (FE signs): the
@@ -59,8 +82,10 @@ dx = J⁻¹ (2R dγ − ∂(R, φ)/∂N dN), dN_i = −k_i 2R dε_ii (FE signs):
 coupling dτ/dε_ii; in gross slip it is the reduced system of the same
 equations.  Without slip J = A Σ_i P_iᵀ (∂δ_i/∂T_i) P_i.
 
-No tension: with f ≤ 1/√2 (f = 0.5 here) every admissible stress of the cell
-is compressive in all directions (its shears are at most fσ_ii/√2 each).
+No tension: with f ≤ 1/√2 (f = 0.5 here) an admissible stress with equal
+normal stresses σ has no tensile principal value (the three cylinders give
+σ12² + σ13² + σ23² ≤ 3f²σ²/2 and |σ12σ13σ23| ≤ (fσ/√2)³, so every principal
+minor of σ stays positive); not enforced.
 
 FE conventions at this module's boundary: tension positive, Voigt strain
 [εxx, εyy, εzz, γyz, γxz, γxy] (engineering shear; the order of
@@ -68,8 +93,9 @@ FE conventions at this module's boundary: tension positive, Voigt strain
 units kgf, cm, kgf/cm².  Rotations by :func:`skfem_granular.fe.voigt.strain_transform`:
 ε_axes = Tε ε, σ = Tεᵀ σ_axes, D = Tεᵀ D_axes Tε.  Results do not depend on R.
 
-Every call of the contact law goes through :class:`ConeLegs` (one place to
-swap in a compiled kernel).
+Every call of the contact law goes through :meth:`ConeLegs.leg` (the one
+place to swap in a compiled kernel; :meth:`ConeLegs.slide_leg` is built on
+it; :meth:`ConeLegs.gross_slip` sets the law's gross-slip state).
 """
 from __future__ import annotations
 
