@@ -71,7 +71,7 @@ compatibility equations it enters (its δ takes the kinematics, as in the
 2-D element).
 
 Known limit: on random mixed-shear increments of 0.1 (0.4) γ_t from random
-histories, 0.2 % (1 %) of the point solves do not converge in 60 iterations
+histories, 0.16 % (0.8 %) of the point solves do not converge in 60 iterations
 (mostly 2-cycles of the active set, and Newton cycling at kinks of the law's
 δ(T), e.g. |ΔT| = f ΔN where an elastic leg turns into a drag); integrate
 then raises RuntimeError (the FE solver cuts the step).
