@@ -72,8 +72,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from skfem_granular.contact.law import (ContactLaw, ContactState, SeriesShear, _check_int, _check_real,
-                                        check_newton, check_substeps)
+from skfem_granular.contact.law import (ContactLaw, ContactState, SeriesShear, _as_tangential, _check_int,
+                                        _check_real, check_newton, check_substeps)
 from skfem_granular.contact import hertz
 from skfem_granular.materials import QUARTZ_1964
 
@@ -86,6 +86,13 @@ def _kernel():
     from skfem_granular.contact import kernel
     return kernel
 
+
+def _plane_kernel():
+    """The compiled plane kernel (:mod:`.kernel_plane`), imported on first
+    use for the same reason as :func:`_kernel`."""
+    from skfem_granular.contact import kernel_plane
+    return kernel_plane
+
 _TINY = 1e-300
 #: Default per-contact capacity and merge tolerance of the line kernel
 #: (chosen from the error-against-cost table of docs/history.md).
@@ -97,6 +104,10 @@ MAX_GROUPS = (2, 10**7)
 CAPACITY = (2, 10**5)
 #: ``merge_tol``: reals in [lo, hi) (a relative error in δ).
 MERGE_TOL = (0.0, 1.0)
+#: ``backend`` of ``force_step`` / ``displacement_step``: the compiled plane
+#: kernel (:mod:`.kernel_plane`, default) or the vectorised numpy law (the
+#: tests' reference).
+BACKENDS = ("kernel", "numpy")
 #: Relative size of a force change treated as round-off (no change): far
 #: below any increment a user or the FE asks for (1e-12 fN is still resolved),
 #: far above double-precision noise in sums of a few forces (~1e-15).
@@ -129,14 +140,23 @@ class YieldConeState(ContactState):
     """State of n contacts of the yield-cone law (arrays, leading contact axis).
 
     N, alpha: (n,);  T, delta: (n, 2);  groups: Q, m (n, G, 2), lo, hi (n, G),
-    ng (n,) number of valid groups (index 0 outermost);  slip (n,) gross slip.
+    ng (n,) number of valid groups (index 0 outermost);  slip (n,) gross slip;
+    st (n, 3): merges of the bounded history (:mod:`.kernel_plane`) so far,
+    the sum of their errors (relative, in δ) and the largest single one
+    (zero under the numpy backend, which never merges).
     """
 
-    __slots__ = ("N", "alpha", "T", "delta", "Q", "m", "lo", "hi", "ng", "slip")
+    __slots__ = ("N", "alpha", "T", "delta", "Q", "m", "lo", "hi", "ng", "slip", "st")
 
-    def __init__(self, N, alpha, T, delta, Q, m, lo, hi, ng, slip):
+    def __init__(self, N, alpha, T, delta, Q, m, lo, hi, ng, slip, st=None):
         self.N, self.alpha, self.T, self.delta = N, alpha, T, delta
         self.Q, self.m, self.lo, self.hi, self.ng, self.slip = Q, m, lo, hi, ng, slip
+        self.st = np.zeros((ng.shape[0], 3)) if st is None else st
+
+    def history(self):
+        """Groups per contact and the merge record: dict of arrays (n,)."""
+        return dict(groups=self.ng.copy(), merges=np.real(self.st[:, 0]).astype(np.int64),
+                    merge_error=np.real(self.st[:, 1]).copy(), merge_error_single=np.real(self.st[:, 2]).copy())
 
     @property
     def capacity(self):
@@ -231,14 +251,23 @@ class YieldConeLaw(ContactLaw):
         merge error (relative, in δ) is ≤ merge_tol are merged as they appear,
         and a contact never keeps more than ``capacity`` groups (the cheapest
         breakpoints are merged, counted, their error recorded).  Defaults from
-        the error-against-cost table in docs/history.md.
+        the error-against-cost table in docs/history.md.  The same
+        bound applies to the plane kernel of ``force_step`` and
+        ``displacement_step`` (:mod:`.kernel_plane`).
+    backend : "kernel" or "numpy"
+        ``force_step`` and ``displacement_step`` (hence the path followers)
+        run the compiled plane kernel (:mod:`.kernel_plane`: bounded
+        history, analytic derivatives) by default; "numpy" runs the
+        vectorised numpy law (unbounded history, complex-step tangents), the
+        tests' reference.  A ``max_groups`` cap, or complex-valued input (a
+        complex step through the law), also runs the numpy law.
     """
 
     name = "yield-cone"
 
     def __init__(self, material=None, radius=1.0, substeps=20, max_groups=None,
                  newton_tol=1e-13, max_newton=60, initial_capacity=8,
-                 capacity=DEFAULT_CAPACITY, merge_tol=DEFAULT_MERGE_TOL):
+                 capacity=DEFAULT_CAPACITY, merge_tol=DEFAULT_MERGE_TOL, backend="kernel"):
         super().__init__(QUARTZ_1964 if material is None else material, radius, substeps)
         if max_groups is not None:
             max_groups = _check_int("contact.max_groups", max_groups, *MAX_GROUPS)
@@ -247,6 +276,9 @@ class YieldConeLaw(ContactLaw):
         self.initial_capacity = _check_int("initial_capacity", initial_capacity, 2, 10**6)
         self.capacity = _check_int("contact.capacity", capacity, *CAPACITY)
         self.merge_tol = _check_real("contact.merge_tol", merge_tol, ge=MERGE_TOL[0], lt=MERGE_TOL[1])
+        if not isinstance(backend, str) or backend not in BACKENDS:
+            raise ValueError(f"contact.backend must be one of {', '.join(map(repr, BACKENDS))}, got {backend!r}")
+        self.backend = backend
 
     # ------------------------------------------------------------------ state
     def initial_state(self, n, N0=0.0):
@@ -265,7 +297,7 @@ class YieldConeLaw(ContactLaw):
         hi[:, 0] = np.where(closed, self.f * N0, 0.0)
         ng = closed.astype(np.int64)
         return YieldConeState(N0, self.hertz_approach(N0), np.zeros((n, 2)), np.zeros((n, 2)),
-                              Q, m, lo, hi, ng, np.zeros(n, dtype=bool))
+                              Q, m, lo, hi, ng, np.zeros(n, dtype=bool), np.zeros((n, 3)))
 
     def _grow(self, s, need):
         G = s.capacity
@@ -556,6 +588,113 @@ class YieldConeLaw(ContactLaw):
         s.slip = s.slip | mask
         return s
 
+
+    # ------------------------------------------ the plane kernel (compiled)
+    def _compiled(self, state, *vals):
+        """True when the drives of ``state`` run the plane kernel: backend
+        "kernel", no ``max_groups`` cap, real arrays."""
+        return (self.backend == "kernel" and self.max_groups is None and isinstance(state, YieldConeState)
+                and not any(np.iscomplexobj(a) for a in (state.N, state.T, state.delta, state.Q, *vals)))
+
+    def _plane_arrays(self, state, W):
+        """(committed arrays of ``state``, new output arrays of width W) as
+        the plane kernel takes them."""
+        c = np.ascontiguousarray
+        n = state.n
+        C = (c(state.Q, dtype=float), c(state.m, dtype=float), c(state.lo, dtype=float), c(state.hi, dtype=float),
+             c(state.ng, dtype=np.int64), c(state.N, dtype=float), c(state.T, dtype=float),
+             c(state.delta, dtype=float), c(state.slip, dtype=bool), c(state.st, dtype=float))
+        O = (np.empty((n, W, 2)), np.empty((n, W, 2)), np.empty((n, W)), np.empty((n, W)),
+             np.empty(n, dtype=np.int64), np.empty(n), np.empty((n, 2)), np.empty((n, 2)),
+             np.empty(n, dtype=bool), np.empty((n, 3)))
+        return C, O
+
+    @staticmethod
+    def _plane_state(O, alpha):
+        """The YieldConeState of the kernel's output arrays, group storage
+        trimmed to the largest count (at least 1)."""
+        Q, m, lo, hi, ng, N, T, D, slip, st = O
+        G = max(int(ng.max(initial=0)), 1)
+        if G < lo.shape[1]:
+            c = np.ascontiguousarray
+            Q, m, lo, hi = c(Q[:, :G]), c(m[:, :G]), c(lo[:, :G]), c(hi[:, :G])
+        return YieldConeState(N, alpha, T, D, Q, m, lo, hi, ng, slip, st)
+
+    def _width(self, state, k):
+        return int(np.max(state.ng, initial=0)) + 2 * k + 2
+
+    def plane_force_step(self, state, N1, T1, substeps=None):
+        """Compiled :meth:`force_step` (:mod:`.kernel_plane`): from
+        ``state`` along straight force legs to (N1 (n,), T1 (n,) or (n, 2)),
+        kgf, in ``substeps`` equal substeps, history bounded by
+        ``capacity`` / ``merge_tol``.  Returns (new state, D) with
+        D (n, 2, 3) = ∂δ/∂(Tx1, Ty1, N1) (cm/kgf), the analytic derivatives
+        of the end displacement.  Same checks as :meth:`force_step`
+        (ValueError naming the first contact past the Coulomb limit)."""
+        kp = _plane_kernel()
+        n = state.n
+        N1 = np.ascontiguousarray(np.asarray(N1, dtype=float).reshape(n))
+        T1 = np.ascontiguousarray(_as_tangential(T1, n), dtype=float)
+        self._check_force_targets(N1, T1)
+        k = self.substeps if substeps is None else check_substeps(substeps)
+        C, O = self._plane_arrays(state, self._width(state, k))
+        D = np.zeros((n, 2, 3))
+        flag = np.zeros(n, dtype=np.int64)
+        f, cH = self._kernel_consts()
+        nbad = kp.run_chunks(kp.force_legs, n, C, N1, T1, k, f, cH, self.capacity, self.merge_tol, O, D, flag)
+        if nbad:
+            i = int(np.flatnonzero(flag)[0])
+            raise RuntimeError(f"yield-cone plane kernel: group storage overflow at contact {i}; "
+                               "this is a bug, please report it")
+        return self._plane_state(O, self.hertz_approach(O[5])), D
+
+    def plane_displacement_step(self, state, alpha1, delta1, substeps=None):
+        """Compiled :meth:`displacement_step` (:mod:`.kernel_plane`): from
+        ``state`` along straight displacement legs to (α1 (n,), δ1 (n,) or
+        (n, 2)), cm: N from Hertz, T by a guarded 2×2 Newton inside the
+        Coulomb disc or gross slip.  Returns (new state, D) with D (n, 3, 3)
+        the consistent tangent, rows (N, Tx, Ty), columns (α, δx, δy)
+        (kgf/cm), from the analytic derivatives."""
+        kp = _plane_kernel()
+        n = state.n
+        a1 = np.ascontiguousarray(np.asarray(alpha1, dtype=float).reshape(n))
+        d1 = np.ascontiguousarray(_as_tangential(delta1, n), dtype=float)
+        if not np.all(np.isfinite(a1)) or not np.all(np.isfinite(d1)):
+            raise ValueError("displacement targets must be finite")
+        k = self.substeps if substeps is None else check_substeps(substeps)
+        C, O = self._plane_arrays(state, self._width(state, k))
+        a0 = np.ascontiguousarray(state.alpha, dtype=float)
+        D = np.zeros((n, 3, 3))
+        flag = np.zeros(n, dtype=np.int64)
+        f, cH = self._kernel_consts()
+        kH = float(hertz.hertz_k(self.material, self.radius))
+        nbad = kp.run_chunks(kp.displacement_legs, n, C, a0, a1, d1, k, f, cH, kH, self.newton_tol,
+                             self.max_newton, self.capacity, self.merge_tol, O, D, flag)
+        if nbad:
+            i = int(np.flatnonzero(flag)[0])
+            if flag[i] == kp.NO_CONVERGENCE:
+                raise RuntimeError(f"yield-cone displacement drive: Newton for T did not converge at contact {i}")
+            raise RuntimeError(f"yield-cone plane kernel: group storage overflow at contact {i}; "
+                               "this is a bug, please report it")
+        return self._plane_state(O, a1.copy()), D
+
+    def force_step(self, state, N1, T1, substeps=None):
+        """See :meth:`ContactLaw.force_step`; runs the compiled plane kernel
+        (:meth:`plane_force_step`) unless ``backend="numpy"``, a
+        ``max_groups`` cap or complex input asks for the numpy law."""
+        if not self._compiled(state, N1, T1):
+            return super().force_step(state, N1, T1, substeps)
+        return self.plane_force_step(state, N1, T1, substeps)[0]
+
+    def displacement_step(self, state, alpha1, delta1, substeps=None, tangent=False, h=1e-30):
+        """See :meth:`ContactLaw.displacement_step`; runs the compiled plane
+        kernel (:meth:`plane_displacement_step`, analytic tangent) unless
+        ``backend="numpy"``, a ``max_groups`` cap or complex input asks for
+        the numpy law (complex-step tangent, step ``h``)."""
+        if not self._compiled(state, alpha1, delta1):
+            return super().displacement_step(state, alpha1, delta1, substeps, tangent, h)
+        s, D = self.plane_displacement_step(state, alpha1, delta1, substeps)
+        return s, (D if tangent else None)
 
     # ------------------------------------------- the line kernel (compiled)
     def _kernel_consts(self):
