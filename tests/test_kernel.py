@@ -45,16 +45,22 @@ def _unbounded(substeps=1):
     return YieldConeLaw(material=MAT, radius=R, substeps=substeps, capacity=500, merge_tol=0.0)
 
 
+def _numpy(substeps=1):
+    # the numpy law (force_step runs the compiled plane kernel by default)
+    return YieldConeLaw(material=MAT, radius=R, substeps=substeps, backend="numpy")
+
+
 @pytest.mark.parametrize("substeps", [1, 3])
 def test_kernel_equals_numpy_law_on_random_1d_paths(substeps):
     rng = np.random.default_rng(1)
     n = 300
     law = _unbounded(substeps)
-    s_np = law.initial_state(n, 1.0)
+    ref = _numpy(substeps)
+    s_np = ref.initial_state(n, 1.0)
     s_k = law.line_state(n, 1.0)
     worst = 0.0
     for N, T in _random_path(rng, n, 40):
-        s_np = law.force_step(s_np, N, T)
+        s_np = ref.force_step(s_np, N, T)
         s_k, _ = law.line_force_step(s_k, N, T)
         scale = np.max(np.abs(s_np.delta[:, 0]))
         worst = max(worst, np.max(np.abs(s_k.delta - s_np.delta[:, 0])) / scale)
@@ -77,10 +83,11 @@ def test_analytic_derivatives_equal_complex_step_and_fd(substeps):
     rng = np.random.default_rng(2)
     n = 200
     law = _unbounded(substeps)
-    s_np = law.initial_state(n, 1.0)
+    ref = _numpy(substeps)
+    s_np = ref.initial_state(n, 1.0)
     s_k = law.line_state(n, 1.0)
     for N, T in _random_path(rng, n, 25):
-        s_np = law.force_step(s_np, N, T)
+        s_np = ref.force_step(s_np, N, T)
         s_k, _ = law.line_force_step(s_k, N, T)
     N1 = np.clip(s_k.N + rng.normal(0, 0.1, n), 0.2, 3.0)
     T1 = np.clip(s_k.T + rng.normal(0, 0.2, n), -0.9 * F * N1, 0.9 * F * N1)

@@ -45,11 +45,16 @@ quadratic; the tangent case |m| = 1 differentiates K* = −|u|²/(2 u·m) with
 
 Displacement drive: per substep N1 = Hertz(α1) (explicit), T1 by Newton on
 δ(T1) = δ1 with the 2×2 Jacobian ∂δ/∂T1 from two extra derivative directions,
-each step kept inside the Coulomb disc |T| ≤ fN (scaled back onto
-|T| = fN(1 − 1e-12)) and halved while it does not reduce |δ(T) − δ1|; gross
+guarded: a step that would leave the Coulomb disc |T| ≤ fN is shortened to go
+half way from |T| to the rim (the compliance is singular there), and a step
+is halved while it does not reduce |δ(T) − δ1|; gross
 slip when δ1 lies beyond δ at the limit fN·e along the trial direction
 e = (T0 + H0 (δ1 − δ0))/|…| (Eqs. 62–63 inverted; then T = fN e, every circle
-tangent at T).  The last evaluation carries five directions — the three seeds
+tangent at T).  Newton converges when its step is below ``newton_tol``·fN
+and the residual below 1e-8 fN/H0; when instead its iterates creep onto the
+rim (δ1 out of reach inside the disc although not beyond along the trial
+direction — the numpy law's unguarded Newton cycles there) the contact
+slips along the direction of the last iterate, held fixed in the tangent.  The last evaluation carries five directions — the three seeds
 ∂/∂α1, ∂/∂δx1, ∂/∂δy1 of the leg end with T1 held, and ∂/∂Tx1, ∂/∂Ty1 — and
 the implicit function theorem gives dT1 = J⁻¹ (dδ1 − ∂δ/∂seed|_T), which is
 folded into the state's derivatives so they carry through the next substep:
@@ -604,6 +609,52 @@ def _solve2(a, b, c, d, rx, ry):
 
 
 @njit(**_jit)
+def _gross_slip(Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc, Nj, dNj, f, ex, ey, tmp, djx, djy, w):
+    """Contact in gross slip at T = fN e carrying δ = (djx, djy): every
+    circle tangent at T (one group Q = T, m = e, K ∈ [0, fN]).  dNj (3,):
+    dN along the three seeds; tmp[10:12, :3] de; w the weight of the leg
+    end in this substep's δ target."""
+    nd = dsc.shape[1]
+    fN = f * Nj
+    for d in range(3):
+        dex = tmp[10, d]
+        dey = tmp[11, d]
+        dfN = f * dNj[d]
+        dsc[0, d] = dNj[d]
+        dsc[1, d] = dfN * ex + fN * dex
+        dsc[2, d] = dfN * ey + fN * dey
+        dsc[3, d] = w if d == 1 else 0.0
+        dsc[4, d] = w if d == 2 else 0.0
+        dQ[0, 0, d] = dsc[1, d]
+        dQ[0, 1, d] = dsc[2, d]
+        dm[0, 0, d] = dex
+        dm[0, 1, d] = dey
+        dlo[0, d] = 0.0
+        dhi[0, d] = dfN
+    for d in range(3, nd):
+        for r in range(5):
+            dsc[r, d] = 0.0
+        dQ[0, 0, d] = 0.0
+        dQ[0, 1, d] = 0.0
+        dm[0, 0, d] = 0.0
+        dm[0, 1, d] = 0.0
+        dlo[0, d] = 0.0
+        dhi[0, d] = 0.0
+    Q[0, 0] = fN * ex
+    Q[0, 1] = fN * ey
+    m[0, 0] = ex
+    m[0, 1] = ey
+    lo[0] = 0.0
+    hi[0] = fN
+    sc[0] = Nj
+    sc[1] = fN * ex
+    sc[2] = fN * ey
+    sc[3] = djx
+    sc[4] = djy
+    sc[5] = 1.0
+
+
+@njit(**_jit)
 def displacement_legs(C, alpha0, alpha1, delta1, k, f, cH, kH, newton_tol, max_newton, capacity, tol, O, D, flag,
                       i0, i1):
     """Displacement legs of the contacts i0 ≤ i < i1 from the committed
@@ -685,51 +736,21 @@ def displacement_legs(C, alpha0, alpha1, delta1, k, f, cH, kH, newton_tol, max_n
                 break
             beyond = (djx - scb[3]) * ex + (djy - scb[4]) * ey >= 0.0
             if beyond:
-                # gross slip: T = fN e, every circle tangent at T
+                # gross slip along the trial direction (its rotation with δ
+                # and, through H0(N), with α is part of the tangent)
                 for d in range(3):
-                    dttx = dsc[1, d] + H0 * ((w if d == 1 else 0.0) - dsc[3, d])
-                    dtty = dsc[2, d] + H0 * ((w if d == 2 else 0.0) - dsc[4, d])
+                    dH0 = H0 * dNj[d] / (3.0 * Nj)
+                    dttx = dsc[1, d] + dH0 * (djx - sc[3]) + H0 * ((w if d == 1 else 0.0) - dsc[3, d])
+                    dtty = dsc[2, d] + dH0 * (djy - sc[4]) + H0 * ((w if d == 2 else 0.0) - dsc[4, d])
                     if tn > 0.0:
                         pr = ex * dttx + ey * dtty
-                        dex = (dttx - ex * pr) / tn
-                        dey = (dtty - ey * pr) / tn
+                        tmp[10, d] = (dttx - ex * pr) / tn
+                        tmp[11, d] = (dtty - ey * pr) / tn
                     else:
-                        dex = 0.0
-                        dey = 0.0
-                    dfN = f * dNj[d]
-                    dsc[0, d] = dNj[d]
-                    dsc[1, d] = dfN * ex + fN * dex
-                    dsc[2, d] = dfN * ey + fN * dey
-                    dsc[3, d] = w if d == 1 else 0.0
-                    dsc[4, d] = w if d == 2 else 0.0
-                    dQ[0, 0, d] = dsc[1, d]
-                    dQ[0, 1, d] = dsc[2, d]
-                    dm[0, 0, d] = dex
-                    dm[0, 1, d] = dey
-                    dlo[0, d] = 0.0
-                    dhi[0, d] = dfN
-                for d in range(3, nd):
-                    for r in range(5):
-                        dsc[r, d] = 0.0
-                    dQ[0, 0, d] = 0.0
-                    dQ[0, 1, d] = 0.0
-                    dm[0, 0, d] = 0.0
-                    dm[0, 1, d] = 0.0
-                    dlo[0, d] = 0.0
-                    dhi[0, d] = 0.0
-                Q[0, 0] = fN * ex
-                Q[0, 1] = fN * ey
-                m[0, 0] = ex
-                m[0, 1] = ey
-                lo[0] = 0.0
-                hi[0] = fN
+                        tmp[10, d] = 0.0
+                        tmp[11, d] = 0.0
+                _gross_slip(Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc, Nj, dNj, f, ex, ey, tmp, djx, djy, w)
                 ng = 1
-                sc[0] = Nj
-                sc[1] = fN * ex
-                sc[2] = fN * ey
-                sc[3] = djx
-                sc[4] = djy
-                sc[5] = 1.0
                 continue
             # Newton for T inside the disc
             t0 = min(tn, fN * 0.999)
@@ -737,6 +758,8 @@ def displacement_legs(C, alpha0, alpha1, delta1, k, f, cH, kH, newton_tol, max_n
             Ty = t0 * ey
             capn = fN * (1.0 - 1e-12)
             conv = False
+            rim = False
+            tnn = 0.0
             rprev = np.inf
             halvings = 0
             sx = 0.0
@@ -775,17 +798,44 @@ def displacement_legs(C, alpha0, alpha1, delta1, k, f, cH, kH, newton_tol, max_n
                 Ty = Ty - sy
                 tnn = math.sqrt(Tx * Tx + Ty * Ty)
                 if tnn > capn:
-                    Tx *= capn / tnn
-                    Ty *= capn / tnn
+                    # guard: a step leaving the disc goes half way to its rim
+                    # along the step (the compliance is singular on the rim)
+                    tp = math.sqrt(Tpx * Tpx + Tpy * Tpy)
+                    target = max(0.5 * (tp + capn), tp)
+                    bq = -(Tpx * sx + Tpy * sy)
+                    aq = sx * sx + sy * sy
+                    cq = tp * tp - target * target
+                    lam = (-bq + math.sqrt(max(bq * bq - aq * cq, 0.0))) / aq if aq > 0.0 else 0.0
+                    lam = min(max(lam, 0.0), 1.0)
+                    Tx = Tpx - lam * sx
+                    Ty = Tpy - lam * sy
+                    tnn = math.sqrt(Tx * Tx + Ty * Ty)
+                    if tnn > capn:
+                        Tx *= capn / tnn
+                        Ty *= capn / tnn
                     sx = Tpx - Tx
                     sy = Tpy - Ty
                 err = math.sqrt(sx * sx + sy * sy) / (fN + 1e-300)
                 if err < newton_tol:
-                    conv = True
+                    if rn <= 1e-8 * fN * cH * Nj ** (-1.0 / 3.0):
+                        conv = True
+                    elif tnn >= capn * (1.0 - 1e-6):
+                        # the iterates creep onto the rim with δ1 out of
+                        # reach inside the disc: gross slip along their limit
+                        rim = True
                     break
             if ngb < 0:
                 ng = -1
                 break
+            if rim:
+                tnn = math.sqrt(Tx * Tx + Ty * Ty)
+                for d in range(3):
+                    tmp[10, d] = 0.0          # the slip direction is held
+                    tmp[11, d] = 0.0
+                _gross_slip(Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc, Nj, dNj, f, Tx / tnn, Ty / tnn, tmp, djx, djy,
+                            w)
+                ng = 1
+                continue
             if not conv:
                 ng = -2
                 break

@@ -514,9 +514,9 @@ class YieldConeLaw(ContactLaw):
         n = state.n
         cplx = np.iscomplexobj(N1) or np.iscomplexobj(delta1)
         fN = f * N1
-        H0 = hertz.tangential_stiffness(np.where(opened, 1.0, Nr), self.material, self.radius)
-        # trial direction (complex-analytic: its rotation with δ is part of
-        # the gross-slip tangent)
+        H0 = hertz.tangential_stiffness(np.where(opened, 1.0 + 0.0 * N1, N1), self.material, self.radius)
+        # trial direction (complex-analytic: its rotation with δ and, through
+        # H0(N), with α is part of the gross-slip tangent)
         Ttrial = state.T + H0[:, None] * (delta1 - state.delta)
         tnc = _norm(Ttrial)
         tn = _re(tnc)
