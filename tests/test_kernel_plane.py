@@ -411,3 +411,26 @@ def test_masing_closure_at_constant_N_in_a_turned_direction():
     np.testing.assert_allclose(d[n1 - 28:n1] - d[n1 - 29], 2 * cf.mindlin_loading((back + A) / 2, N, MAT, R),
                                rtol=1e-10)
     assert r.state.ng[0] <= 4 and r.state.history()["merge_error"][0] == 0.0
+
+
+def test_compiled_force_path_equals_point_by_point_force_steps():
+    """follow_force_path runs the whole path in one compiled call; it must
+    give what stepping point by point through force_step gives (the same
+    arithmetic: equal to the last bit), bounded history included."""
+    rng = np.random.default_rng(17)
+    m = 60
+    N = np.clip(1.0 + np.cumsum(rng.normal(0, 0.1, m)), 0.3, 3.0)
+    T = _inside(np.cumsum(rng.normal(0, 0.15, (m, 2)), axis=0), N, 0.95)
+    law = YieldConeLaw(material=MAT, radius=R, substeps=3, capacity=4, merge_tol=1e-6)
+    r = follow_force_path(N, T, law=law)
+    s = law.initial_state(1, N[0])
+    d = np.zeros((m, 2))
+    for i in range(m):
+        s = law.force_step(s, N[i:i + 1], T[i:i + 1])
+        d[i] = s.delta[0]
+    np.testing.assert_array_equal(r.tangential, d)
+    np.testing.assert_array_equal(r.state.st, s.st)
+    assert s.st[0, 0] > 0                       # the capacity was reached: merges made
+    np.testing.assert_allclose(r.normal, hertz.approach(N, MAT, R), rtol=1e-15)
+    with pytest.raises(ValueError, match="Coulomb"):
+        follow_force_path(N, np.where(np.arange(m)[:, None] == 30, 2 * F * N[:, None], T), law=law)

@@ -129,6 +129,22 @@ def _walk(lw, s, normal, tangential, step, substeps, advance):
         prev_n, prev_t = float(normal[i]), tangential[i]
 
 
+def _compiled_force_path(lw, s, N, T2, step, substeps):
+    """The whole path in one call of the law's compiled walker
+    (``force_path``, the yield-cone plane kernel), with the substeps per leg
+    of :func:`_walk`; None where the law has none (or runs numpy)."""
+    path = getattr(lw, "force_path", None)
+    if path is None:
+        return None
+    prev_n = np.concatenate([[N[0]], N[:-1]])
+    prev_t = np.concatenate([np.zeros((1, 2)), T2[:-1]], axis=0)
+    dist = np.hypot(N - prev_n, np.linalg.norm(T2 - prev_t, axis=1))
+    ks = np.array([_n_sub(lw, float(d), step, substeps) for d in dist], dtype=np.int64)
+    if dist[0] == 0.0:
+        ks[0] = 0
+    return path(s, N, T2, ks)
+
+
 def follow_force_path(N, T, *, law="yield-cone", material=QUARTZ_1964, radius=1.0,
                       substeps=None, force_step=None, **law_options):
     """Displacements along a force path (the report's program CONTACT).
@@ -152,6 +168,13 @@ def follow_force_path(N, T, *, law="yield-cone", material=QUARTZ_1964, radius=1.
         raise ValueError("N must be >= 0 at every point (kgf, compression positive)")
     lw = _law(law, material, radius, substeps, law_options)
     lw, s = _start(lw, N[0], float(np.max(N)))
+    compiled = _compiled_force_path(lw, s, N, T2, force_step, substeps)
+    if compiled is not None:
+        out_N, out_T, out_d, slip, s = compiled
+        tang = out_d[:, 0] if one_d else out_d
+        TT = out_T[:, 0] if one_d else out_T
+        return PathResult(lw.hertz_approach(out_N), tang, np.array(N, dtype=float), TT, slip, lw, s,
+                          time.perf_counter() - t0)
     out_a = np.zeros(m)
     out_d = np.zeros((m, 2))
     out_T = np.zeros((m, 2))

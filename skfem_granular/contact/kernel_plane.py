@@ -101,8 +101,8 @@ import math
 import numpy as np
 from numba import njit
 
-from skfem_granular.contact.kernel import (_jit, _F, _W, _compliance_average, run_chunks,  # noqa: F401
-                                           ROUNDOFF)
+from skfem_granular.contact.kernel import (_jit, _F, _W, _compliance_average, announce_compile,  # noqa: F401
+                                           run_chunks, ROUNDOFF)
 
 #: Rows of the per-direction scratch array of :func:`substep`.
 _NTMP = 16
@@ -893,3 +893,65 @@ def displacement_legs(C, alpha0, alpha1, delta1, k, f, cH, kH, newton_tol, max_n
             for d in range(3):
                 D[i, r, d] = dsc[r, d]
     return bad
+
+
+# ------------------------------------------------------------ force paths
+@njit(**_jit)
+def force_path(C, Np, Tp, ks, f, cH, capacity, tol, O, out_N, out_T, out_D, out_slip, flag):
+    """Contact 0 of the committed arrays C along a force path of m points
+    (Np (m,), Tp (m, 2), kgf): to each point in ks[j] equal substeps (0: no
+    leg) with the history bounded after every leg — the same arithmetic as
+    m calls of :func:`force_legs` — recording N, T, δ and the slip flag at
+    every point; the final state in O (width: the larger of C's and
+    capacity, plus 2 max(ks) + 2).  flag[0] = 1 if the storage overflowed
+    (then the arrays hold the points before it).  Returns flag[0]."""
+    nd = 3
+    Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc = _scratch(O[2].shape[1], nd)
+    tmp = np.empty((_NTMP, nd))
+    dN1 = np.zeros(nd)
+    dT1 = np.zeros((2, nd))
+    ost = O[9]
+    for s in range(3):
+        ost[0, s] = C[9][0, s]
+    flag[0] = 0
+    ng = _load(0, C, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc)
+    for p in range(Np.shape[0]):
+        k = ks[p]
+        if k > 0:
+            # every leg starts with zero derivatives, as force_legs does
+            for g in range(ng):
+                for c in range(2):
+                    for d in range(nd):
+                        dQ[g, c, d] = 0.0
+                        dm[g, c, d] = 0.0
+                for d in range(nd):
+                    dlo[g, d] = 0.0
+                    dhi[g, d] = 0.0
+            for r in range(5):
+                for d in range(nd):
+                    dsc[r, d] = 0.0
+            N0 = sc[0]
+            T0x = sc[1]
+            T0y = sc[2]
+            for j in range(1, k + 1):
+                w = j / k
+                for d in range(nd):
+                    dN1[d] = w if d == 2 else 0.0
+                    dT1[0, d] = w if d == 0 else 0.0
+                    dT1[1, d] = w if d == 1 else 0.0
+                ng = substep(Q, m, lo, hi, dQ, dm, dlo, dhi, ng, sc, dsc, N0 + w * (Np[p] - N0), dN1,
+                             T0x + w * (Tp[p, 0] - T0x), T0y + w * (Tp[p, 1] - T0y), dT1, tmp, f, cH)
+                if ng < 0:
+                    break
+            if ng < 0:
+                flag[0] = OVERFLOW
+                return flag[0]
+            ng = bound_history(Q, m, lo, hi, ng, sc[0], f, capacity, tol, ost[0])
+        out_N[p] = sc[0]
+        out_T[p, 0] = sc[1]
+        out_T[p, 1] = sc[2]
+        out_D[p, 0] = sc[3]
+        out_D[p, 1] = sc[4]
+        out_slip[p] = sc[5] > 0.5
+    _store(0, Q, m, lo, hi, ng, sc, O)
+    return flag[0]

@@ -72,8 +72,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from skfem_granular.contact.law import (ContactLaw, ContactState, SeriesShear, _as_tangential, _check_int,
-                                        _check_real, check_newton, check_substeps)
+from skfem_granular.contact.law import (COULOMB_TOL, ContactLaw, ContactState, SeriesShear, _as_tangential,
+                                        _check_int, _check_real, check_newton, check_substeps)
 from skfem_granular.contact import hertz
 from skfem_granular.materials import QUARTZ_1964
 
@@ -615,7 +615,7 @@ class YieldConeLaw(ContactLaw):
         trimmed to the largest count (at least 1)."""
         Q, m, lo, hi, ng, N, T, D, slip, st = O
         G = max(int(ng.max(initial=0)), 1)
-        if G < lo.shape[1]:
+        if 2 * G < lo.shape[1]:            # trim only storage at least twice the need
             c = np.ascontiguousarray
             Q, m, lo, hi = c(Q[:, :G]), c(m[:, :G]), c(lo[:, :G]), c(hi[:, :G])
         return YieldConeState(N, alpha, T, D, Q, m, lo, hi, ng, slip, st)
@@ -677,6 +677,42 @@ class YieldConeLaw(ContactLaw):
             raise RuntimeError(f"yield-cone plane kernel: group storage overflow at contact {i}; "
                                "this is a bug, please report it")
         return self._plane_state(O, a1.copy()), D
+
+    def force_path(self, state, N, T, substeps):
+        """One contact (``state.n == 1``) along a force path of m points,
+        compiled (:func:`.kernel_plane.force_path`): to point j in
+        ``substeps[j]`` equal substeps (0: no leg), history bounded after
+        every leg — the same result as m calls of :meth:`force_step`,
+        without their per-call overhead.  N (m,), T (m, 2) in kgf.  Returns
+        (N, T, δ (cm), slip at every point, final state), or None where the
+        numpy law runs (``backend="numpy"``, ``max_groups``, complex input):
+        then the caller steps point by point.  ValueError at the first point
+        past the Coulomb limit, with :meth:`force_step`'s message."""
+        if state.n != 1 or not self._compiled(state, N, T):
+            return None
+        kp = _plane_kernel()
+        N = np.ascontiguousarray(N, dtype=float)
+        T = np.ascontiguousarray(T, dtype=float)
+        ks = np.ascontiguousarray(substeps, dtype=np.int64)
+        m = N.shape[0]
+        Tm = np.sqrt(np.sum(T * T, axis=1))
+        bad = ~np.isfinite(N) | ~np.isfinite(Tm) | (N < 0) | (Tm > self.f * N * (1.0 + COULOMB_TOL) + 1e-300)
+        if np.any(bad & (ks > 0)):
+            j = int(np.flatnonzero(bad & (ks > 0))[0])
+            self._check_force_targets(N[j:j + 1], T[j:j + 1])
+        for k in np.unique(ks[ks > 0]):
+            check_substeps(int(k))
+        W = max(self.capacity, int(np.max(state.ng, initial=0))) + 2 * int(np.max(ks, initial=0)) + 2
+        C, O = self._plane_arrays(state, W)
+        oN, oT, oD = np.zeros(m), np.zeros((m, 2)), np.zeros((m, 2))
+        oslip = np.zeros(m, dtype=bool)
+        flag = np.zeros(1, dtype=np.int64)
+        f, cH = self._kernel_consts()
+        kp.announce_compile(kp.force_path)
+        if kp.force_path(C, N, T, ks, f, cH, self.capacity, self.merge_tol, O, oN, oT, oD, oslip, flag):
+            raise RuntimeError("yield-cone plane kernel: group storage overflow on a force path; "
+                               "this is a bug, please report it")
+        return oN, oT, oD, oslip, self._plane_state(O, self.hertz_approach(O[5]))
 
     def force_step(self, state, N1, T1, substeps=None):
         """See :meth:`ContactLaw.force_step`; runs the compiled plane kernel
