@@ -88,7 +88,16 @@ def updates_case(n=100_000, reps=5):
     t_n = _median_time(lambda: ref.force_step(sn, N1, T1), 2)
     dk = law.force_step(s, N1, T1).delta
     dn = ref.force_step(sn, N1, T1).delta
-    return dict(kernel=n / t_k, numpy=n / t_n, groups=float(s.ng.mean()),
+    # the line kernel (FE element) on legs of the same statistics along x
+    ls = law.line_state(n, 1.0)
+    NL = np.full(n, 1.0)
+    TL = np.zeros((n, 2))
+    for _ in range(10):
+        NL, TL = _random_legs(rng, n, NL, TL * np.array([1.0, 0.0]), f)
+        ls, _ = law.line_force_step(ls, NL, TL[:, 0])
+    NL1, TL1 = _random_legs(rng, n, NL, TL * np.array([1.0, 0.0]), f)
+    t_l = _median_time(lambda: law.line_force_step(ls, NL1, TL1[:, 0]), reps)
+    return dict(kernel=n / t_k, numpy=n / t_n, line=n / t_l, groups=float(s.ng.mean()),
                 dev=float(np.max(np.abs(dk - dn)) / np.max(np.abs(dn))))
 
 
@@ -137,6 +146,8 @@ def main():
           f"(mean groups {u['groups']:.1f}):")
     print(f"   kernel {u['kernel']:.3g} updates/s (target ≥ 1e6); numpy {u['numpy']:.3g} /s; "
           f"kernel/numpy = {u['kernel'] / u['numpy']:.0f}×; max |Δδ|/max|δ| = {u['dev']:.1e}")
+    print(f"   the line kernel (T on one line, the FE element's) on like legs: {u['line']:.3g} /s; "
+          f"plane/line = {u['kernel'] / u['line']:.2f}")
     c = cli_case()
     paths = ", ".join(f"{k} {v:.2f} s" for k, v in sorted(c["paths"].items()))
     print(f"3. skfem-granular contact, whole process: first {c['first']:.2f} s, warm {c['warm']:.2f} s "
