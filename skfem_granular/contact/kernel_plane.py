@@ -503,21 +503,15 @@ def _load(i, C, Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc):
 
 @njit(**_jit)
 def _store(i, Q, m, lo, hi, ng, sc, O):
+    """Contact i of the work arrays into the arrays O (slots at or past ng
+    are not written: the caller allocates O zeroed)."""
     oQ, om, olo, ohi, ong, oN, oT, oD, oslip, ost = O
-    W = olo.shape[1]
-    for g in range(W):
-        if g < ng:
-            for k in range(2):
-                oQ[i, g, k] = Q[g, k]
-                om[i, g, k] = m[g, k]
-            olo[i, g] = lo[g]
-            ohi[i, g] = hi[g]
-        else:
-            for k in range(2):
-                oQ[i, g, k] = 0.0
-                om[i, g, k] = 0.0
-            olo[i, g] = 0.0
-            ohi[i, g] = 0.0
+    for g in range(ng):
+        for k in range(2):
+            oQ[i, g, k] = Q[g, k]
+            om[i, g, k] = m[g, k]
+        olo[i, g] = lo[g]
+        ohi[i, g] = hi[g]
     ong[i] = ng
     oN[i] = sc[0]
     oT[i, 0] = sc[1]

@@ -604,7 +604,8 @@ class YieldConeLaw(ContactLaw):
         C = (c(state.Q, dtype=float), c(state.m, dtype=float), c(state.lo, dtype=float), c(state.hi, dtype=float),
              c(state.ng, dtype=np.int64), c(state.N, dtype=float), c(state.T, dtype=float),
              c(state.delta, dtype=float), c(state.slip, dtype=bool), c(state.st, dtype=float))
-        O = (np.empty((n, W, 2)), np.empty((n, W, 2)), np.empty((n, W)), np.empty((n, W)),
+        # group slots past a contact's count stay zero (the numpy law reads them)
+        O = (np.zeros((n, W, 2)), np.zeros((n, W, 2)), np.zeros((n, W)), np.zeros((n, W)),
              np.empty(n, dtype=np.int64), np.empty(n), np.empty((n, 2)), np.empty((n, 2)),
              np.empty(n, dtype=bool), np.empty((n, 3)))
         return C, O
