@@ -434,3 +434,27 @@ def test_compiled_force_path_equals_point_by_point_force_steps():
     np.testing.assert_allclose(r.normal, hertz.approach(N, MAT, R), rtol=1e-15)
     with pytest.raises(ValueError, match="Coulomb"):
         follow_force_path(N, np.where(np.arange(m)[:, None] == 30, 2 * F * N[:, None], T), law=law)
+
+
+def test_merge_error_floor_is_a_lower_bound():
+    """bound_history skips (within capacity) the breakpoints whose error
+    floor |e_b|(c − a)/(9 fN²) exceeds 2(merge_tol + 1e-14): the floor must
+    bound the merge error from below on real plane histories."""
+    rng = np.random.default_rng(18)
+    n = 100
+    lk, _ = _laws(1)
+    s = lk.initial_state(n, 1.0)
+    for N, T in _random_plane_path(rng, n, 40):
+        s = lk.force_step(s, N, T)
+    pairs = 0
+    for i in range(n):
+        fN = F * s.N[i]
+        for g in range(int(s.ng[i]) - 1):
+            e = kernel_plane.merge_error(s.Q[i], s.m[i], s.lo[i], s.hi[i], g, fN)
+            lo = kernel_plane._merge_error_floor(s.Q[i], s.m[i], s.lo[i], s.hi[i], g, fN)
+            # the skip test of bound_history: 0.5·floor > tol + 1e-14 ⇒ error > tol
+            assert 0.5 * lo <= e + 1e-14, (i, g, lo, e)
+            if e > 1e-12:                       # away from round-off: a true lower bound
+                assert lo <= e * (1 + 1e-9), (i, g, lo, e)
+                pairs += 1
+    assert pairs > 200

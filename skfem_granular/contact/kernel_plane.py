@@ -377,28 +377,35 @@ def substep(Q, m, lo, hi, dQ, dm, dlo, dhi, ng, sc, dsc, N1, dN1, T1x, T1y, dT1,
 
 # ------------------------------------------------------- bounded history
 @njit(**_jit)
-def merge_error(Q, m, lo, hi, g, fN):
-    """Relative merge error (in δ, per 3fN/(2H0)) of removing the breakpoint
-    between group g (outer, [b, c]) and g + 1 (inner, [a, b]); |e_b| is the
-    distance in the plane of C(b) from the chord C(a)–C(c)."""
+def _chord(Q, m, lo, hi, g):
+    """(a, b, c, |e_b|) of the breakpoint between group g (outer, [b, c])
+    and g + 1 (inner, [a, b]): |e_b| the distance in the plane of C(b) from
+    the chord C(a)–C(c)."""
     a = lo[g + 1]
     b = hi[g + 1]
     c = hi[g]
     if c - a <= 0.0:
-        return 0.0
-    t = (b - a) / (c - a)
+        return a, b, c, 0.0
     ex = 0.0
     ey = 0.0
     for k in range(2):
         Ca = Q[g + 1, k] - a * m[g + 1, k]
         Cb = Q[g + 1, k] - b * m[g + 1, k]
         Cc = Q[g, k] - c * m[g, k]
-        r = Cb - (Ca + (Cc - Ca) * t)
+        r = Cb - (Ca + (Cc - Ca) * (b - a) / (c - a))
         if k == 0:
             ex = r
         else:
             ey = r
-    e = math.sqrt(ex * ex + ey * ey)
+    return a, b, c, math.sqrt(ex * ex + ey * ey)
+
+
+@njit(**_jit)
+def merge_error(Q, m, lo, hi, g, fN):
+    """Relative merge error (in δ, per 3fN/(2H0)) of removing the breakpoint
+    between group g (outer, [b, c]) and g + 1 (inner, [a, b]); |e_b| is the
+    distance in the plane of C(b) from the chord."""
+    a, b, c, e = _chord(Q, m, lo, hi, g)
     if e == 0.0:
         return 0.0
     ya = max(1.0 - a / fN, 0.0)
@@ -410,6 +417,14 @@ def merge_error(Q, m, lo, hi, g, fN):
     if c - b > 0.0:
         s += max(_W(yc, yb), 0.0) / (c - b)
     return (2.0 / 3.0) * e * s
+
+
+@njit(**_jit)
+def _merge_error_floor(Q, m, lo, hi, g, fN):
+    """A lower bound of :func:`merge_error` without its powers: φ(K) ≥ φ(0)
+    = 1/(3 H0 fN) and ∫|e| dK = |e_b| (c − a)/2 give |e_b| (c − a)/(9 fN²)."""
+    a, b, c, e = _chord(Q, m, lo, hi, g)
+    return e * (c - a) / (9.0 * fN * fN)
 
 
 @njit(**_jit)
@@ -438,14 +453,21 @@ def _do_merge(Q, m, lo, hi, g, ng):
 def bound_history(Q, m, lo, hi, ng, N, f, capacity, tol, stats):
     """Merge breakpoints with error ≤ tol, then the cheapest ones until
     ng ≤ capacity.  stats[0] += merges, stats[1] += their errors,
-    stats[2] = max(stats[2], largest single error).  Returns ng."""
+    stats[2] = max(stats[2], largest single error).  Returns ng.  (The
+    same merges as :func:`.kernel.bound_history`; within capacity the
+    breakpoints whose error floor exceeds tol are skipped unevaluated.)"""
     if ng < 2 or not N > 0.0:
         return ng
     fN = f * N
     while ng >= 2:
         best = -1
         berr = np.inf
+        over = ng > capacity
         for g in range(ng - 1):
+            # within capacity only a breakpoint whose error may be ≤ tol
+            # matters (margins for the round-off of the evaluated error)
+            if not over and 0.5 * _merge_error_floor(Q, m, lo, hi, g, fN) > tol + 1e-14:
+                continue
             e = merge_error(Q, m, lo, hi, g, fN)
             if e < berr:
                 berr = e
