@@ -78,19 +78,23 @@ point of the closed disc of radius K about T — the metric projection onto a
 convex set, which in the Euclidean plane as on the line does not expand
 distances, |P(x) − P(y)| ≤ |x − y|; so after any later path the merged and
 the unmerged centres of a circle stay within |e(K)| of each other, and δ,
-which moves by ∫ φ ΔC dK, differs by ∫ φ |e(K)| dK for a single later drag
+which moves by ∫ φ ΔC dK, differs by at most ∫ φ |e(K)| dK after one drag
 (firm non-expansiveness of the projection: |(P(x) − P(y)) − (x − y)| ≤
-|x − y|).  Two caveats, stated rather than hidden: (i) a long sequence of
-drags whose direction turns can rotate the difference of two centres without
-shrinking it, so the rigorous worst-case bound in the plane is twice the
-recorded error (on one line the projection is also monotone and the factor
-is 1, as in :mod:`.kernel`); (ii) the law's drag of a dragged set is the
-family tangent at T with the normal of the largest dragged circle — the
-projection of that circle, an approximation for the inner ones on turning
-paths (:mod:`.yield_cone`).  The test (tests/test_kernel_plane.py) checks the
-recorded sum, times 3fN/(2H0), against the observed deviation on random plane
-paths.  ``capacity`` and ``merge_tol`` act as in :mod:`.kernel`; merges are
-counted and their errors summed per contact.
+|x − y|).  It does not carry over to the law as implemented in the plane,
+for two reasons stated rather than hidden: (i) a long sequence of drags
+whose direction turns can rotate the difference of two centres without
+shrinking it (worst case: twice the bound; on one line the projection is
+also monotone and the factor is 1, as in :mod:`.kernel`); (ii) the law gives
+every circle of a dragged set the normal of the *largest* dragged circle
+(:mod:`.yield_cone`), which is not continuous in the stored curve: when a
+merge moves that circle into another group the inner circles jump.
+Measured (docs/kernel.md): after merging random plane histories down to 3
+groups, 31 of 200 contacts deviate on later random plane legs by more than
+the recorded bound, the worst by 21×, whatever the substeps.  In the plane
+the recorded error is therefore an estimate; it is a proven bound for
+histories and paths along a line of any direction
+(tests/test_kernel_plane.py).  ``capacity`` and ``merge_tol`` act as in
+:mod:`.kernel`; merges are counted and their errors summed per contact.
 
 Units: kgf, cm, kgf/cm².  Compression positive (law signs).
 """

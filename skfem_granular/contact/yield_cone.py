@@ -65,6 +65,13 @@ Fortran's fixed cap of 100 groups returned IDEX = 4); groups that become
 identical are merged (same Q and m: adjacent circles of one line), and groups
 are erased by the drag (Masing's memory rule) and by unloading in N.
 
+Two implementations of these rules: the vectorised numpy law below
+(``backend="numpy"``: unbounded history, complex-step tangents — the tests'
+reference) and the compiled kernels, :mod:`.kernel` for T on one line (the FE
+element) and :mod:`.kernel_plane` for T in its plane (``force_step`` and
+``displacement_step`` by default), whose history is bounded by counted merges
+with a recorded error (``capacity``, ``merge_tol``).
+
 Normal force: Hertz, path independent (see :mod:`.hertz`).  At N = 0 the
 contact is open: T = 0 and the history is reset.
 """
