@@ -29,7 +29,6 @@ import numpy as np
 os.environ.setdefault("SKFEM_GRANULAR_THREADS", "1")
 
 from skfem_granular import QUARTZ_1964  # noqa: E402
-from skfem_granular.contact import drives  # noqa: E402
 from skfem_granular.contact.drives import follow_force_path  # noqa: E402
 from skfem_granular.contact.yield_cone import YieldConeLaw  # noqa: E402
 from skfem_granular.figures import contact as fig_contact  # noqa: E402
@@ -56,7 +55,6 @@ def force_path_case(reps=7):
     rk = follow_force_path(N, T)                       # compiles or loads the cache
     first = time.perf_counter() - t0
     warm = _median_time(lambda: follow_force_path(N, T), reps)
-    rn = None
     t_np = _median_time(lambda: follow_force_path(N, T, backend="numpy"), 2)
     rn = follow_force_path(N, T, backend="numpy")
     dev = np.max(np.abs(rk.tangential - rn.tangential)) / np.max(np.abs(rn.tangential))
@@ -133,7 +131,6 @@ def cli_case():
 
 
 def main():
-    assert drives.follow_force_path is follow_force_path
     print("yield-cone contact drives: compiled plane kernel against the numpy law "
           f"(threads: SKFEM_GRANULAR_THREADS={os.environ['SKFEM_GRANULAR_THREADS']})")
     p = force_path_case()

@@ -54,8 +54,9 @@ tangent at T).  Newton converges when its step is below ``newton_tol``·fN
 and the residual below 1e-8 fN/H0; when instead its iterates creep onto the
 rim (δ1 out of reach inside the disc although not beyond along the trial
 direction — the numpy law's unguarded Newton cycles there) the contact
-slips along the direction of the last iterate, held fixed in the tangent.  The last evaluation carries five directions — the three seeds
-∂/∂α1, ∂/∂δx1, ∂/∂δy1 of the leg end with T1 held, and ∂/∂Tx1, ∂/∂Ty1 — and
+slips along the direction of the last iterate, held fixed in the tangent.
+The last evaluation carries five directions — the three seeds ∂/∂α1,
+∂/∂δx1, ∂/∂δy1 of the leg end with T1 held, and ∂/∂Tx1, ∂/∂Ty1 — and
 the implicit function theorem gives dT1 = J⁻¹ (dδ1 − ∂δ/∂seed|_T), which is
 folded into the state's derivatives so they carry through the next substep:
 the consistent tangent (n, 3, 3), rows (N, Tx, Ty), columns (α, δx, δy), of
