@@ -23,6 +23,10 @@ A_axes = Q A Qᵀ.  In Voigt form (:func:`strain_transform`,
 
     ε_axes = Tε ε_global          σ_axes = Tσ σ_global,  Tσ = Tε⁻ᵀ
     σ_global = Tεᵀ σ_axes         D_global = Tεᵀ D_axes Tε
+    ε_global = Tσᵀ ε_axes         S_global = Tσᵀ S_axes Tσ   (S = D⁻¹)
+
+Tε and Tσ are the Bond matrices of Q (any d, so also the 6 × 6 of a 3-D
+rotation); :func:`rotate_stiffness` and :func:`rotate_compliance` apply them.
 
 Everything is vectorised over leading axes.  Signs do not matter here (the
 algebra is the same for tension or compression positive).
@@ -33,7 +37,7 @@ import numpy as np
 
 __all__ = [
     "n_voigt", "dim_of", "index_pairs", "shear_mask", "kronecker",
-    "rotation_2d", "strain_transform", "stress_transform",
+    "rotation_2d", "strain_transform", "stress_transform", "rotate_stiffness", "rotate_compliance",
     "stress_to_voigt", "strain_to_voigt", "voigt_to_stress", "voigt_to_strain",
     "principal",
 ]
@@ -127,6 +131,36 @@ def stress_transform(Q):
     Tσ[a, b] = (Q_ik Q_jl + Q_il Q_jk) · (1 if b is a shear else ½)."""
     A, sh = _sym_products(Q)
     return A * np.where(sh, 1.0, 0.5)[None, :]
+
+
+def rotate_stiffness(D_axes, Q):
+    """Stiffness in global components of a stiffness given in the axes of Q:
+    D_global = Tεᵀ D_axes Tε with the Bond matrix Tε = :func:`strain_transform`
+    (…, n_v, n_v); D acts on engineering-shear strains, as everywhere here,
+    so the rotated tensor is C'_ijkl = Q_pi Q_qj Q_rk Q_sl C_pqrs exactly.
+
+    ``D_axes`` (…, n_v, n_v) and ``Q`` (…, d, d) broadcast over their leading
+    axes (one stiffness and many rotations, or one per rotation).  Units are
+    those of ``D_axes`` (kgf/cm² in the models of the report, Chapter 7)."""
+    T = strain_transform(Q)
+    D = np.asarray(D_axes, dtype=float)
+    if D.shape[-2:] != T.shape[-2:]:
+        raise ValueError(f"D_axes must have shape (..., {T.shape[-1]}, {T.shape[-1]}) for Q of shape "
+                         f"{np.shape(Q)}, got {D.shape}")
+    return np.swapaxes(T, -1, -2) @ D @ T
+
+
+def rotate_compliance(S_axes, Q):
+    """Compliance in global components of a compliance (ε = S σ, engineering
+    shear strain) given in the axes of Q: S_global = Tσᵀ S_axes Tσ with
+    Tσ = :func:`stress_transform` = Tε⁻ᵀ, so that
+    ``rotate_compliance(inv(D), Q) = inv(rotate_stiffness(D, Q))``."""
+    T = stress_transform(Q)
+    S = np.asarray(S_axes, dtype=float)
+    if S.shape[-2:] != T.shape[-2:]:
+        raise ValueError(f"S_axes must have shape (..., {T.shape[-1]}, {T.shape[-1]}) for Q of shape "
+                         f"{np.shape(Q)}, got {S.shape}")
+    return np.swapaxes(T, -1, -2) @ S @ T
 
 
 def _to_voigt(T, shear_factor):
