@@ -127,8 +127,10 @@ def _check_cells(cells) -> tuple[int, int]:
             f"cells must be (n_rows, n_cols), two integers >= 1, got {cells!r}"
         ) from None
     if len(cells) != 2 or not all(_is_int(c) and c >= 1 for c in cells):
+        hint = (" (three cells are a 3-D box: skfem_granular.fe.media3d.random_medium_3d)"
+                if len(cells) == 3 else "")
         raise ValueError(
-            f"cells must be (n_rows, n_cols), two integers >= 1, got {cells!r}"
+            f"cells must be (n_rows, n_cols), two integers >= 1, got {cells!r}{hint}"
         )
     return int(cells[0]), int(cells[1])
 
@@ -508,6 +510,14 @@ def build_mesh(medium: Medium, L: float = 1.0, subdivide: int = 1,
 #: 1476 MB: it errs on the high side, as a refusal should).
 _MEM_BASE = 250 * 2**20
 _MEM_PER_EL = 6 * 2**10
+#: 3-D (hex20, 2 × 2 × 2 points): bytes ≈ _MEM_BASE + _MEM3_PER_EL · N^(4/3)
+#: (the nested-dissection fill of a 3-D mesh grows as N^(4/3)).  Fitted to the
+#: peak RSS of a linear-elastic hex20 Solver (one factorisation, splu / splu-nd)
+#: on boxes of 4³, 6³, 8³, 10³, 12³ elements (109, 167, 300, 499, 884 MB
+#: without the application's imports); with the run's base the estimate is
+#: 291, 352, 469, 670, 1079 MB, high as a refusal should be.  A 3-D cell with
+#: more state per point than linear elasticity adds to it.
+_MEM3_PER_EL = 0.04 * 2**20
 
 
 class MeshTooLarge(ValueError):
@@ -515,12 +525,17 @@ class MeshTooLarge(ValueError):
     the mesh is built)."""
 
 
-def run_memory_estimate(n_elements: int, n_qp: int = 4) -> int:
+def run_memory_estimate(n_elements: int, n_qp: int = 4, dim: int = 2) -> int:
     """Estimated peak memory (bytes) of a run on ``n_elements`` quad8
-    elements; ``n_qp`` points per element (9 for full integration: the
-    per-element part scales with it)."""
+    elements (``dim=2``; ``n_qp`` points per element, 9 for full
+    integration: the per-element part scales with it) or hex20 elements
+    (``dim=3``; 8 points, 27 for full integration)."""
     n = max(int(n_elements), 2)
-    return int(_MEM_BASE + _MEM_PER_EL * n * math.log2(n) * max(n_qp, 4) / 4)
+    if dim == 2:
+        return int(_MEM_BASE + _MEM_PER_EL * n * math.log2(n) * max(n_qp, 4) / 4)
+    if dim == 3:
+        return int(_MEM_BASE + _MEM3_PER_EL * n ** (4.0 / 3.0) * max(n_qp, 8) / 8)
+    raise ValueError(f"dim must be 2 or 3, got {dim!r}")
 
 
 def available_memory() -> int | None:
@@ -541,18 +556,23 @@ def available_memory() -> int | None:
 
 def check_mesh_memory(cells, subdivide: int = 1, n_qp: int = 4, available: int | None = None) -> int:
     """Refuse a mesh of ``cells = (columns, rows)`` medium elements split
-    ``subdivide`` × ``subdivide`` whose estimated run memory
-    (:func:`run_memory_estimate`) exceeds the available memory
+    ``subdivide`` × ``subdivide`` — or, with three cells ``(nx, ny, nz)``, a
+    3-D box split ``subdivide``³ (hex20, ``n_qp = 8``) — whose estimated
+    run memory (:func:`run_memory_estimate`) exceeds the available memory
     (:func:`available_memory` unless given): raises :class:`MeshTooLarge`
     naming medium.cells and medium.subdivide, the estimate and the limit.
     Returns the estimate.  Nothing is built."""
-    n_el = int(cells[0]) * int(cells[1]) * int(subdivide) ** 2
-    est = run_memory_estimate(n_el, n_qp)
+    if len(cells) not in (2, 3):
+        raise ValueError(f"medium.cells must have 2 (2-D) or 3 (3-D) entries, got {list(cells)!r}")
+    dim = len(cells)
+    n_el = math.prod(int(c) for c in cells) * int(subdivide) ** dim
+    est = run_memory_estimate(n_el, n_qp, dim)
     limit = available_memory() if available is None else available
     if limit is not None and est > limit:
         gib = lambda b: f"{b / 2**30:.1f} GiB"
+        shown = ", ".join(str(c) for c in cells)
         raise MeshTooLarge(
-            f"medium.cells = [{cells[0]}, {cells[1]}] with medium.subdivide = {subdivide} is {n_el} FE "
+            f"medium.cells = [{shown}] with medium.subdivide = {subdivide} is {n_el} FE "
             f"elements: the run needs about {gib(est)} of memory, more than the {gib(limit)} available; "
             "use fewer cells or a smaller subdivide")
     return est

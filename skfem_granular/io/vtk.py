@@ -1,10 +1,16 @@
-"""PVD/VTU collections of the FE solution for ParaView (quadratic quadrilaterals), with the
-PVD index rewritten atomically after every VTU.
+"""PVD/VTU collections of the FE solution for ParaView (8-node quadratic
+quadrilaterals in 2-D, 20-node quadratic hexahedra in 3-D), with the PVD index
+rewritten atomically after every VTU.
 
-Units: stress kgf/cm², strain dimensionless.
+Cell layouts (VTK's node orders, written out in :func:`quad8_geometry` and
+:func:`hex20_geometry`): VTK_QUADRATIC_QUAD (type 23, meshio "quad8") and
+VTK_QUADRATIC_HEXAHEDRON (type 25, meshio "hexahedron20").
+
+Units: displacement cm, stress kgf/cm², strain dimensionless.
 """
 from __future__ import annotations
 
+from skfem_granular.fe import voigt
 from skfem_granular.io.results import _atomic_write_text
 
 import math
@@ -24,7 +30,7 @@ class PVDWriter:
     each VTU, so it stays valid if the run is interrupted.
 
     ``cell_type`` is a meshio cell type name: "quad8" (the report's 8-node
-    elements, default) or "quad" etc.
+    elements, default), "hexahedron20" (3-D) or "quad" etc.
     """
 
     def __init__(self, dir, basename: str = "solution", cell_type: str = "quad8"):
@@ -47,7 +53,7 @@ class PVDWriter:
             None: the number of entries so far
 
         points : (n, 2) or (n, 3) node coordinates (2-D padded with z = 0)
-        cells : (m, k) node indices of each cell (k = 8 for quad8)
+        cells : (m, k) node indices of each cell (k = 8 for quad8, 20 for hexahedron20)
         cell_data : name → (m,) or (m, c) array (bools become int8)
         point_data : name → (n,) or (n, c) array; (n, 2) vectors are padded to
             3 components so ParaView shows them as vectors (e.g. displacement)
@@ -180,6 +186,108 @@ def quad8_geometry(basis):
     return points, cells.astype(np.int64), dofs
 
 
+#: skfem's local corner of each VTK hexahedron corner.  VTK numbers the
+#: corners of its reference cube (r, s, t) as 0 (0,0,0), 1 (1,0,0), 2 (1,1,0),
+#: 3 (0,1,0), 4 (0,0,1), 5 (1,0,1), 6 (1,1,1), 7 (0,1,1); scikit-fem's hexahedra
+#: (``MeshHex``, ``ElementHexS2``) number the same reference corners 0 (0,0,0),
+#: 1 (0,0,1), 2 (0,1,0), 3 (1,0,0), 4 (0,1,1), 5 (1,0,1), 6 (1,1,0), 7 (1,1,1)
+#: (``MeshHex().p``; the first 8 entries of skfem.io.meshio's HEX_MAPPING).
+HEX_VTK_CORNERS = np.array([0, 3, 6, 2, 1, 5, 7, 4])
+#: The 12 edges of a VTK_QUADRATIC_HEXAHEDRON in VTK's order of its mid-edge
+#: nodes 8 … 19, as pairs of VTK corners.
+HEX20_VTK_EDGES = np.array([(0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4),
+                            (0, 4), (1, 5), (2, 6), (3, 7)])
+
+
+def hex20_geometry(basis):
+    """Points, cells and displacement DOFs of the 20-node serendipity mesh of
+    a vector ``ElementHexS2`` basis on ``MeshHex``, for VTK_QUADRATIC_HEXAHEDRON
+    cells (VTK type 25, meshio "hexahedron20").
+
+    Points: the mesh's corners (``mesh.p``), then one mid-edge point per mesh
+    edge (``mesh.edges``; the location of its edge DOFs).  Cells (n_el, 20):
+    the 8 corners in VTK's order (:data:`HEX_VTK_CORNERS` of ``mesh.t``), then
+    the mid-edge points of the VTK edges 01, 12, 23, 30, 45, 56, 67, 74, 04,
+    15, 26, 37 (:data:`HEX20_VTK_EDGES`), each found among ``mesh.edges`` by
+    its two corners.  ``dofs`` (3, n_points): the x, y, z displacement DOF of
+    every point — exact at the mid-edges too, the serendipity DOFs being
+    nodal values.
+
+    Returns ``(points (n, 3), cells (n_el, 20), dofs (3, n))``.
+    """
+    mesh = basis.mesh
+    nd = np.asarray(basis.nodal_dofs)
+    ed = np.asarray(getattr(basis, "edge_dofs", np.zeros((0, 0))))
+    fd = np.asarray(getattr(basis, "facet_dofs", np.zeros((0, 0))))
+    interior = np.asarray(getattr(basis, "interior_dofs", np.zeros((0, 0))))
+    if mesh.p.shape[0] != 3 or mesh.t.shape[0] != 8 or nd.shape[0] != 3 or ed.ndim != 2 \
+            or ed.shape[0] != 3 or ed.shape[1] != mesh.edges.shape[1] or fd.size or interior.size:
+        raise ValueError("hex20_geometry needs a 3-D vector basis of ElementHexS2 on MeshHex (one DOF per "
+                         f"component at each corner and edge), got nodal {nd.shape}, edge {ed.shape}, "
+                         f"facet {fd.shape}, interior {interior.shape}")
+    n_nodes = mesh.p.shape[1]
+    corners = np.asarray(mesh.t)[HEX_VTK_CORNERS].T                      # (n_el, 8), VTK order
+    a = corners[:, HEX20_VTK_EDGES[:, 0]]
+    b = corners[:, HEX20_VTK_EDGES[:, 1]]
+    want = np.minimum(a, b) * n_nodes + np.maximum(a, b)                 # (n_el, 12)
+    e = np.sort(np.asarray(mesh.edges), axis=0)
+    have = e[0] * n_nodes + e[1]
+    order = np.argsort(have)
+    pos = np.clip(np.searchsorted(have[order], want), 0, have.size - 1)
+    edge = order[pos]
+    if not np.array_equal(have[edge], want):
+        raise ValueError("hex20_geometry: an element edge is not among mesh.edges")
+    mid = np.asarray(basis.doflocs)[:, ed[0]]
+    points = np.concatenate([np.asarray(mesh.p).T, mid.T])
+    cells = np.concatenate([corners, n_nodes + edge], axis=1)
+    dofs = np.concatenate([nd, ed], axis=1)
+    return points, cells.astype(np.int64), dofs
+
+
+def solution_geometry(basis):
+    """``(points, cells, dofs, cell_type)`` of a quad8 (2-D,
+    :func:`quad8_geometry`, meshio "quad8") or hex20 (3-D,
+    :func:`hex20_geometry`, meshio "hexahedron20") basis."""
+    if basis.mesh.p.shape[0] == 3:
+        return (*hex20_geometry(basis), "hexahedron20")
+    return (*quad8_geometry(basis), "quad8")
+
+
+def voigt_cell_data(stress, strain):
+    """Element means of FE stress and strain (n_v, n_el, n_qp) as VTU cell
+    data, one scalar per component, named as a 2-D run's (sigma_xx, sigma_yy,
+    sigma_xy, eps_xx, eps_yy, gamma_xy) and in 3-D with all six components
+    (sigma_xx, sigma_yy, sigma_zz, sigma_yz, sigma_xz, sigma_xy; eps_xx,
+    eps_yy, eps_zz, gamma_yz, gamma_xz, gamma_xy: engineering shear),
+    kgf/cm², tension positive (FE signs)."""
+    stress = np.asarray(stress, dtype=float)
+    strain = np.asarray(strain, dtype=float)
+    if stress.ndim != 3 or strain.shape != stress.shape or stress.shape[0] not in (3, 6):
+        raise ValueError(f"stress and strain must both be (n_v, n_el, n_qp) with n_v = 3 or 6, "
+                         f"got {stress.shape} and {strain.shape}")
+    I, J = voigt.index_pairs(voigt.dim_of(stress.shape[0]))
+    out = {}
+    for a, (i, j) in enumerate(zip(I, J)):
+        out[f"sigma_{'xyz'[i]}{'xyz'[j]}"] = stress[a].mean(axis=1)
+    for a, (i, j) in enumerate(zip(I, J)):
+        out[(f"eps_{'xyz'[i]}{'xyz'[j]}" if i == j else f"gamma_{'xyz'[i]}{'xyz'[j]}")] = strain[a].mean(axis=1)
+    return out
+
+
+def orientation_cell_data(Q):
+    """VTU cell data of the element orientations Q (n_el, 3, 3) (rows: the
+    array axes 1, 2, 3 in global components): ``orientation`` (n_el, 9), Q
+    flattened row by row (Q11, Q12, Q13, Q21, …), and ``axis_1``, ``axis_2``,
+    ``axis_3`` (n_el, 3), the rows as vectors ParaView can draw as glyphs."""
+    Q = np.asarray(Q, dtype=float)
+    if Q.ndim != 3 or Q.shape[1:] != (3, 3):
+        raise ValueError(f"Q must be (n_el, 3, 3) rotation matrices, got shape {Q.shape}")
+    out = {"orientation": Q.reshape(-1, 9).copy()}
+    for k in range(3):
+        out[f"axis_{k + 1}"] = Q[:, k, :].copy()
+    return out
+
+
 #: The PVD time of each path (see :class:`LoadClock`): the load measure m
 #: ("tau" = τ from the history row, "p" = the mean applied stress
 #: −(σxx + σyy)/2), and whether its time counts cycles.
@@ -227,12 +335,17 @@ class SolutionWriter:
 
     Cells are 8-node quadratic quadrilaterals (VTK_QUADRATIC_QUAD, meshio
     "quad8") carrying the mid-side displacements (:func:`quad8_geometry`,
-    point data ``displacement``, cm); the PVD ``timestep`` is the caller's
+    point data ``displacement``, cm, padded to 3 components) for a 2-D
+    basis, and 20-node quadratic hexahedra (VTK_QUADRATIC_HEXAHEDRON, meshio
+    "hexahedron20", :func:`hex20_geometry`) with the mid-edge displacements
+    (3 components) for a 3-D ``ElementHexS2`` basis; the PVD ``timestep`` is the caller's
     load parameter (:class:`LoadClock`) and each VTU has FieldData ``step``
     and ``time``.  Files are numbered by step: ``solution_00000.vtu`` is
     step 0 (a run's consolidated start), ``solution_00012.vtu`` step 12.
     The cell data (names, units, signs) are the caller's; a run's are listed
-    in :data:`skfem_granular.app.run.VTU_CELL_FIELDS`.
+    in :data:`skfem_granular.app.run.VTU_CELL_FIELDS`; :func:`voigt_cell_data`
+    gives the stress and strain components of any d (6 each in 3-D) and
+    :func:`orientation_cell_data` a 3-D medium's element orientations.
 
     ``write(step, time, cell_data, u)`` once per accepted step writes a VTU
     when ``step`` is a multiple of ``every`` (so step 0 always) and otherwise keeps the state;
@@ -246,9 +359,9 @@ class SolutionWriter:
     def __init__(self, dir, basis, basename: str = "solution", every: int = 1):
         if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
             raise ValueError(f"every must be an integer >= 1, got {every!r}")
-        self.points, self.cells, self.dofs = quad8_geometry(basis)
+        self.points, self.cells, self.dofs, self.cell_type = solution_geometry(basis)
         self.every = int(every)
-        self.pvd = PVDWriter(dir, basename=basename, cell_type="quad8")
+        self.pvd = PVDWriter(dir, basename=basename, cell_type=self.cell_type)
         self._pending = None
         self._last_written = None
 
