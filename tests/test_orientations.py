@@ -64,7 +64,7 @@ def test_rotate_compliance_is_the_inverse():
 def test_sc_stiffness_is_cubic_and_invariant_under_the_cube_group():
     """The 24 rotations of O leave the cubic sc stiffness unchanged (and a
     general rotation does not)."""
-    C11, C12, C44 = ori.cubic_constants(SC)
+    C11, _, C44 = ori.cubic_constants(SC)
     assert C11 > 0 and C44 > 0
     O = ori.cube_group()
     assert O.shape == (24, 3, 3)

@@ -107,7 +107,7 @@ def test_4x4x4_box_between_its_own_bounds(orientations):
 def test_bulk_modulus_is_exact(orientations):
     """Isotropic stress −p I: the strain is −p/(3K) I at every point (K of
     the cubic array, whatever the rotation) and the box's K is exact."""
-    mm, b, cell = _box((3, 2, 2), orientations, seed=3)
+    _, b, cell = _box((3, 2, 2), orientations, seed=3)
     s = Solver(b, cell, L=1.0)
     p = 1.7
     s.solve_step(-p * voigt.kronecker(3))
@@ -122,7 +122,7 @@ def test_bulk_modulus_is_exact(orientations):
 def test_set_isotropic_is_the_solved_state():
     """set_isotropic commits ε = −σ0/(3K) I at every point, and Solver's
     u = ε·x is in equilibrium with the isotropic traction (zero residual)."""
-    mm, b, cell = _box((2, 2, 2), "random", seed=4)
+    _, b, cell = _box((2, 2, 2), "random", seed=4)
     s = Solver(b, cell, L=1.0)
     u = s.set_isotropic(2.0)
     assert cell.initial_strain == pytest.approx(-2.0 / (3 * BOUNDS["K"]), rel=1e-13)

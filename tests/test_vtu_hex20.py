@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 import skfem as fe
 
-from skfem_granular.fe import voigt
+from skfem_granular.app.run import VTU_CELL_FIELDS
 from skfem_granular.fe.cells import AnisotropicElasticCell, oriented_stiffness
+from skfem_granular.fe.media import build_mesh, random_medium
 from skfem_granular.fe.media3d import build_mesh_3d, random_medium_3d
 from skfem_granular.fe.newton import Solver
 from skfem_granular.io.vtk import (HEX20_VTK_EDGES, HEX_VTK_CORNERS, SolutionWriter, hex20_geometry,
@@ -142,8 +143,6 @@ def test_solution_writer_3d_round_trip(tmp_path):
 
 def test_voigt_cell_data_2d_names_are_a_runs():
     """In 2-D the names are those of a run's VTU (app.run.VTU_CELL_FIELDS)."""
-    from skfem_granular.app.run import VTU_CELL_FIELDS
-
     out = voigt_cell_data(np.ones((3, 4, 4)), np.ones((3, 4, 4)))
     assert list(out) == ["sigma_xx", "sigma_yy", "sigma_xy", "eps_xx", "eps_yy", "gamma_xy"]
     assert set(out) <= set(VTU_CELL_FIELDS)
@@ -154,8 +153,6 @@ def test_voigt_cell_data_2d_names_are_a_runs():
 
 
 def test_solution_geometry_2d_is_quad8():
-    from skfem_granular.fe.media import build_mesh, random_medium
-
     b = build_mesh(random_medium(cells=(2, 3), seed=1)).basis()
     p, c, d, t = solution_geometry(b)
     p2, c2, d2 = quad8_geometry(b)
@@ -163,4 +160,3 @@ def test_solution_geometry_2d_is_quad8():
     np.testing.assert_array_equal(p, p2)
     np.testing.assert_array_equal(c, c2)
     np.testing.assert_array_equal(d, d2)
-    assert voigt.n_voigt(2) == 3
