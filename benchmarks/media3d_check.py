@@ -1,7 +1,7 @@
 """Orientation samplers of 3-D media and the linear-elastic oriented-cubic
 box (docs/media3d.md).
 
-Run:  python benchmarks/media3d_check.py [--big]
+Run:  python benchmarks/media3d_check.py [--big] [--memory]
 
 Prints plain-text tables:
 
@@ -16,9 +16,14 @@ Prints plain-text tables:
    4³ and (``--big``) 8³, and a random 4³ box; wall time of building the
    Solver and of the 4 solves, and the ratio of the 8³ solve time to the 4³
    one measured in this run.
+3. (``--memory``) Peak RSS of one linear-elastic hex20 Solver solve on
+   random boxes of 4³ … 12³ elements, each in a fresh process, against
+   ``fe.media.run_memory_estimate(n, 8, dim=3)`` (the fit of the 3-D
+   memory estimate).
 """
 from __future__ import annotations
 
+import subprocess
 import sys
 import time
 
@@ -26,6 +31,7 @@ import numpy as np
 
 from skfem_granular.fe import orientations as ori
 from skfem_granular.fe.cells import AnisotropicElasticCell, oriented_stiffness
+from skfem_granular.fe.media import run_memory_estimate
 from skfem_granular.fe.media3d import build_mesh_3d, random_medium_3d
 from skfem_granular.fe.newton import Solver
 from skfem_granular.packings.regular_arrays import stiffness
@@ -75,6 +81,7 @@ def box_table(big):
     print(f"\n2. oriented-cubic boxes (hex20, 2x2x2 points, unit shear stresses; kgf/cm²): "
           f"K = {bd['K']:.4f}, G_Reuss = {bd['G_reuss']:.4f}, G_Voigt = {bd['G_voigt']:.4f}, "
           f"G_Hill = {bd['G_hill']:.4f}")
+    print("   (own Reuss: the smallest of the box's three 1/<S>_aa; own Voigt: the largest <D>_aa)")
     print(f"{'box':>16} {'DOFs':>6} {'G_yz':>10} {'G_xz':>10} {'G_xy':>10} {'own Reuss':>10} {'own Voigt':>10} "
           f"{'K/K_cubic-1':>12} {'setup s':>8} {'solve s':>8}")
     cases = [((5, 4, 3), "icosahedral"), ((4, 4, 4), "icosahedral"), ((4, 4, 4), "random")]
@@ -96,6 +103,35 @@ def box_table(big):
         print(f"solve time 8^3 / 4^3 (same run): {ratio:.1f}")
 
 
+_PEAK = """
+import resource, sys
+import numpy as np
+from skfem_granular.fe.cells import AnisotropicElasticCell, oriented_stiffness
+from skfem_granular.fe.media3d import build_mesh_3d, random_medium_3d
+from skfem_granular.fe.newton import Solver
+from skfem_granular.packings.regular_arrays import stiffness
+n = int(sys.argv[1])
+mm = build_mesh_3d(random_medium_3d((n, n, n), seed=0), L=1.0)
+b = mm.basis()
+cell = AnisotropicElasticCell(oriented_stiffness(stiffness("sc", 1.0), mm.rotations), b.nelems, b.X.shape[1])
+s = Solver(b, cell, L=1.0)
+s.solve_step(np.array([0, 0, 0, 0, 0, 1.0]))
+print(b.N, s.linear_solver, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+"""
+
+
+def memory_table():
+    print("\n3. peak RSS of one hex20 solve (fresh process) against the 3-D estimate")
+    print(f"{'box':>6} {'elements':>8} {'DOFs':>6} {'solver':>8} {'peak MB':>8} {'estimate MB':>11}")
+    for n in (4, 6, 8, 10, 12):
+        out = subprocess.run([sys.executable, "-c", _PEAK, str(n)], capture_output=True, text=True, check=True)
+        N, solver, mb = out.stdout.split()
+        est = run_memory_estimate(n ** 3, 8, dim=3) / 2**20
+        print(f"{f'{n}^3':>6} {n ** 3:>8} {N:>6} {solver:>8} {float(mb):8.0f} {est:11.0f}")
+
+
 if __name__ == "__main__":
     isotropy_table()
     box_table("--big" in sys.argv[1:])
+    if "--memory" in sys.argv[1:]:
+        memory_table()

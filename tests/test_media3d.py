@@ -131,3 +131,12 @@ def test_memory_estimate_3d():
         media.check_mesh_memory((8, 8, 8, 8), 1, available=2**50)
     with pytest.raises(ValueError, match="dim"):
         media.run_memory_estimate(10, dim=4)
+
+
+def test_memory_estimate_3d_is_above_the_measured_peaks():
+    """The 3-D estimate errs high against the peak RSS of one linear-elastic
+    hex20 solve (benchmarks/media3d_check.py --memory; fe.media._MEM3_PER_EL),
+    but by less than 1.5 × + 256 MiB."""
+    for n, mb in ((4, 109), (6, 167), (8, 300), (10, 499), (12, 884)):
+        est = media.run_memory_estimate(n ** 3, 8, dim=3)
+        assert mb * 2**20 < est < 1.5 * mb * 2**20 + 2**28, (n, est / 2**20)

@@ -513,9 +513,9 @@ _MEM_PER_EL = 6 * 2**10
 #: 3-D (hex20, 2 × 2 × 2 points): bytes ≈ _MEM_BASE + _MEM3_PER_EL · N^(4/3)
 #: (the nested-dissection fill of a 3-D mesh grows as N^(4/3)).  Fitted to the
 #: peak RSS of a linear-elastic hex20 Solver (one factorisation, splu / splu-nd)
-#: on boxes of 4³, 6³, 8³, 10³, 12³ elements (109, 167, 300, 499, 884 MB
+#: on boxes of 4³, 6³, 8³, 10³, 12³ elements (109–116, 167, 300, 499, 884 MB
 #: without the application's imports); with the run's base the estimate is
-#: 291, 352, 469, 670, 1079 MB, high as a refusal should be.  A 3-D cell with
+#: 260, 302, 414, 650, 1079 MB, high as a refusal should be.  A 3-D cell with
 #: more state per point than linear elasticity adds to it.
 _MEM3_PER_EL = 0.04 * 2**20
 
