@@ -16,6 +16,9 @@ Conventions
   so report element ``E(k)`` is ``angles.flat[k - 1]`` and has cell index
   ``k - 1 = row * n_cols + col``.
 
+3-D media (boxes of arrays rotated in SO(3), on 20-node hexahedra) live in
+:mod:`skfem_granular.fe.media3d`; :func:`check_mesh_memory` serves both.
+
 The five media of Appendix D are data (``meshes/medium1.toml`` …
 ``medium5.toml``), loaded by :func:`load_medium`.  They are looked for in the
 repository's top-level ``meshes/`` directory (source checkout, editable install)
