@@ -187,7 +187,8 @@ _step = real(gt=0.0, le=1.0)
 #: The values of ``[loading] linear_solver`` and what each does (the solvers
 #: themselves: :mod:`skfem_granular.fe.linear_solve`; docs/linear_solve.md).
 LINEAR_SOLVERS = {
-    "auto": "splu up to 10 000 free DOFs (skfem_granular.fe.linear_solve.AUTO_ND_DOFS), splu-nd above",
+    "auto": "splu up to 10 000 free DOFs (skfem_granular.fe.linear_solve.AUTO_ND_DOFS), splu-nd above; "
+            "in 3-D amg above AUTO_AMG_DOFS_3D",
     "splu": "SuperLU (scipy), minimum-degree ordering of AᵀA + A (MMD_AT_PLUS_A)",
     "splu-nd": "SuperLU of P K Pᵀ, P a geometric nested dissection of the node graph (once per pattern), "
                "natural column order, symmetric mode, diagonal pivot threshold 0.01",
@@ -196,6 +197,9 @@ LINEAR_SOLVERS = {
     "gmres": "GMRES on the consistent tangent, preconditioned by the SuperLU factors of an earlier "
              "tangent; refactored when GMRES needs more than krylov_maxiter iterations",
     "bicgstab": "BiCGSTAB, otherwise as gmres",
+    "amg": "BiCGSTAB preconditioned by smoothed-aggregation AMG (pyamg) of the symmetric part with the "
+           "rigid-body modes; the hierarchy reused across iterations and steps, rebuilt when the "
+           "iteration rate doubles; no det K (stability monitors factor the tangent themselves)",
 }
 
 
@@ -216,7 +220,8 @@ class Stepping(Table):
     linear_solver: choice(*LINEAR_SOLVERS) = Field(
         "auto", description="linear solver of every Newton iteration (docs/linear_solve.md): 'auto' = "
                             "SuperLU (minimum degree) up to 10 000 free DOFs, SuperLU on a nested-dissection "
-                            "ordering above; 'pardiso' only with the pardiso extra")
+                            "ordering above (in 3-D: AMG + BiCGSTAB above 10 000); 'pardiso' only with the "
+                            "pardiso extra")
 
     @model_validator(mode="after")
     def _step_order(self):

@@ -1,6 +1,6 @@
 """The linear solve of the Newton correction K du = -r on the free DOFs: direct (SuperLU,
-SuperLU on a nested-dissection ordering, PARDISO) and Krylov methods, chosen by name
-(docs/linear_solve.md).
+SuperLU on a nested-dissection ordering, PARDISO), Krylov methods and smoothed-aggregation
+AMG + BiCGSTAB (:mod:`skfem_granular.fe.amg_solve`), chosen by name (docs/linear_solve.md).
 
 Every direct solver offers ``factor(A)``, ``solve(b)`` (b (n,) or (n, k)); the SuperLU
 ones also ``solve_t(b)`` (with Aᵀ) and ``det_sign()`` (sign of det A), which the
@@ -12,6 +12,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from skfem_granular.fe.amg_solve import AMGSolver
 from skfem_granular.key_types import LINEAR_SOLVERS  # noqa: F401  (the names and what each does)
 
 
@@ -31,6 +32,10 @@ class SingularTangent(RuntimeError):
 # fold (128 s and 3.5 GB for one factorisation of 99k DOFs).  PARDISO (the
 # optional extra) is no faster than that and is used only when asked for.
 AUTO_ND_DOFS = 10_000
+# 3-D (hex20 boxes, benchmarks/linear_solve_3d.py): above AUTO_AMG_DOFS_3D
+# free DOFs AMG + BiCGSTAB (setup + one solve) is faster than one splu-nd
+# factorisation + solve, and its memory grows linearly instead of ~n^(4/3).
+AUTO_AMG_DOFS_3D = 10_000
 
 
 
@@ -303,6 +308,15 @@ def _direct(name, coords=None):
     raise AssertionError(name)
 
 
+def _auto(n, coords, components):
+    """What ``"auto"`` resolves to for n free DOFs (class docstring)."""
+    if n is None or n <= AUTO_ND_DOFS or coords is None:
+        return "splu"
+    if np.shape(coords)[0] == 3 and components is not None and n > AUTO_AMG_DOFS_3D:
+        return "amg"
+    return "splu-nd"
+
+
 class LinearSolver:
     """K x = b on the free DOFs: the one linear-solve stack of every control
     (stress, strain, arc length) and every dimension.
@@ -325,11 +339,25 @@ class LinearSolver:
     refactorisation), else None; the monitors then factor the tangent
     themselves (once per converged step, not per iteration).
 
+    ``"amg"`` (:class:`~skfem_granular.fe.amg_solve.AMGSolver`): smoothed-
+    aggregation AMG on (K + Kᵀ)/2 with the rigid-body modes, BiCGSTAB on K to
+    ``rtol``, the hierarchy reused across iterations and steps and rebuilt
+    when the iteration rate grows or a solve fails (then, if a fresh
+    hierarchy fails too, that tangent is factored by ``splu-nd``).  It keeps
+    no LU, so :meth:`factor_of_current` is None (except after such a
+    fallback) and the stability monitors factor the tangent themselves.
+
+    ``"auto"``: ``splu`` up to :data:`AUTO_ND_DOFS` free DOFs; above, in
+    2-D ``splu-nd``, in 3-D ``splu-nd`` up to :data:`AUTO_AMG_DOFS_3D` and
+    ``amg`` above (both when the Solver passed coordinates and components).
+
     ``coords`` (d, n): the coordinates of the n DOFs, for the nested-
-    dissection ordering of ``splu-nd`` (the Solver passes them).
+    dissection ordering of ``splu-nd`` and the rigid-body modes of ``amg``;
+    ``components`` (n,): the displacement component of each DOF (``amg``).
+    The Solver passes both.
     """
 
-    def __init__(self, name="auto", n=None, krylov_maxiter=10, coords=None):
+    def __init__(self, name="auto", n=None, krylov_maxiter=10, coords=None, components=None):
         if name not in LINEAR_SOLVERS:
             raise ValueError(f"linear_solver must be one of {', '.join(map(repr, LINEAR_SOLVERS))}, "
                              f"got {name!r}")
@@ -345,13 +373,24 @@ class LinearSolver:
             raise ValueError("linear_solver 'pardiso' needs pypardiso (and MKL), which does not import here: "
                              "pip install 'skfem-granular[pardiso]', or choose 'auto' or 'splu'")
         if base == "auto":
-            base = "splu-nd" if (n is not None and n > AUTO_ND_DOFS and coords is not None) else "splu"
-        self.direct = _direct(base, coords)
+            base = _auto(n, coords, components)
+        self.amg = None
+        if base == "amg":
+            self.amg = AMGSolver(coords, components, direct=lambda: _NestedDissectionSuperLU(coords))
+            self.direct = None
+        else:
+            self.direct = _direct(base, coords)
         self.name = f"{name}+{base}" if self.krylov else base
         self._M = None                    # shape of the factored tangent (the preconditioner's, Krylov)
         self._A = None                    # the current tangent
         self._current = False             # the factors are those of the current tangent
-        self.stats = dict(factorizations=0, solves=0, krylov_iterations=0, refactorizations=0)
+        self.stats = dict(factorizations=0, solves=0, krylov_iterations=0, refactorizations=0,
+                          amg_setups=0, direct_fallbacks=0)
+
+    def _amg_stats(self):
+        a = self.amg.stats
+        self.stats.update(amg_setups=a["amg_setups"], direct_fallbacks=a["direct_fallbacks"],
+                          krylov_iterations=a["krylov_iterations"], factorizations=a["direct_fallbacks"])
 
     def _factor(self, A):
         self.stats["factorizations"] += 1
@@ -364,6 +403,10 @@ class LinearSolver:
         """Take the tangent A for the next solves: direct methods factor it;
         Krylov methods factor only the first one (or one of a new shape)."""
         self._A = A
+        if self.amg is not None:
+            self.amg.factor(A)
+            self._amg_stats()
+            return
         if not self.krylov or self._M != A.shape:
             self._factor(A)
         else:
@@ -374,6 +417,11 @@ class LinearSolver:
         solution, for the tangent of the last :meth:`factor`; b (n,) or (n, k)."""
         b = np.asarray(b, dtype=float)
         self.stats["solves"] += 1
+        if self.amg is not None:
+            try:
+                return self.amg.solve(b, rtol)
+            finally:
+                self._amg_stats()
         if self._current:
             return self.direct.solve(b)
         cols = b.reshape(b.shape[0], -1)
@@ -389,7 +437,10 @@ class LinearSolver:
 
     def factor_of_current(self):
         """The direct solver when it holds a SuperLU factorisation of the
-        current tangent (with ``det_sign()`` and ``solve_t(b)``), else None."""
+        current tangent (with ``det_sign()`` and ``solve_t(b)``), else None
+        (``amg``: None unless the current tangent fell back to ``splu-nd``)."""
+        if self.amg is not None:
+            return self.amg._direct
         ok = self._current and getattr(self.direct, "_lu", None) is not None and hasattr(self.direct, "solve_t")
         return self.direct if ok else None
 

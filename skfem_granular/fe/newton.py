@@ -38,7 +38,8 @@ import time
 
 import numpy as np
 
-from skfem_granular.fe.assembly import Assembler, support_dofs, traction_vectors, uniform_strain_displacement
+from skfem_granular.fe.assembly import (Assembler, dof_components, support_dofs, traction_vectors,
+                                        uniform_strain_displacement)
 from skfem_granular.fe.linear_solve import LinearSolver, SingularTangent
 
 __all__ = ["NewtonFailure", "Solver", "LoadControl", "LinearConstraint", "ArcLength", "LINE_SEARCH_CUTS"]
@@ -167,7 +168,8 @@ class Solver:
         self.F = traction_vectors(basis.mesh, basis.elem)
         fixed = support_dofs(basis, self.L)
         self.free = np.setdiff1d(np.arange(basis.N), fixed)
-        self.linear = LinearSolver(linear_solver, n=self.free.size, coords=basis.doflocs[:, self.free])
+        self.linear = LinearSolver(linear_solver, n=self.free.size, coords=basis.doflocs[:, self.free],
+                                   components=dof_components(basis)[self.free])
         self.linear_solver = self.linear.name       # what "auto" resolved to
         self.doflocs = basis.doflocs
         self.tol = float(tol)

@@ -1,0 +1,182 @@
+"""The Newton correction K du = −r by smoothed-aggregation algebraic multigrid
+(pyamg) preconditioning BiCGSTAB: the iterative solver of large 3-D
+tangents (``linear_solver = "amg"``, docs/linear_solve.md).
+
+The hierarchy is built on the symmetric part (K + Kᵀ)/2 of a tangent with the
+rigid-body modes of the free DOFs as near-null space (d translations and
+d(d − 1)/2 rotations from the DOF coordinates: 3 modes in 2-D, 6 in 3-D) and
+is *reused* for the tangents of later Newton iterations and load steps: the
+Krylov method runs on the current, possibly non-symmetric consistent tangent
+(the Mindlin partial-slip tangent of Chapter 3, eqs. 3.9–3.12 of the report,
+is not symmetric) and only the preconditioner is old.  It is rebuilt on the
+current tangent when
+
+* a solve needs more iterations per decade of residual reduction than
+  ``rebuild_factor`` × the rate measured right after the last build (the
+  rate, not the count, because Newton's forcing term changes the tolerance
+  from one iteration to the next), or
+* BiCGSTAB breaks down or does not reach the tolerance in ``maxiter``
+  iterations.
+
+If a fresh hierarchy still fails (an indefinite or near-singular tangent near
+a limit load), that one tangent is solved directly (SuperLU on the nested-
+dissection ordering), counted in ``stats["direct_fallbacks"]``; a singular
+tangent then raises :class:`SingularTangent` as the direct solvers do.
+
+There is no LU of the current tangent, hence no sign(det K): the stability
+monitors factor the tangent themselves (see
+:meth:`skfem_granular.fe.linear_solve.LinearSolver.factor_of_current`).
+Units: whatever K and r carry (kgf/cm, kgf in the FE model).
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse.linalg as spla
+
+
+def rigid_body_modes(coords, components):
+    """The rigid-body displacements of the DOFs as columns (n, 3) in 2-D or
+    (n, 6) in 3-D: the d translations e_k, then the rotations ω × x about
+    z (2-D: the only one), x and y, evaluated at the DOF coordinates.
+
+    coords (d, n): the coordinates (cm) of the n DOFs; components (n,): the
+    displacement component 0 … d−1 each DOF carries.  Rows of fixed DOFs are
+    simply absent (the modes of the free DOFs)."""
+    X = np.asarray(coords, dtype=float)
+    c = np.asarray(components)
+    if X.ndim != 2 or X.shape[0] not in (2, 3):
+        raise ValueError(f"coords must have shape (d, n) with d = 2 or 3, got {X.shape}")
+    d, n = X.shape
+    if c.shape != (n,) or np.any((c < 0) | (c >= d)):
+        raise ValueError(f"components must be {n} integers in 0 … {d - 1}, got shape {c.shape}")
+    rotations = [(0, 1)] if d == 2 else [(0, 1), (1, 2), (2, 0)]     # about z, x, y
+    B = np.zeros((n, d + len(rotations)))
+    for k in range(d):
+        B[c == k, k] = 1.0
+    for m, (i, j) in enumerate(rotations):
+        # rotation in the (i, j) plane: u_i = −x_j, u_j = x_i
+        B[c == i, d + m] = -X[j, c == i]
+        B[c == j, d + m] = X[i, c == j]
+    return B
+
+
+class AMGSolver:
+    """Smoothed-aggregation AMG (pyamg) on (K + Kᵀ)/2 preconditioning
+    BiCGSTAB on K, the hierarchy reused across Newton iterations and steps.
+
+    ``coords`` (d, n), ``components`` (n,): the free DOFs' coordinates and
+    displacement components (for :func:`rigid_body_modes`).  ``maxiter``:
+    BiCGSTAB iterations per column before the solve counts as failed;
+    ``rebuild_factor``: the rebuild bound on iterations per decade relative
+    to the rate right after a build (module docstring).  ``direct``: a
+    callable returning a fresh direct solver (``factor``/``solve``) for the
+    fallback.  ``stats`` counts
+    ``amg_setups``, ``krylov_iterations``, ``direct_fallbacks``."""
+
+    name = "amg"
+
+    def __init__(self, coords, components, direct, maxiter=300, rebuild_factor=2.0):
+        try:
+            import pyamg
+        except ImportError:                               # a core dependency: only a broken install
+            raise ValueError("linear_solver 'amg' needs pyamg: pip install pyamg") from None
+        if coords is None or components is None:
+            raise ValueError("linear_solver 'amg' needs the DOF coordinates and components (the Solver passes them)")
+        if not (isinstance(maxiter, (int, np.integer)) and maxiter >= 1):
+            raise ValueError(f"amg maxiter must be an integer >= 1, got {maxiter!r}")
+        if not (np.isfinite(rebuild_factor) and rebuild_factor > 1.0):
+            raise ValueError(f"amg rebuild_factor must be a number > 1, got {rebuild_factor!r}")
+        self._pyamg = pyamg
+        self.B = rigid_body_modes(coords, components)
+        self._new_direct = direct
+        self.maxiter = int(maxiter)
+        self.rebuild_factor = float(rebuild_factor)
+        self._ml = None                  # the hierarchy
+        self._rate = None                # iterations per decade right after the build
+        self._A = None
+        self._direct = None              # the fallback's factors, of the current tangent only
+        self.stats = dict(amg_setups=0, krylov_iterations=0, direct_fallbacks=0)
+
+    # ------------------------------------------------------------------ setup
+    def _build(self, A):
+        if A.shape[0] != self.B.shape[0]:
+            raise ValueError(f"tangent has {A.shape[0]} rows, the solver was set up for {self.B.shape[0]} DOFs")
+        S = (0.5 * (A + A.T)).tocsr()
+        self._ml = self._pyamg.smoothed_aggregation_solver(S, B=self.B, strength="symmetric")
+        self._rate = None
+        self.stats["amg_setups"] += 1
+
+    def factor(self, A):
+        """Take the tangent A for the next solves (no work: the hierarchy of
+        an earlier tangent is kept until a solve asks for a rebuild)."""
+        self._A = A.tocsr()
+        self._direct = None
+        if self._ml is None:
+            self._build(self._A)
+
+    # ------------------------------------------------------------------ solve
+    def _bicgstab(self, b, rtol):
+        A = self._A
+        M = self._ml.aspreconditioner(cycle="V")
+        count = [0]
+
+        def cb(_):
+            count[0] += 1
+
+        with np.errstate(all="ignore"):
+            x, info = spla.bicgstab(A, b, rtol=rtol, atol=0.0, maxiter=self.maxiter, M=M, callback=cb)
+        self.stats["krylov_iterations"] += count[0]
+        bn = np.linalg.norm(b)
+        ok = (info == 0 and np.all(np.isfinite(x))
+              and np.linalg.norm(A @ x - b) <= rtol * bn * (1 + 1e-6))
+        return (x if ok else None), count[0]
+
+    def _rate_of(self, its, rtol):
+        return its / max(-np.log10(rtol), 1.0)
+
+    def _column(self, b, rtol):
+        if not np.any(b):
+            return np.zeros_like(b)
+        fresh = self._rate is None
+        x, its = self._bicgstab(b, rtol)
+        rate = self._rate_of(its, rtol)
+        if x is not None and (fresh or rate <= self.rebuild_factor * self._rate):
+            if fresh:
+                self._rate = max(rate, 1.0)
+            return x
+        if not fresh:                                     # an old hierarchy: rebuild on this tangent
+            self._build(self._A)
+            x, its = self._bicgstab(b, rtol)
+            if x is not None:
+                self._rate = max(self._rate_of(its, rtol), 1.0)
+                return x
+        return None
+
+    def _fallback(self, b):
+        from_direct = self._direct
+        if from_direct is None:
+            from_direct = self._new_direct()
+            from_direct.factor(self._A)                   # SingularTangent propagates
+            self._direct = from_direct
+            self.stats["direct_fallbacks"] += 1
+        return from_direct.solve(b)
+
+    def solve(self, b, rtol=1e-10):
+        """x with ‖K x − b‖ ≤ rtol ‖b‖ for every column of b ((n,) or (n, k)),
+        K the tangent of the last :meth:`factor`."""
+        if not (0.0 < rtol < 1.0):
+            raise ValueError(f"rtol must be in (0, 1), got {rtol!r}")
+        b = np.asarray(b, dtype=float)
+        if self._direct is not None:
+            return self._direct.solve(b)
+        cols = b.reshape(b.shape[0], -1)
+        xs = []
+        for j in range(cols.shape[1]):
+            x = self._column(np.ascontiguousarray(cols[:, j]), rtol)
+            if x is None:
+                return self._fallback(b)
+            xs.append(x)
+        return xs[0] if b.ndim == 1 else np.column_stack(xs)
+
+
+__all__ = ["AMGSolver", "rigid_body_modes"]
