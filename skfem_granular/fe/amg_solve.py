@@ -11,12 +11,15 @@ Krylov method runs on the current, possibly non-symmetric consistent tangent
 is not symmetric) and only the preconditioner is old.  It is rebuilt on the
 current tangent when
 
-* a solve needs more iterations per decade of residual reduction than
-  ``rebuild_factor`` × the rate measured right after the last build (the
+* a solve would need more iterations per decade of residual reduction than
+  ``rebuild_factor`` (2) × the rate measured right after the last build (the
   rate, not the count, because Newton's forcing term changes the tolerance
-  from one iteration to the next), or
-* BiCGSTAB breaks down or does not reach the tolerance in ``maxiter``
-  iterations.
+  from one iteration to the next): BiCGSTAB on an old hierarchy is stopped
+  at that bound, or
+* BiCGSTAB breaks down.
+
+A fresh hierarchy gets ``maxiter`` (100) iterations; 20–32 reach 1e-8 on
+the hex20 and quad8 elastic tangents of 10³–10⁵ DOFs measured.
 
 If a fresh hierarchy still fails (an indefinite or near-singular tangent near
 a limit load), that one tangent is solved directly (SuperLU on the nested-
@@ -75,7 +78,7 @@ class AMGSolver:
 
     name = "amg"
 
-    def __init__(self, coords, components, direct, maxiter=300, rebuild_factor=2.0):
+    def __init__(self, coords, components, direct, maxiter=100, rebuild_factor=2.0):
         try:
             import pyamg
         except ImportError:                               # a core dependency: only a broken install
@@ -115,7 +118,7 @@ class AMGSolver:
             self._build(self._A)
 
     # ------------------------------------------------------------------ solve
-    def _bicgstab(self, b, rtol):
+    def _bicgstab(self, b, rtol, maxiter):
         A = self._A
         M = self._ml.aspreconditioner(cycle="V")
         count = [0]
@@ -123,10 +126,13 @@ class AMGSolver:
         def cb(_):
             count[0] += 1
 
-        with np.errstate(all="ignore"):
-            x, info = spla.bicgstab(A, b, rtol=rtol, atol=0.0, maxiter=self.maxiter, M=M, callback=cb)
-        self.stats["krylov_iterations"] += count[0]
+        # b scaled to unit norm: scipy's breakdown tests are absolute (ρ < eps²),
+        # and the last Newton corrections have ‖b‖ at round-off of ‖f‖
         bn = np.linalg.norm(b)
+        with np.errstate(all="ignore"):
+            x, info = spla.bicgstab(A, b / bn, rtol=rtol, atol=0.0, maxiter=maxiter, M=M, callback=cb)
+        x *= bn
+        self.stats["krylov_iterations"] += count[0]
         ok = (info == 0 and np.all(np.isfinite(x))
               and np.linalg.norm(A @ x - b) <= rtol * bn * (1 + 1e-6))
         return (x if ok else None), count[0]
@@ -138,15 +144,17 @@ class AMGSolver:
         if not np.any(b):
             return np.zeros_like(b)
         fresh = self._rate is None
-        x, its = self._bicgstab(b, rtol)
-        rate = self._rate_of(its, rtol)
-        if x is not None and (fresh or rate <= self.rebuild_factor * self._rate):
+        # an old hierarchy gets the iterations its bound allows, no more
+        cap = self.maxiter if fresh else min(self.maxiter, int(np.ceil(
+            self.rebuild_factor * self._rate * max(-np.log10(rtol), 1.0))))
+        x, its = self._bicgstab(b, rtol, cap)
+        if x is not None:
             if fresh:
-                self._rate = max(rate, 1.0)
+                self._rate = max(self._rate_of(its, rtol), 1.0)
             return x
         if not fresh:                                     # an old hierarchy: rebuild on this tangent
             self._build(self._A)
-            x, its = self._bicgstab(b, rtol)
+            x, its = self._bicgstab(b, rtol, self.maxiter)
             if x is not None:
                 self._rate = max(self._rate_of(its, rtol), 1.0)
                 return x
