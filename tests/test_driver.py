@@ -194,6 +194,10 @@ def test_every_linear_solver_gives_the_same_steps(name, reference_path):
     if name in ("gmres", "bicgstab"):
         # the point of the Krylov options: earlier factors are reused
         assert n_fact < n_solves and sum(s["krylov_iterations"] for s in st) > 0
+    elif name == "amg":
+        # the point of amg: one hierarchy for many tangents; it factors only to fall back
+        assert sum(s["amg_setups"] for s in st) < n_solves and sum(s["krylov_iterations"] for s in st) > 0
+        assert n_fact == sum(s["direct_fallbacks"] for s in st)
     else:
         assert n_fact == n_solves
 
