@@ -199,7 +199,8 @@ LINEAR_SOLVERS = {
     "bicgstab": "BiCGSTAB, otherwise as gmres",
     "amg": "BiCGSTAB preconditioned by smoothed-aggregation AMG (pyamg) of the symmetric part with the "
            "rigid-body modes; the hierarchy reused across iterations and steps, rebuilt when the "
-           "iteration rate doubles; no det K (stability monitors factor the tangent themselves)",
+           "iteration rate doubles; det K for the stability monitors by one splu-nd factorisation per "
+           "converged step",
 }
 
 

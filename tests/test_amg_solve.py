@@ -7,6 +7,7 @@ not grow with the mesh; a non-symmetric tangent converges on the symmetric
 part's hierarchy; a whole Newton path with "amg" equals the direct one."""
 import numpy as np
 import pytest
+import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 import skfem as fe
 
@@ -152,20 +153,40 @@ def test_a_failing_fresh_hierarchy_falls_back_to_the_direct_solve():
     """With one BiCGSTAB iteration allowed nothing converges: the tangent is
     factored by splu-nd (counted), the answer is the direct one, and that
     factorisation is what the stability monitors get (det K sign of the
-    elastic, positive definite K: +1)."""
+    elastic, positive definite K: +1), without a second factorisation."""
     asm, b, free, D = _problem(2, 6)
     K = _stiffness(asm, free, D)
     ls = _amg(b, free)
     ls.amg.maxiter = 1
     ls.factor(K)
-    assert ls.factor_of_current() is None
     rhs = np.random.default_rng(5).standard_normal(free.size)
     x = ls.solve(rhs, rtol=1e-10)
     assert ls.stats["direct_fallbacks"] == 1 and ls.stats["factorizations"] == 1
     assert np.linalg.norm(K @ x - rhs) <= 1e-10 * np.linalg.norm(rhs)
     assert ls.factor_of_current().det_sign() == 1
-    ls.factor(K)                                   # a new tangent: no LU of it
-    assert ls.factor_of_current() is None
+    assert ls.stats["factorizations"] == 1
+
+
+def test_the_stability_monitor_gets_an_exact_det_sign():
+    """amg keeps no LU; asked for the factors of the current tangent it
+    factors that tangent once (splu-nd): sign det K equals the sign from
+    the eigenvalues of a small indefinite K (one negative eigenvalue
+    direction made by shifting K by −σI with σ between the two lowest
+    eigenvalues of its symmetric part), and Kᵀx = b solves on those factors."""
+    asm, b, free, D = _problem(2, 4)
+    K0 = _stiffness(asm, free, D)
+    w = np.linalg.eigvalsh(K0.toarray())
+    for shift, sign in ((0.0, 1), (0.5 * (w[0] + w[1]), -1)):
+        K = (K0 - shift * sp.identity(K0.shape[0], format="csr")).tocsr()
+        ls = _amg(b, free)
+        ls.factor(K)
+        f = ls.factor_of_current()
+        assert f.det_sign() == sign == np.sign(np.prod(np.sign(np.linalg.eigvals(K.toarray()).real)))
+        assert ls.factor_of_current() is f and ls.stats["factorizations"] == 1     # once per tangent
+        rhs = np.random.default_rng(6).standard_normal(free.size)
+        assert np.linalg.norm(K.T @ f.solve_t(rhs) - rhs) <= 1e-10 * np.linalg.norm(rhs)
+        ls.factor(K * 1.01)                        # a new tangent: those factors are dropped
+        assert ls.amg._direct is None
 
 
 def _scene_run(solver, control):
@@ -182,8 +203,8 @@ def test_a_newton_path_with_amg_equals_the_direct_one(monkeypatch):
     to slide in several elements within the 24 steps: non-symmetric
     tangents) through Solver with "amg" and "splu": the same steps and
     Newton iterations within one per 10, τ and γ of the last step to 1e-6
-    (Newton converges both to 1e-8), the same det K signs (with amg the
-    monitor factors the converged tangent itself), and AMG did the solves
+    (Newton converges both to 1e-8), the same det K signs (with amg from a
+    splu-nd factorisation of each converged tangent), and AMG did the solves
     (hierarchies reused: fewer setups than Newton iterations)."""
     builds = []
     build = AMGSolver._build

@@ -26,9 +26,13 @@ a limit load), that one tangent is solved directly (SuperLU on the nested-
 dissection ordering), counted in ``stats["direct_fallbacks"]``; a singular
 tangent then raises :class:`SingularTangent` as the direct solvers do.
 
-There is no LU of the current tangent, hence no sign(det K): the stability
-monitors factor the tangent themselves (see
-:meth:`skfem_granular.fe.linear_solve.LinearSolver.factor_of_current`).
+The Newton solves keep no LU, hence no sign(det K).  When the stability
+monitors of strain and arc-length control ask for the factors of the
+converged tangent (:meth:`AMGSolver.factor_of_current`), that tangent is
+factored once by ``splu-nd`` (nested dissection: in 3-D 2–5× faster and
+smaller than the minimum-degree SuperLU the monitors would use otherwise),
+so det K keeps its exact sign, at the price of one direct factorisation per
+converged step under those controls; stress control asks for none.
 Units: whatever K and r carry (kgf/cm, kgf in the FE model).
 """
 from __future__ import annotations
@@ -98,7 +102,7 @@ class AMGSolver:
         self._rate = None                # iterations per decade right after the build
         self._A = None
         self._direct = None              # the fallback's factors, of the current tangent only
-        self.stats = dict(amg_setups=0, krylov_iterations=0, direct_fallbacks=0)
+        self.stats = dict(amg_setups=0, krylov_iterations=0, direct_fallbacks=0, monitor_factorizations=0)
 
     # ------------------------------------------------------------------ setup
     def _build(self, A):
@@ -168,6 +172,21 @@ class AMGSolver:
             self._direct = from_direct
             self.stats["direct_fallbacks"] += 1
         return from_direct.solve(b)
+
+    def factor_of_current(self):
+        """The direct (``splu-nd``) factors of the current tangent, with
+        ``det_sign()`` and ``solve_t(b)``: those of a fallback, else factored
+        now (once per tangent, counted in ``monitor_factorizations``); None
+        when the tangent is singular (the monitor then reports det K = 0)."""
+        if self._direct is None and self._A is not None:
+            d = self._new_direct()
+            try:
+                d.factor(self._A)
+            except RuntimeError:              # linear_solve.SingularTangent (a RuntimeError)
+                return None
+            self._direct = d
+            self.stats["monitor_factorizations"] += 1
+        return self._direct
 
     def solve(self, b, rtol=1e-10):
         """x with ‖K x − b‖ ≤ rtol ‖b‖ for every column of b ((n,) or (n, k)),

@@ -343,9 +343,10 @@ class LinearSolver:
     aggregation AMG on (K + Kᵀ)/2 with the rigid-body modes, BiCGSTAB on K to
     ``rtol``, the hierarchy reused across iterations and steps and rebuilt
     when the iteration rate grows or a solve fails (then, if a fresh
-    hierarchy fails too, that tangent is factored by ``splu-nd``).  It keeps
-    no LU, so :meth:`factor_of_current` is None (except after such a
-    fallback) and the stability monitors factor the tangent themselves.
+    hierarchy fails too, that tangent is factored by ``splu-nd``).  Its
+    solves keep no LU: :meth:`factor_of_current` factors the current
+    tangent by ``splu-nd`` when a stability monitor asks (exact det K sign,
+    one factorisation per converged step of strain / arc-length control).
 
     ``"auto"``: ``splu`` up to :data:`AUTO_ND_DOFS` free DOFs; above, in
     2-D ``splu-nd``, in 3-D ``splu-nd`` up to :data:`AUTO_AMG_DOFS_3D` and
@@ -390,7 +391,8 @@ class LinearSolver:
     def _amg_stats(self):
         a = self.amg.stats
         self.stats.update(amg_setups=a["amg_setups"], direct_fallbacks=a["direct_fallbacks"],
-                          krylov_iterations=a["krylov_iterations"], factorizations=a["direct_fallbacks"])
+                          krylov_iterations=a["krylov_iterations"],
+                          factorizations=a["direct_fallbacks"] + a["monitor_factorizations"])
 
     def _factor(self, A):
         self.stats["factorizations"] += 1
@@ -438,9 +440,14 @@ class LinearSolver:
     def factor_of_current(self):
         """The direct solver when it holds a SuperLU factorisation of the
         current tangent (with ``det_sign()`` and ``solve_t(b)``), else None
-        (``amg``: None unless the current tangent fell back to ``splu-nd``)."""
+        (``amg``: the ``splu-nd`` factors of the current tangent, factored on
+        this call unless a fallback already did; the stability monitors call
+        it once per converged step)."""
         if self.amg is not None:
-            return self.amg._direct
+            try:
+                return self.amg.factor_of_current()
+            finally:
+                self._amg_stats()
         ok = self._current and getattr(self.direct, "_lu", None) is not None and hasattr(self.direct, "solve_t")
         return self.direct if ok else None
 
