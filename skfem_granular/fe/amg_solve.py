@@ -29,8 +29,9 @@ tangent then raises :class:`SingularTangent` as the direct solvers do.
 The Newton solves keep no LU, hence no sign(det K).  When the stability
 monitors of strain and arc-length control ask for the factors of the
 converged tangent (:meth:`AMGSolver.factor_of_current`), that tangent is
-factored once by ``splu-nd`` (nested dissection: in 3-D 2–5× faster and
-smaller than the minimum-degree SuperLU the monitors would use otherwise),
+factored once by ``splu-nd`` (nested dissection: on 3-D meshes above 10⁴
+DOFs 1.8–4.6× faster and 1.6× smaller than the minimum-degree SuperLU the
+monitors would use otherwise),
 so det K keeps its exact sign, at the price of one direct factorisation per
 converged step under those controls; stress control asks for none.
 Units: whatever K and r carry (kgf/cm, kgf in the FE model).
