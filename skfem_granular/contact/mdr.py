@@ -35,7 +35,8 @@ import copy
 
 import numpy as np
 
-from skfem_granular.contact.law import ContactLaw, ContactState, _check_int, _check_real, check_newton
+from skfem_granular.contact.law import (ContactLaw, ContactState, SeriesShear, _as_tangential, _check_int,
+                                        _check_real, check_newton, check_substeps)
 from skfem_granular.contact import hertz
 from skfem_granular.materials import QUARTZ_1964
 
@@ -54,6 +55,14 @@ def _check_N_max(N_max):
     return a.copy() if a.ndim else float(a)
 
 
+def _kernel():
+    """The compiled kernel module (:mod:`.mdr_kernel`), imported on first
+    use as the yield-cone law does: importing it imports numba (about
+    0.25 s), which jobs that never integrate the compiled law need not pay."""
+    from skfem_granular.contact import mdr_kernel
+    return mdr_kernel
+
+
 def _re(x):
     return np.real(x)
 
@@ -70,6 +79,90 @@ class MDRState(ContactState):
 
     def __init__(self, N, alpha, T, delta, u, xmax, slip):
         self.N, self.alpha, self.T, self.delta, self.u, self.xmax, self.slip = N, alpha, T, delta, u, xmax, slip
+
+
+class MDRLineState:
+    """MDR springs of n contacts whose tangential force stays on one line, in
+    the storage of the compiled kernel (:mod:`.mdr_kernel`).
+
+    u (n, S): the springs' tangential displacements (cm; valid for the
+    springs in contact at α, the others are zero by definition and never
+    read); sc (n, 8): N (kgf), α (cm), T (kgf), δ (cm), x_max (cm), the
+    gross-slip flag, and ∂δ/∂T, ∂δ/∂N of the last leg (the next step's
+    predictor)."""
+
+    __slots__ = ("u", "sc")
+
+    def __init__(self, u, sc):
+        self.u, self.sc = u, sc
+
+    @classmethod
+    def empty(cls, n, S):
+        """Storage for n contacts of S springs (contents undefined)."""
+        return cls(np.empty((n, S)), np.zeros((n, 8)))
+
+    @property
+    def n(self):
+        return self.sc.shape[0]
+
+    @property
+    def springs(self):
+        return self.u.shape[1]
+
+    N = property(lambda self: self.sc[:, 0])
+    alpha = property(lambda self: self.sc[:, 1])
+    T = property(lambda self: self.sc[:, 2])
+    delta = property(lambda self: self.sc[:, 3])
+    xmax = property(lambda self: self.sc[:, 4])
+    slip = property(lambda self: self.sc[:, 5] > 0.5)
+
+    def arrays(self):
+        return (self.u, self.sc)
+
+    def copy(self):
+        return MDRLineState(self.u.copy(), self.sc.copy())
+
+    def take(self, idx):
+        return MDRLineState(self.u[idx].copy(), self.sc[idx].copy())
+
+    def in_contact(self, law):
+        """Springs in contact per contact (n,) (the valid part of u)."""
+        out = np.zeros(self.n, dtype=np.int64)
+        _kernel().n_contacts(np.ascontiguousarray(self.alpha), np.ascontiguousarray(self.xmax), self.springs,
+                             float(law.Rstar), out)
+        return out
+
+    def to_state(self, law):
+        """The same contacts as an :class:`MDRState` of the numpy law (T and
+        δ along x, springs out of contact zero)."""
+        n, S = self.n, self.springs
+        nin = self.in_contact(law)
+        u = np.zeros((n, S, 2))
+        mask = np.arange(S)[None, :] < nin[:, None]
+        u[..., 0] = np.where(mask, self.u, 0.0)
+        z = np.zeros(n)
+        return MDRState(self.N.copy(), self.alpha.copy(), np.stack([self.T, z], 1), np.stack([self.delta, z], 1),
+                        u, self.xmax.copy(), self.slip.copy())
+
+    @classmethod
+    def from_state(cls, s, law):
+        """The line storage of an :class:`MDRState` whose springs, T and δ lie
+        along x (ValueError otherwise); the predictor compliances are those of
+        the virgin elastic response (∂δ/∂N = 0)."""
+        s = s.real_part()
+        if np.any(s.u[..., 1] != 0) or np.any(s.T[:, 1] != 0) or np.any(s.delta[:, 1] != 0):
+            raise ValueError("MDRLineState.from_state: the state is not on the line (y components must be 0)")
+        n = s.n
+        sc = np.zeros((n, 8))
+        sc[:, 0], sc[:, 1], sc[:, 2], sc[:, 3] = s.N, s.alpha, s.T[:, 0], s.delta[:, 0]
+        sc[:, 4] = s.xmax
+        sc[:, 5] = s.slip
+        out = cls(np.ascontiguousarray(s.u[..., 0]), sc)
+        nin = out.in_contact(law)
+        w = 2.0 * s.xmax / law.springs
+        k = law.Gstar * w * nin
+        sc[:, 6] = np.where(k > 0, 1.0 / np.where(k > 0, k, 1.0), 1e300)
+        return out
 
 
 class MDRLaw(ContactLaw):
@@ -265,3 +358,100 @@ class MDRLaw(ContactLaw):
     def line_gross_slip(self, s, N, sign, delta):
         d = np.stack([delta, np.zeros(delta.size)], axis=1)
         return self._displacement_substep(s, s.alpha, d)
+
+    # ------------------------------------------- the line kernel (compiled)
+    #: Integrate line paths and the element with the compiled kernel
+    #: (:mod:`.mdr_kernel`); False on an instance selects the numpy reference.
+    compiled = True
+
+    def _kernel_params(self):
+        k = _kernel()
+        m = self.material
+        hk = float(hertz.hertz_k(m, self.radius))
+        cB = 3.0 * (1.0 - m.nu) * self.radius / (8.0 * m.G)
+        return k.params(self.Estar, self.Gstar, self.Rstar, self.f, hk, cB, m.G, m.nu, self.springs,
+                        self.newton_tol, self.max_newton)
+
+    def series_state(self, n, N0=0.0):
+        """n contacts under N0 alone (virgin) in the compiled kernel's line
+        storage (:class:`MDRLineState`); the numpy MDRState if ``compiled``
+        is False."""
+        s = self.initial_state(n, N0)
+        return MDRLineState.from_state(s, self) if self.compiled else s
+
+    def line_force_step(self, state, N1, T1, substeps=None):
+        """Force legs of n contacts along one line, compiled: from ``state``
+        (an :class:`MDRLineState`) to (N1, T1) (n,) kgf in ``substeps`` equal
+        substeps.  Returns (new state, D) with D (n, 2) = (∂δ/∂T, ∂δ/∂N) the
+        compliances of the numpy law's ``line_leg`` / ``line_dN``.  Same
+        checks as :meth:`force_step`."""
+        k = _kernel()
+        n = state.n
+        N1 = np.ascontiguousarray(np.asarray(N1, dtype=float).reshape(n))
+        T1 = np.ascontiguousarray(np.asarray(T1, dtype=float).reshape(n))
+        self._check_force_targets(N1, T1)
+        ks = self.substeps if substeps is None else check_substeps(substeps)
+        out = MDRLineState.empty(n, state.springs)
+        flags = np.zeros(n, dtype=np.int64)
+        k.run_chunks(k.force_legs, n, state.u, state.sc, N1, T1, ks, self._kernel_params(), out.u, out.sc,
+                     flags, min_chunk=64)
+        self._raise(flags, out, state, "contact")
+        return out, out.sc[:, 6:8].copy()
+
+    def _raise(self, flags, out, state, what):
+        k = _kernel()
+        if np.any(flags == k.ERR_GRID):
+            i = int(np.flatnonzero(flags == k.ERR_GRID)[0])
+            raise RuntimeError(f"mdr: {what} {i} grew beyond its spring grid (x_max {state.xmax[i]:.4g} cm); "
+                               "pass a larger N_max")
+        if np.any(flags != 0):
+            i = int(np.flatnonzero(flags != 0)[0])
+            raise RuntimeError(f"mdr force drive: Newton for δ did not converge at {what} {i}")
+
+    def _on_line(self, state, T1):
+        return (isinstance(state, MDRState) and not np.iscomplexobj(state.u) and not np.iscomplexobj(T1)
+                and not np.any(T1[:, 1]) and not np.any(state.T[:, 1]) and not np.any(state.delta[:, 1])
+                and not np.any(state.u[..., 1]))
+
+    def force_step(self, state, N1, T1, substeps=None):
+        """:meth:`ContactLaw.force_step`; a path whose tangential force stays
+        on the x line goes through the compiled kernel (same result as the
+        numpy substeps to round-off), unless ``compiled`` is False."""
+        if not self.compiled:
+            return super().force_step(state, N1, T1, substeps)
+        n = state.n
+        N1a = np.asarray(N1, dtype=float).reshape(n)
+        T1a = _as_tangential(T1, n)
+        if not self._on_line(state, T1a):
+            return super().force_step(state, N1, T1, substeps)
+        self._check_force_targets(N1a, T1a)
+        ls, _ = self.line_force_step(MDRLineState.from_state(state, self), N1a, T1a[:, 0], substeps)
+        return ls.to_state(self)
+
+    def series_shear(self, A, B, NA, NB, target, root_tol=1e-12, out=None):
+        """Compiled :meth:`ContactLaw.series_shear` (per point Newton on T
+        with a bisection safeguard, analytic derivatives; report §7.2,
+        Eqs. 62–63) for :class:`MDRLineState` A, B; kgf, cm.  ``out``: a pair
+        of MDRLineStates of the same shape to write the trial states into
+        (their contents are overwritten).  On :class:`MDRState` the numpy
+        version of the base class runs: the test reference."""
+        if not isinstance(A, MDRLineState):
+            return super().series_shear(A, B, NA, NB, target, root_tol)
+        k = _kernel()
+        n = A.n
+        NA = np.ascontiguousarray(NA, dtype=float)
+        NB = np.ascontiguousarray(NB, dtype=float)
+        target = np.ascontiguousarray(target, dtype=float)
+        if (out is not None and all(isinstance(o, MDRLineState) and o.n == n and o.springs == A.springs
+                                    and o is not A and o is not B for o in out) and out[0] is not out[1]):
+            tA, tB = out
+        else:
+            tA = MDRLineState.empty(n, A.springs)
+            tB = MDRLineState.empty(n, B.springs)
+        res = np.zeros((n, 8))
+        k.run_chunks(k.series_shear, n, A.arrays(), B.arrays(), NA, NB, target, self.substeps,
+                     self._kernel_params(), float(root_tol), tA.arrays(), tB.arrays(), res, min_chunk=64)
+        self._raise(res[:, 6].astype(np.int64), tA, A, "point")
+        it = res[:, 5]
+        return SeriesShear(res[:, 0].copy(), tA, tB, res[:, 1] != 0.0, res[:, 2].copy(), res[:, 3].copy(),
+                           res[:, 4].copy(), int(it.max(initial=0)), int(it.sum()))
