@@ -45,11 +45,20 @@ def _path(m=41):
     return N, T
 
 
-def test_force_path_equals_numpy():
-    """A force path with N up and down and T reversing: the compiled legs
+def _oblique_oscillation():
+    """Report case 2 (Fig. 18): N falls as T rises (slope −0.3), then the
+    force oscillates along that line (T reverses while N rises)."""
+    one = np.concatenate([np.linspace(0.3, -0.3, 41)[1:], np.linspace(-0.3, 0.3, 41)[1:]])
+    T = np.concatenate([np.linspace(0, 0.3, 21)] + [one] * 2)
+    return 1.61 - T / 0.3, T
+
+
+@pytest.mark.parametrize("path, springs", [(_path, 300), (_oblique_oscillation, 1000)])
+def test_force_path_equals_numpy(path, springs):
+    """Force paths with N up and down and T reversing: the compiled legs
     give the numpy law's δ to ≤ 1e-10 of max|δ|, and its α exactly (Hertz)."""
-    N, T = _path()
-    opts = dict(springs=300, substeps=4)
+    N, T = path()
+    opts = dict(springs=springs, substeps=4)
     c = follow_force_path(N, T, law=MDRLaw(**opts))
     r = follow_force_path(N, T, law=_numpy(MDRLaw(**opts)))
     assert _rel(c.tangential, r.tangential) <= TOL

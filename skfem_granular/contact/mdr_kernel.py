@@ -252,19 +252,24 @@ def force_substep(u0, N0, a0, T0, d0, u1, N1, T1, xmax, p, dguess, use_guess):
         if conv:
             break
         r = T - T1
-        if r < 0.0:
-            lo = d
-        elif r > 0.0:
-            hi = d
         J = Jd + 1e-12 * H0
         step = r / J
         dn = d - step
-        if not (dn > lo and dn < hi) and lo > -np.inf and hi < np.inf:
+        if abs(r) / fN < tol:
+            # converged on the residual: the last Newton step, unguarded
+            d = dn
+            conv = True
+            continue
+        if r < 0.0:
+            lo = d
+        else:
+            hi = d
+        if (dn < lo or dn > hi) and lo > -np.inf and hi < np.inf:
             dn = 0.5 * (lo + hi)
             step = d - dn
         d = dn
         dscale = abs(d) + fN / H0
-        conv = abs(r) / fN < tol or abs(step) < 1e-13 * dscale or r == 0.0
+        conv = abs(step) < 1e-13 * dscale
     if not conv:
         return a1, d, slip, Jd, Ja, ERR_NEWTON
     return a1, d, slip, Jd, Ja, 0
