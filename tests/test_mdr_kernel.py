@@ -68,14 +68,28 @@ def test_force_path_equals_numpy(path, springs):
     assert np.abs(c.state.u - r.state.u).max() <= TOL * np.abs(r.state.u).max()
 
 
-def test_plane_path_falls_back_to_numpy():
-    """T turning in its plane is not on the line: the numpy substeps run
-    (identical results with compiled True or False)."""
-    N = np.array([1.0, 1.2, 1.1])
-    T = np.array([[0.0, 0.0], [0.1, 0.05], [-0.05, 0.1]])
-    c = follow_force_path(N, T, law=MDRLaw(springs=100, substeps=2))
-    r = follow_force_path(N, T, law=_numpy(MDRLaw(springs=100, substeps=2)))
-    assert np.array_equal(c.tangential, r.tangential)
+def test_plane_path_equals_numpy():
+    """T turning in its plane (two turns of a circle with N varying): the
+    compiled plane legs (2-vector springs, radial return) give the numpy
+    law's δ and springs to ≤ 1e-10, and the same slip flags."""
+    th = np.linspace(0, 4 * np.pi, 61)
+    N = 1.8 + 0.2 * np.sin(th / 3)
+    f = MDRLaw().f
+    T = 0.6 * f * N[:, None] * np.stack([np.cos(th), np.sin(th)], 1) * np.minimum(1, th / 2)[:, None]
+    c = follow_force_path(N, T, law=MDRLaw(springs=300, substeps=3))
+    r = follow_force_path(N, T, law=_numpy(MDRLaw(springs=300, substeps=3)))
+    assert _rel(c.tangential, r.tangential) <= TOL
+    assert np.abs(c.state.u - r.state.u).max() <= TOL * np.abs(r.state.u).max()
+    assert np.array_equal(c.slip, r.slip)
+    # the plane kernel on a line path is the line kernel's result
+    N1, T1 = _path(11)
+    law = MDRLaw(springs=200, substeps=2)
+    s = law.initial_state(1, N1[0])
+    for n1, t1 in zip(N1[1:], T1[1:]):
+        a = law.force_step(s, np.array([n1]), np.array([[t1, 0.0]]))
+        b = law._plane_force_step(s, np.array([n1]), np.array([[t1, 0.0]]), None)
+        assert abs(a.delta[0, 0] - b.delta[0, 0]) <= TOL * abs(a.delta[0, 0]) and b.delta[0, 1] == 0.0
+        s = a
 
 
 @pytest.mark.parametrize("k", [1, 3])

@@ -408,25 +408,46 @@ class MDRLaw(ContactLaw):
             i = int(np.flatnonzero(flags != 0)[0])
             raise RuntimeError(f"mdr force drive: Newton for δ did not converge at {what} {i}")
 
-    def _on_line(self, state, T1):
-        return (isinstance(state, MDRState) and not np.iscomplexobj(state.u) and not np.iscomplexobj(T1)
-                and not np.any(T1[:, 1]) and not np.any(state.T[:, 1]) and not np.any(state.delta[:, 1])
+    @staticmethod
+    def _on_line(state, T1):
+        return (not np.any(T1[:, 1]) and not np.any(state.T[:, 1]) and not np.any(state.delta[:, 1])
                 and not np.any(state.u[..., 1]))
 
     def force_step(self, state, N1, T1, substeps=None):
-        """:meth:`ContactLaw.force_step`; a path whose tangential force stays
-        on the x line goes through the compiled kernel (same result as the
-        numpy substeps to round-off), unless ``compiled`` is False."""
+        """:meth:`ContactLaw.force_step` through the compiled kernel (the
+        numpy law's substeps, same result to round-off): its line case when
+        the tangential force and the springs stay on the x line, else the
+        plane case; the numpy substeps when ``compiled`` is False or the
+        arrays are complex (complex-step differentiation)."""
         if not self.compiled:
             return super().force_step(state, N1, T1, substeps)
         n = state.n
         N1a = np.asarray(N1, dtype=float).reshape(n)
         T1a = _as_tangential(T1, n)
-        if not self._on_line(state, T1a):
+        if not isinstance(state, MDRState) or np.iscomplexobj(state.u) or np.iscomplexobj(T1a):
             return super().force_step(state, N1, T1, substeps)
         self._check_force_targets(N1a, T1a)
-        ls, _ = self.line_force_step(MDRLineState.from_state(state, self), N1a, T1a[:, 0], substeps)
-        return ls.to_state(self)
+        if self._on_line(state, T1a):
+            ls, _ = self.line_force_step(MDRLineState.from_state(state, self), N1a, T1a[:, 0], substeps)
+            return ls.to_state(self)
+        return self._plane_force_step(state, N1a, T1a, substeps)
+
+    def _plane_force_step(self, state, N1, T1, substeps):
+        """Compiled force legs with T turning in its plane (n contacts,
+        kgf): :func:`.mdr_kernel.force_legs_plane`, the numpy law's substeps."""
+        k = _kernel()
+        n = state.n
+        ks = self.substeps if substeps is None else check_substeps(substeps)
+        sc = np.stack([state.N, state.alpha, state.T[:, 0], state.T[:, 1], state.delta[:, 0], state.delta[:, 1],
+                       state.xmax, state.slip.astype(float)], axis=1)
+        tu = np.zeros_like(state.u)
+        tsc = np.zeros_like(sc)
+        flags = np.zeros(n, dtype=np.int64)
+        k.run_chunks(k.force_legs_plane, n, np.ascontiguousarray(state.u), sc, np.ascontiguousarray(N1),
+                     np.ascontiguousarray(T1), ks, self._kernel_params(), tu, tsc, flags, min_chunk=64)
+        self._raise(flags, MDRLineState(tu[..., 0], np.zeros((n, 8))), state, "contact")
+        return MDRState(tsc[:, 0].copy(), tsc[:, 1].copy(), tsc[:, 2:4].copy(), tsc[:, 4:6].copy(), tu,
+                        tsc[:, 6].copy(), tsc[:, 7] > 0.5)
 
     def series_shear(self, A, B, NA, NB, target, root_tol=1e-12, out=None):
         """Compiled :meth:`ContactLaw.series_shear` (per point Newton on T

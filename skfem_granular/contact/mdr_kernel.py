@@ -540,3 +540,188 @@ def series_shear(A, B, NA, NB, target, k, p, root_tol, tA, tB, out, i0, i1):
                 out[i, 6] = err
             out[i, 0] = slip * f * Nw
             out[i, 1] = slip
+
+
+# ------------------------------------------------ the plane case (paths)
+#: Columns of the plane state's scalars sc2 (n, 8).
+P2_N, P2_ALPHA, P2_TX, P2_TY, P2_DX, P2_DY, P2_XMAX, P2_SLIP = range(8)
+
+
+@njit(**_jit)
+def disp_substep_plane(u0, n0, a0, d0x, d0y, u1, write, a1, d1x, d1y, xmax, p, J):
+    """The displacement substep of :func:`disp_substep` with T turning in
+    its plane: each spring's tangential displacement is a 2-vector u_j (S, 2)
+    with the circular Coulomb limit |u_j| ≤ L_j (radial return, as the numpy
+    law).  J (2, 2) receives ∂T/∂δ1 at fixed structure (stick: w_j I;
+    sliding: w_j L_j/|u_t| (I − e eᵀ)).  Returns (Tx, Ty, n1, slip, err)."""
+    S = int(p[P_S])
+    Estar = p[P_ESTAR]
+    Gstar = p[P_GSTAR]
+    Rstar = p[P_RSTAR]
+    f = p[P_F]
+    err = 0
+    if a1 > 0.0 and np.sqrt(a1 * Rstar) > xmax * (1 + 1e-9):
+        err = ERR_GRID
+    n1 = n_contact(a1, xmax, S, Rstar)
+    w = 2.0 * xmax / S
+    nn = float(n1)
+    sum_gp = nn * a1 - xmax * xmax / (S * S * Rstar) * nn * (4.0 * nn * nn - 1.0) / 12.0
+    tot = Estar * w * sum_gp
+    Nex = _hforce(a1, p[P_HK])
+    scale = Nex / tot if tot > 0.0 else 0.0
+    cL = f * scale * Estar / Gstar
+    ddx = d1x - d0x
+    ddy = d1y - d0y
+    da = a1 - a0
+    da_safe = da if abs(da) > 0.0 else 1.0
+    sx = 0.0
+    sy = 0.0
+    jxx = 0.0
+    jxy = 0.0
+    jyy = 0.0
+    nstick = 0
+    for j in range(n1):
+        gsq = _gsq(j, xmax, S, Rstar)
+        L = cL * (a1 - gsq)
+        if j < n0:
+            wt = 1.0
+            utx = u0[j, 0] + ddx
+            uty = u0[j, 1] + ddy
+        else:
+            th = (gsq - a0) / da_safe
+            if th < 0.0:
+                th = 0.0
+            elif th > 1.0:
+                th = 1.0
+            wt = 1.0 - th
+            utx = wt * ddx
+            uty = wt * ddy
+        un = np.sqrt(utx * utx + uty * uty)
+        if un > L:
+            fac = L / un
+            ux = utx * fac
+            uy = uty * fac
+            ex = utx / un
+            ey = uty / un
+            c = wt * fac
+            jxx += c * (1.0 - ex * ex)
+            jxy -= c * ex * ey
+            jyy += c * (1.0 - ey * ey)
+        else:
+            ux = utx
+            uy = uty
+            jxx += wt
+            jyy += wt
+            nstick += 1
+        if write:
+            u1[j, 0] = ux
+            u1[j, 1] = uy
+        sx += ux
+        sy += uy
+    k = Gstar * w
+    J[0, 0] = k * jxx
+    J[0, 1] = k * jxy
+    J[1, 0] = k * jxy
+    J[1, 1] = k * jyy
+    return k * sx, k * sy, n1, n1 > 0 and nstick == 0, err
+
+
+@njit(**_jit)
+def force_substep_plane(u0, a0, T0x, T0y, d0x, d0y, u1, N1, T1x, T1y, xmax, p, J):
+    """The force substep of :func:`force_substep` in the plane: α1 from
+    Hertz, δ1 (2) from Newton on the springs with their 2 × 2 Jacobian (the
+    numpy law's start and convergence test).  Returns (α1, δ1x, δ1y, slip, err)."""
+    if not N1 > 0.0:
+        return 0.0, d0x, d0y, False, 0
+    a1 = _approach(N1, p[P_HK])
+    S = int(p[P_S])
+    n0 = n_contact(a0, xmax, S, p[P_RSTAR])
+    H0 = _H0(N1, p)
+    fN = p[P_F] * N1
+    tol = p[P_TOL]
+    maxit = int(p[P_MAXIT])
+    dx = d0x + (T1x - T0x) / H0
+    dy = d0y + (T1y - T0y) / H0
+    conv = False
+    slip = False
+    for it in range(maxit):
+        Tx, Ty, n1, slip, err = disp_substep_plane(u0, n0, a0, d0x, d0y, u1, True, a1, dx, dy, xmax, p, J)
+        if err != 0:
+            return a1, dx, dy, slip, err
+        if conv:
+            break
+        rx = Tx - T1x
+        ry = Ty - T1y
+        a = J[0, 0] + 1e-12 * H0
+        b = J[0, 1]
+        d = J[1, 1] + 1e-12 * H0
+        det = a * d - b * b
+        sx = (d * rx - b * ry) / det
+        sy = (a * ry - b * rx) / det
+        dx -= sx
+        dy -= sy
+        dscale = np.sqrt(dx * dx + dy * dy) + fN / H0
+        conv = np.sqrt(rx * rx + ry * ry) / fN < tol or np.sqrt(sx * sx + sy * sy) < 1e-13 * dscale
+    if not conv:
+        return a1, dx, dy, slip, ERR_NEWTON
+    return a1, dx, dy, slip, 0
+
+
+@njit(**_jit)
+def force_legs_plane(u, sc, N1, T1, k, p, tu, tsc, flags, i0, i1):
+    """Force legs in the plane of contacts i0 ≤ i < i1 from (u (n, S, 2),
+    sc (n, 8): N, α, Tx, Ty, δx, δy, x_max, slip) to (N1 (n,), T1 (n, 2)) in k
+    equal substeps, into (tu, tsc) (tu zero beyond the springs in contact on
+    entry).  flags[i]: the error code.  Returns the number of failures."""
+    S = u.shape[1]
+    scratch = np.empty((S, 2))
+    J = np.empty((2, 2))
+    bad = 0
+    for i in range(i0, i1):
+        xmax = sc[i, P2_XMAX]
+        Nc = sc[i, P2_N]
+        Tcx = sc[i, P2_TX]
+        Tcy = sc[i, P2_TY]
+        a = sc[i, P2_ALPHA]
+        Tx = Tcx
+        Ty = Tcy
+        dx = sc[i, P2_DX]
+        dy = sc[i, P2_DY]
+        src = u[i]
+        slip = False
+        e = 0
+        for j in range(1, k + 1):
+            w = j / k
+            Nj = Nc + w * (N1[i] - Nc)
+            Tjx = Tcx + w * (T1[i, 0] - Tcx)
+            Tjy = Tcy + w * (T1[i, 1] - Tcy)
+            if j > 1:
+                for q in range(n_contact(a, xmax, S, p[P_RSTAR])):
+                    scratch[q, 0] = tu[i, q, 0]
+                    scratch[q, 1] = tu[i, q, 1]
+                src = scratch
+            a1, dx, dy, slip, e = force_substep_plane(src, a, Tx, Ty, dx, dy, tu[i], Nj, Tjx, Tjy, xmax, p, J)
+            if e != 0:
+                break
+            n_old = n_contact(a, xmax, S, p[P_RSTAR])
+            n_new = n_contact(a1, xmax, S, p[P_RSTAR])
+            for q in range(n_new, n_old):
+                tu[i, q, 0] = 0.0
+                tu[i, q, 1] = 0.0
+            a = a1
+            closed = Nj > 0.0
+            Tx = Tjx if closed else 0.0
+            Ty = Tjy if closed else 0.0
+        flags[i] = e
+        if e != 0:
+            bad += 1
+            continue
+        tsc[i, P2_N] = _hforce(a, p[P_HK])
+        tsc[i, P2_ALPHA] = a
+        tsc[i, P2_TX] = Tx
+        tsc[i, P2_TY] = Ty
+        tsc[i, P2_DX] = dx
+        tsc[i, P2_DY] = dy
+        tsc[i, P2_XMAX] = xmax
+        tsc[i, P2_SLIP] = 1.0 if slip else 0.0
+    return bad
