@@ -10,7 +10,7 @@ against the yield-cone kernel and against the numpy mdr law, in one run.
 2. ``--failure``: the same scene to failure, yield-cone and mdr (compiled).
 3. A 161-point force path through ``follow_force_path(..., law="mdr")``
    (20 substeps per leg, 2000 springs), compiled and numpy, with the largest
-   difference in δ.
+   difference in δ: T on a line, then the same magnitudes turning in the plane.
 
     python benchmarks/mdr_speed.py [--repeat 3] [--numpy] [--failure] [--no-path]
 
@@ -66,10 +66,11 @@ class IntegrateTimer:
 def run(law, timer, to_failure=False):
     timer.reset()
     t = time.perf_counter()
-    summary, _ = run_scene(scene(law, to_failure))
+    summary, hist = run_scene(scene(law, to_failure))
     wall = time.perf_counter() - t
     r = summary["runs"][0]
     return dict(wall=wall, its=r["newton_iterations"], steps=r["steps"], status=r["status"],
+                gamma=np.asarray(hist[r["label"]]["gamma"], dtype=float),
                 integrate=timer.time / max(timer.calls, 1), calls=timer.calls,
                 tau=float(r["failure"]["tau"]) / 1.0 if r.get("failure") else np.nan)   # σ0 = 1 kgf/cm²
 
@@ -100,6 +101,9 @@ def element(repeat, numpy_too):
                 MDRLaw.compiled = True
             show("mdr (numpy)", r)
             res["mdr (numpy)"] = [r]
+            g = res["mdr"][-1]["gamma"]
+            print(f"  mdr compiled against numpy: max|γ − γ_numpy| / max|γ| = "
+                  f"{np.abs(g - r['gamma']).max() / np.abs(r['gamma']).max():.2e} over the history")
     finally:
         timer.close()
     med = {k: (statistics.median(x["wall"] / x["its"] for x in v), statistics.median(x["integrate"] for x in v))
@@ -143,7 +147,19 @@ def force_path():
     r = follow_force_path(N, T, law=ref)
     tn = time.perf_counter() - t0
     dev = np.abs(c.tangential - r.tangential).max() / np.abs(r.tangential).max()
-    print(f"  numpy {tn:8.3f} s   compiled {tc:8.3f} s   speed-up {tn / tc:7.1f}×   "
+    print(f"  line:  numpy {tn:8.3f} s   compiled {tc:8.3f} s   speed-up {tn / tc:7.1f}×   "
+          f"max|δ_compiled − δ_numpy| / max|δ| = {dev:.2e}")
+    # the same magnitudes with T turning in its plane (two turns)
+    th = 4 * np.pi * t
+    T2 = np.abs(T)[:, None] * np.stack([np.cos(th), np.sin(th)], axis=1)
+    t0 = time.perf_counter()
+    c = follow_force_path(N, T2, law="mdr")
+    tc = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    r = follow_force_path(N, T2, law=ref)
+    tn = time.perf_counter() - t0
+    dev = np.abs(c.tangential - r.tangential).max() / np.abs(r.tangential).max()
+    print(f"  plane: numpy {tn:8.3f} s   compiled {tc:8.3f} s   speed-up {tn / tc:7.1f}×   "
           f"max|δ_compiled − δ_numpy| / max|δ| = {dev:.2e}")
 
 
