@@ -28,6 +28,12 @@ while the elastic stiffness H0 counts whole springs (≤ 1/springs in contact).
 
 Units: kgf, cm.  Spring positions are fixed per contact on [0, x_max], x_max
 the contact radius at the largest normal force of the path (``N_max``).
+
+Integration: the numpy substeps below are the reference; force paths (T on a
+line or turning in its plane) and the FE element's two contacts in series
+(report §7.2, Eqs. 62–63) run the compiled kernel of :mod:`.mdr_kernel`,
+which computes the same substeps (agreement to round-off, tests).  Set
+``compiled = False`` on a law (or the class) to run the numpy reference.
 """
 from __future__ import annotations
 

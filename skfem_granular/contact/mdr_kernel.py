@@ -52,7 +52,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from skfem_granular.contact.kernel import _jit, run_chunks  # noqa: F401  (run_chunks: used by callers)
+from skfem_granular.contact.kernel import _jit, run_chunks  # noqa: F401  (run_chunks: MDRLaw calls it from here)
 
 #: Columns of the scalar state sc (n, 8).
 SC_N, SC_ALPHA, SC_T, SC_DELTA, SC_XMAX, SC_SLIP, SC_CT, SC_CN = range(8)

@@ -23,7 +23,8 @@ touches committed history (MFront/MGIS discipline).
 The consistent tangent includes the coupling of σ12 to ε11 and ε22 through the
 normal forces, dT = (2R dγ12 − ∂δ_A/∂N_A dN_A − ∂δ_B/∂N_B dN_B)/(∂δ_A/∂T + ∂δ_B/∂T),
 and in gross slip of the weak contact dσ12 = ±f dσ_weak.  Derivatives of the
-contact law are taken by complex step (exact to round-off).
+contact law are analytic (forward mode) in the compiled kernels and by complex
+step in the numpy reference laws (both exact to round-off).
 
 FE conventions at this module's boundary: tension positive, Voigt strain
 [εxx, εyy, γxy] with engineering shear, stress [σxx, σyy, σxy]; units kgf/cm².
@@ -93,7 +94,7 @@ class ArrayElementMaterial:
     The element talks to the law through its public series interface only
     (:meth:`~skfem_granular.contact.law.ContactLaw.series_state`,
     :meth:`~skfem_granular.contact.law.ContactLaw.series_shear`); the
-    yield-cone law answers with its compiled kernel.
+    yield-cone and mdr laws answer with their compiled kernels.
 
     Implements the cell protocol :class:`skfem_granular.fe.cells.protocol.Cell`
     (2-D: ``n_voigt = 3``; ``initial_strain`` is NaN until
