@@ -246,7 +246,7 @@ def force_substep(u0, N0, a0, T0, d0, u1, N1, T1, xmax, p, dguess, use_guess):
     Ja = 0.0
     slip = False
     for it in range(maxit):
-        T, n1, Jd, Ja, slip, err = disp_substep(u0, n0, a0, d0, u1, True, a1, d, xmax, p)
+        T, _, Jd, Ja, slip, err = disp_substep(u0, n0, a0, d0, u1, True, a1, d, xmax, p)
         if err != 0:
             return a1, d, slip, Jd, Ja, err
         if conv:
@@ -645,7 +645,7 @@ def force_substep_plane(u0, a0, T0x, T0y, d0x, d0y, u1, N1, T1x, T1y, xmax, p, J
     conv = False
     slip = False
     for it in range(maxit):
-        Tx, Ty, n1, slip, err = disp_substep_plane(u0, n0, a0, d0x, d0y, u1, True, a1, dx, dy, xmax, p, J)
+        Tx, Ty, _, slip, err = disp_substep_plane(u0, n0, a0, d0x, d0y, u1, True, a1, dx, dy, xmax, p, J)
         if err != 0:
             return a1, dx, dy, slip, err
         if conv:
