@@ -1,5 +1,5 @@
-"""Compiled kernel of the MDR contact law for tangential forces on one line
-(the reference law of :mod:`.mdr`: Popov & Heß's row of Coulomb springs under
+"""Compiled kernel of the MDR contact law for tangential forces on one line,
+and in the plane for force paths (the reference law of :mod:`.mdr`: Popov & Heß's row of Coulomb springs under
 the profile x²/R* of two spheres; report §4.1 for the contact, §7.2 for the
 element's two contacts in series, Eqs. 62–63).
 
@@ -44,6 +44,16 @@ of the displacement substep from the leg's start to its end.
 Storage per contact: u (S,) (valid for the springs in contact; the others are
 zero by definition and never read) and sc (8,) = N, α, T, δ, x_max, slip flag,
 ∂δ/∂T and ∂δ/∂N of the last leg (the next step's predictor).
+
+The plane
+---------
+Force paths with T turning in its plane (:func:`force_legs_plane`): each
+spring's displacement is a 2-vector with the circular limit |u_j| ≤ L_j
+(radial return), the force substep a 2 × 2 Newton with the exact Jacobian
+at fixed structure (stick: w_j I; sliding: w_j L_j/|u_t| (I − e eᵀ)) — the
+numpy law's substeps, which neglect the micro-slip coupling of the two
+tangential directions (see :mod:`.mdr`).  No derivatives are carried: the
+element never turns T.
 
 Units: kgf, cm.  Compression positive (law signs).
 """
