@@ -1,7 +1,8 @@
 """Compiled kernel of the MDR contact law for tangential forces on one line,
-and in the plane for force paths (the reference law of :mod:`.mdr`: Popov & Heß's row of Coulomb springs under
-the profile x²/R* of two spheres; report §4.1 for the contact, §7.2 for the
-element's two contacts in series, Eqs. 62–63).
+and in the plane for force paths (the reference law of :mod:`.mdr`: Popov &
+Heß's row of Coulomb springs under the profile x²/R* of two spheres; report
+§4.1 for the contact, §7.2 for the element's two contacts in series,
+Eqs. 62–63).
 
 This is the integration of the mdr law wherever the tangential force keeps one
 direction — every contact of the FE element (T = 4R²σ12) and every 1-D force
