@@ -11,14 +11,17 @@ rejected.
 """
 from __future__ import annotations
 
+import math
 import typing
+from collections.abc import Mapping
 from typing import Annotated, Any, Callable, Literal
 
 from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 from pydantic_core import PydanticCustomError
 
 __all__ = ["SceneError", "Allowed", "Table", "key_error", "allowed_of", "real", "integer", "boolean",
-           "choice", "text", "values", "Stepping", "default_of", "LINEAR_SOLVERS"]
+           "choice", "text", "values", "log_range_values", "log_range", "Stepping", "default_of",
+           "LINEAR_SOLVERS"]
 
 
 class SceneError(ValueError):
@@ -179,6 +182,93 @@ class _ArraySchema:
         if self.unique:
             s["uniqueItems"] = True
         return {"anyOf": [s["items"], s]} if self.scalar_ok and "items" in s else s
+
+
+#: The keys of a log range (:func:`log_range_values`) and the per_decade bounds.
+LOG_RANGE_KEYS = ("from", "to", "per_decade")
+PER_DECADE = (1, 100)
+
+
+def log_range(lo: float, hi: float, per_decade: int) -> list:
+    """The log-spaced values lo·10^(k/per_decade), k = 0, 1, …, up to hi:
+    ``hi`` itself is the last value when it lies on the grid (within 1e-9
+    decades: from = 1e-6, to = 1e-2, per_decade = 3 gives 13 values, 1e-6 …
+    1e-2), else the last grid value below it.  Values are rounded to 12
+    significant digits (1e-05, not 1.0000000000000002e-05)."""
+    n = per_decade * (math.log10(hi) - math.log10(lo))
+    k_max = int(math.floor(n + 1e-9))
+    out = [float(f"{lo * 10.0 ** (k / per_decade):.12g}") for k in range(k_max + 1)]
+    if abs(n - k_max) < 1e-9:
+        out[-1] = float(hi)
+    out[0] = float(lo)
+    return out
+
+
+def _log_range_before(gt, le, max_len):
+    """Before-validator: a table {from, to, per_decade} → its list of values
+    (:func:`log_range`), with errors naming the table's key."""
+    rng = _interval(gt=gt, le=le)
+
+    def before(v):
+        if not isinstance(v, Mapping):
+            return v
+        unknown = [k for k in v if k not in LOG_RANGE_KEYS]
+        if unknown:
+            raise key_error(str(unknown[0]), f"unknown key {unknown[0]!r} of a log range (its keys: from, "
+                            "to, per_decade)", "from, to, per_decade")
+        for k in LOG_RANGE_KEYS:
+            if k not in v:
+                raise key_error(k, "is required in a log range {from = a, to = b, per_decade = n}",
+                                rng if k != "per_decade" else f"integer in [{PER_DECADE[0]}, {PER_DECADE[1]}]")
+        for k in ("from", "to"):
+            x = v[k]
+            if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) \
+                    or not (x > gt and x <= le):
+                raise key_error(k, f"must be a number {rng}, got {x!r}", rng)
+        pd = v["per_decade"]
+        if isinstance(pd, bool) or not isinstance(pd, int) or not PER_DECADE[0] <= pd <= PER_DECADE[1]:
+            raise key_error("per_decade", f"must be an integer in [{PER_DECADE[0]}, {PER_DECADE[1]}] (values "
+                            f"per decade), got {pd!r}", f"integer in [{PER_DECADE[0]}, {PER_DECADE[1]}]")
+        if not v["to"] > v["from"]:
+            raise key_error("to", f"must be > from = {v['from']!r}, got {v['to']!r}", f"> {v['from']!r}")
+        out = log_range(float(v["from"]), float(v["to"]), pd)
+        if len(out) > max_len:
+            raise key_error("per_decade", f"gives {len(out)} values from {v['from']!r} to {v['to']!r}, "
+                            f"more than {max_len}", f"at most {max_len} values")
+        return out
+    return before
+
+
+class _LogRangeSchema:
+    """JSON Schema of :func:`log_range_values`: anyOf [the list (or number),
+    the log-range table]."""
+
+    def __init__(self, gt, le):
+        self.gt, self.le = gt, le
+
+    def __get_pydantic_json_schema__(self, core_schema, handler):
+        s = dict(handler(core_schema))
+        num = {"type": "number", "exclusiveMinimum": self.gt, "maximum": self.le}
+        table = {"type": "object", "additionalProperties": False, "required": list(LOG_RANGE_KEYS),
+                 "properties": {"from": num, "to": num,
+                                "per_decade": {"type": "integer", "minimum": PER_DECADE[0],
+                                               "maximum": PER_DECADE[1]}}}
+        alts = s.pop("anyOf", None) or [{k: s.pop(k) for k in list(s) if k not in ("description", "title")}]
+        return {**s, "anyOf": [*alts, table]}
+
+
+def log_range_values(*, gt: float, le: float, unit: str = "", max_len: int = 200, what: str = ""):
+    """An increasing list of numbers in (gt, le] — a list, a bare number, or
+    the compact log range ``{from = a, to = b, per_decade = n}``
+    (:func:`log_range`; n an integer in [1, 100], a < b); stored as the list."""
+    item = real(gt=gt, le=le, unit=unit)
+    txt = (f"a number, a list (1 … {max_len} entries, increasing) of {allowed_of(item)}, or a log range "
+           f"{{from = a, to = b, per_decade = n}}: a·10^(k/n) up to b, a < b, n an integer in "
+           f"[{PER_DECADE[0]}, {PER_DECADE[1]}]" + (f"; {what}" if what else ""))
+    return Annotated[list[item], BeforeValidator(_promote(True, False)),
+                     BeforeValidator(_log_range_before(gt, le, max_len)),
+                     Field(min_length=1, max_length=max_len), AfterValidator(_list_checks(True, True)),
+                     Allowed(txt), _ArraySchema(True, True), _LogRangeSchema(gt, le)]
 
 
 _step = real(gt=0.0, le=1.0)

@@ -191,6 +191,8 @@ def run_one(run, out_dir=None, progress=None):
     entry.update(path.summarize(ctx, res, hist))
     if rdir is not None:
         entry["dir"] = str(rdir)
+        if path.files is not None:
+            entry["files"] = [str(p) for p in path.files(rdir, entry, res)]
     if entry_map is not None:
         entry["stress_map"] = entry_map
     return entry, hist

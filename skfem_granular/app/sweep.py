@@ -17,7 +17,8 @@ list, an unknown key, a list where a key takes one value, or an invalid
 combination raises :class:`SweepError` (a ValueError) naming the key.
 ``medium.cells`` is a ``[columns, rows]`` pair, so a sweep over it is a list
 of pairs (``cells = [[8, 8], [16, 16]]``).  ``loading.amplitudes`` (path
-"cyclic-shear") is swept one amplitude per run.  Repeated values are kept:
+"cyclic-shear") is swept one amplitude per run; a path that takes all its
+amplitudes in one run ("modulus-reduction") keeps the list.  Repeated values are kept:
 each is its own run (its own row).
 
 Keys and resume
@@ -89,7 +90,8 @@ from pathlib import Path
 from typing import Callable, Mapping
 
 from skfem_granular.app.run import run_scene
-from skfem_granular.scene.schema import load_scene
+from skfem_granular.loading import registry as load_paths
+from skfem_granular.scene.schema import DEFAULT_LOADING, load_scene
 
 try:  # Python >= 3.11
     import tomllib as _toml
@@ -195,8 +197,20 @@ def _axis(raw, dotted):
             raise SweepError(f"{dotted} must be one [columns, rows] pair or a list of such pairs, got {v!r}")
         return [list(x) for x in v]
     if dotted in _ELEMENT_KEYS:
+        if not _path_expands(raw, key):
+            return None                       # e.g. modulus-reduction: all its amplitudes are one run
         return [[x] for x in v]
     return list(v)
+
+
+def _path_expands(raw, key) -> bool:
+    """Whether the scene's load path makes one run per value of the
+    [loading] list ``key`` (its registry entry's ``expand``); an unknown path
+    is left to the scene's validation."""
+    ld = raw.get("loading")
+    name = ld.get("path", DEFAULT_LOADING["path"]) if isinstance(ld, Mapping) else DEFAULT_LOADING["path"]
+    entry = load_paths.REGISTRY.get(name) if isinstance(name, str) else None
+    return entry is None or any(k == key for k, _ in entry.expand)
 
 
 def _lists_elsewhere(raw):

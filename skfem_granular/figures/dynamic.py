@@ -32,7 +32,7 @@ def _style_kwargs(style):
 
 
 def plot_dynamic(path, curves, mean_stress_kpa, include_references=True,
-                 material=QUARTZ_1964, title=None, dpi=DPI):
+                 material=QUARTZ_1964, title=None, dpi=DPI, darendeli_kpa=(), thresholds=(), bands=()):
     r"""Two-panel PNG: G/G_max and damping ratio (%) against shear strain γ (%).
 
     Parameters
@@ -53,6 +53,14 @@ def plot_dynamic(path, curves, mean_stress_kpa, include_references=True,
         shear, closed form (dotted, up to its threshold γ_t).
     material : Material
         Sphere material of the sc-array reference (default QUARTZ_1964).
+    darendeli_kpa : more mean stresses (kPa) at which Darendeli's curves are
+        drawn (dash-dot), e.g. the other σ0 of a set of runs.
+    thresholds : ``[(label, γ)]``, strains (fraction) marked by vertical
+        lines on both panels (e.g. the sc array's threshold strain γ_t of
+        first sliding, report §5–6, Eq. B5); a None γ is skipped.
+    bands : ``[{'label', 'gamma', 'G_lo', 'G_hi', 'D_lo', 'D_hi', 'color'
+        (optional)}]``, shaded min/max bands (fractions), e.g. over the runs
+        of a sweep.
 
     The x axes are shear strain in **percent** (γ·100), log scale; the
     damping axis is in percent.  Returns ``Path(path)``.
@@ -86,6 +94,29 @@ def plot_dynamic(path, curves, mean_stress_kpa, include_references=True,
         lab = f"sc array, pure shear (closed form; Dobry et al. 1982), {material.name}"
         axG.plot(gs * 100, Gs, "k:", lw=1.6, label=lab)
         axD.plot(gs * 100, 100 * Ls, "k:", lw=1.6, label=lab)
+
+    if include_references:
+        for j, kpa in enumerate(darendeli_kpa):
+            Gd, Dd = darendeli(gd, kpa)
+            lab = f"Darendeli (2001), σ'm={kpa:.4g} kPa"
+            axG.plot(gd * 100, Gd, "-.", color="k", lw=1.0, alpha=0.8 - 0.5 * j / max(len(darendeli_kpa), 1),
+                     label=lab)
+            axD.plot(gd * 100, 100 * Dd, "-.", color="k", lw=1.0,
+                     alpha=0.8 - 0.5 * j / max(len(darendeli_kpa), 1), label=lab)
+
+    for b in bands:
+        col = b.get("color", "C0")
+        gam = np.asarray(b["gamma"], float) * 100.0
+        axG.fill_between(gam, np.asarray(b["G_lo"], float), np.asarray(b["G_hi"], float), color=col,
+                         alpha=0.3, lw=0, label=b.get("label"))
+        axD.fill_between(gam, 100.0 * np.asarray(b["D_lo"], float), 100.0 * np.asarray(b["D_hi"], float),
+                         color=col, alpha=0.3, lw=0, label=b.get("label"))
+
+    for j, (lab, g) in enumerate(thresholds):
+        if g is None:
+            continue
+        for ax in (axG, axD):
+            ax.axvline(100.0 * float(g), color="C3", ls=(0, (4, 2)), lw=1.0, alpha=0.9 - 0.2 * j, label=lab)
 
     for c in curves:
         args, kw = _style_kwargs(c.get("style"))

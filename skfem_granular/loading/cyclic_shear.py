@@ -25,7 +25,7 @@ from skfem_granular.loading.registry import Alpha, Controlled, Cycles, LoadPath,
 from skfem_granular.materials import KPA_PER_KGF_CM2
 from skfem_granular.key_types import key_error, real, values
 
-__all__ = ["CyclicShearLoading", "cyclic_shear", "cyclic_shear_strain", "loop_measures"]
+__all__ = ["CyclicShearLoading", "cyclic_shear", "cyclic_shear_strain", "loop_measures", "loops"]
 
 
 class CyclicShearLoading(Controlled):
@@ -60,13 +60,17 @@ class CyclicShearLoading(Controlled):
         return self
 
 
-def loop_measures(out, marks, Gmax):
-    """Per-cycle loop measures of a cyclic-shear history between the row
-    indices ``marks`` (stress- or strain-controlled); sets ``cycles``,
-    ``G_max`` and ``stable_from`` (the first cycle whose damping changes by
-    < 1e-3 from the one before) and returns ``out``."""
-    tau = out.array("tau")
-    gam = out.array("gamma")
+def loops(tau, gamma, marks, Gmax):
+    """Per-cycle loop measures of the rows between the indices ``marks``
+    (one cycle from each mark to the next): a list of dicts with ``cycle``,
+    ``amplitude`` τ_c and ``gamma_amplitude`` γ_c (half the peak-to-peak τ,
+    kgf/cm², and γ), ``G_secant`` = τ_c/γ_c (kgf/cm²), ``G_ratio`` (over
+    ``Gmax``; None without it), ``loop_area`` ΔW = ∮ τ dγ (kgf/cm², per unit
+    volume; trapezoids over the steps), ``damping`` λ = ΔW/(2π τ_c γ_c),
+    ``gamma_drift``, ``gamma_center`` and, from the second cycle on,
+    ``damping_change`` (relative to the cycle before)."""
+    tau = np.asarray(tau, dtype=float)
+    gam = np.asarray(gamma, dtype=float)
     cyc = []
     for k in range(len(marks) - 1):
         sl = slice(marks[k], marks[k + 1] + 1)
@@ -80,6 +84,15 @@ def loop_measures(out, marks, Gmax):
                         gamma_drift=float(g[-1] - g[0]), gamma_center=0.5 * float(g.max() + g.min())))
     for k in range(1, len(cyc)):
         cyc[k]["damping_change"] = abs(cyc[k]["damping"] - cyc[k - 1]["damping"]) / max(cyc[k]["damping"], 1e-300)
+    return cyc
+
+
+def loop_measures(out, marks, Gmax):
+    """Per-cycle loop measures (:func:`loops`) of a cyclic-shear history
+    between the row indices ``marks`` (stress- or strain-controlled); sets
+    ``cycles``, ``G_max`` and ``stable_from`` (the first cycle whose damping
+    changes by < 1e-3 from the one before) and returns ``out``."""
+    cyc = loops(out.array("tau"), out.array("gamma"), marks, Gmax) if out.rows else []
     out.cycles = cyc
     out.G_max = Gmax
     stable = [c["cycle"] for c in cyc[1:] if c.get("damping_change", 1.0) < 1e-3]

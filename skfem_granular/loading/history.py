@@ -18,7 +18,7 @@ from skfem_granular.fe.stepping import LoadHistory
 from skfem_granular.loading.axes import directions, principal_strains, principal_to_fe
 
 __all__ = ["HISTORY_COLUMNS", "HISTORY_UNITS", "LoadHistory", "ShearHistory", "BiaxialHistory", "CyclicIsotropicHistory",
-           "CyclicShearHistory", "ModuliHistory", "observer", "hertz_strain", "small_strain_shear_modulus"]
+           "CyclicShearHistory", "ModuliHistory", "ModulusReductionHistory", "observer", "hertz_strain", "small_strain_shear_modulus"]
 
 HISTORY_COLUMNS = ["step", "tau", "sxx", "syy", "sxy", "exx", "eyy", "gxy", "sigma1", "sigma2",
                    "eps1", "eps2", "gamma", "slid_fraction", "open_fraction", "iterations", "residual"]
@@ -73,6 +73,15 @@ class CyclicShearHistory(LoadHistory):
     cycles: list = field(default_factory=list)
     G_max: float | None = None
     stable_from: int | None = None
+
+
+@dataclass
+class ModulusReductionHistory(LoadHistory):
+    """Modulus reduction: one dict per strain amplitude γ_c (G_sec in
+    kgf/cm², G_sec/G_max, damping, status, the loop measures of every cycle)
+    and G_max (kgf/cm²) of the small-strain probe (None: it did not converge)."""
+    amplitudes: list = field(default_factory=list)
+    G_max: float | None = None
 
 
 @dataclass

@@ -2,7 +2,7 @@
 the [loading] key types the paths share.
 
 Each load path is one module of this package (isotropic, pure_shear,
-biaxial, cyclic_isotropic, cyclic_shear, moduli) that defines its keys, its
+biaxial, cyclic_isotropic, cyclic_shear, moduli, modulus_reduction) that defines its keys, its
 runners for every control, its summary fields, its figures and its PVD
 clock, and registers one entry (:class:`LoadPath`):
 
@@ -16,6 +16,9 @@ clock, and registers one entry (:class:`LoadPath`):
 * ``summary_fields`` and ``summary`` — the summary.json fields the path adds
   to each run's entry, and the function computing exactly those;
 * ``figures`` — ``figures(out_dir, entries, histories) -> [paths]``;
+* ``files`` — ``files(run_dir, entry, result) -> [paths]``: the path's own
+  files of one run beside its history (e.g. a table), written when the run
+  has an output directory (listed in the entry's ``files``);
 * ``clock`` — ``clock(run) -> LoadClock``: the PVD time of the run's steps;
 * ``outcome`` — ``outcome(ctx, res) -> (status, reason)``: whether the run
   reached what its scene asked ("ok", reason None) or ended early
@@ -134,6 +137,7 @@ class LoadPath:
     summary_fields: tuple = ()
     summary: Callable = _no_summary
     figures: Callable | None = None
+    files: Callable | None = None            # files(run_dir, entry, result) -> [paths]: the run's own tables
     clock: Callable | None = None            # clock(run) -> LoadClock (PVD time); None: the step number
     expand: tuple = (("sigma0", "s"), ("alpha", "a"))
     outcome: Callable = reached             # outcome(ctx, res) -> ("ok", None) | ("stopped", reason)
@@ -210,7 +214,7 @@ def names() -> tuple:
 
 
 #: The modules of the built-in paths, registered in this order on import.
-BUILTIN = ("isotropic", "pure_shear", "biaxial", "cyclic_isotropic", "cyclic_shear", "moduli")
+BUILTIN = ("isotropic", "pure_shear", "biaxial", "cyclic_isotropic", "cyclic_shear", "moduli", "modulus_reduction")
 
 for _m in BUILTIN:
     importlib.import_module(f"skfem_granular.loading.{_m}")
