@@ -168,8 +168,10 @@ def modulus_reduction(solver, sigma0, alpha, amplitudes, cycles, steps_per_cycle
         out.amplitudes.append(_amplitude_row(gc, cycles, Gmax, cyc, status, msg or None, len(out.rows) - first,
                                              out.newton_iterations - it0, out.cut_steps - cut0, stable_tol))
     if stopped:
+        skipped = sum(r["status"] == "skipped" for r in out.amplitudes)
         out.message = (f"{len(stopped)} of {len(amps)} amplitudes stopped: "
-                       + "; ".join(f"γ_c = {g:g}: {m}" for g, m in stopped))
+                       + "; ".join(f"γ_c = {g:g}: {m}" for g, m in stopped)
+                       + (f"; {skipped} skipped (after_stop = 'stop')" if skipped else ""))
     return out
 
 
