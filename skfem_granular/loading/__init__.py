@@ -6,7 +6,7 @@ registry they enter (:mod:`.registry`), the legs they are made of
 
 The functions scripts call are importable from here: ``pure_shear``,
 ``biaxial``, ``isotropic``, ``cyclic_isotropic``, ``cyclic_shear``,
-``cyclic_shear_strain``, ``moduli``, the strain-controlled variants, and
+``cyclic_shear_strain``, ``moduli``, ``modulus_reduction``, the strain-controlled variants, and
 ``StepControl``.
 """
 from skfem_granular.fe.stepping import LoadHistory, StepControl
@@ -23,6 +23,7 @@ from skfem_granular.loading.history import (HISTORY_COLUMNS, BiaxialHistory, Cyc
 from skfem_granular.loading.isotropic import isotropic
 from skfem_granular.loading.legs import shear_under_strain, straight_leg, stress_leg, strain_leg
 from skfem_granular.loading.moduli import moduli, uniform_stress_moduli
+from skfem_granular.loading.modulus_reduction import modulus_reduction
 from skfem_granular.loading.pure_shear import pure_shear, strain_controlled_pure_shear
 
 __all__ = ["registry", "StepControl", "LoadHistory", "HISTORY_COLUMNS", "ShearHistory", "BiaxialHistory",
@@ -30,5 +31,5 @@ __all__ = ["registry", "StepControl", "LoadHistory", "HISTORY_COLUMNS", "ShearHi
            "principal_strains", "gamma_weights", "strain_vector", "first_slip_prediction", "isotropic",
            "pure_shear", "strain_controlled_pure_shear", "biaxial", "strain_controlled_biaxial", "poisson_along",
            "cyclic_isotropic", "cyclic_shear", "cyclic_shear_strain", "loop_measures", "moduli",
-           "uniform_stress_moduli", "classify", "hertz_strain", "small_strain_shear_modulus", "stress_leg",
+           "uniform_stress_moduli", "modulus_reduction", "classify", "hertz_strain", "small_strain_shear_modulus", "stress_leg",
            "straight_leg", "shear_under_strain", "strain_leg"]
