@@ -15,7 +15,8 @@ then ``cycles`` × (+γ_c → −γ_c → +γ_c), γ = ε1 − ε2 measured from
 consolidated (isotropic) start along the axes at α.  Continuing on the
 specimen rather than restarting from the consolidated state: a contact of
 the element is a Mindlin–Deresiewicz contact, whose memory of smaller loops
-is erased by a larger one (Masing's rules; report Appendix C); the loop at
+is erased by a larger one (Masing's rules, as the contact algorithm of the
+report's Appendix C keeps them); the loop at
 γ_c after the smaller amplitudes is the loop at γ_c from the virgin state,
 as far as the contact forces return to the same state — so both give the
 same curve where the history has no effect, and the continuation is both
