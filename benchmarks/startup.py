@@ -1,0 +1,134 @@
+"""Whole-process wall times of the command line, warm (issue 19).
+
+Measures in one run, for each source tree given (``--tree NAME=DIR``, put
+first on PYTHONPATH; default: this checkout), with the trees' runs
+interleaved so that every tree sees the same load of a shared machine:
+
+* ``python -c pass``                          the interpreter's start-up
+* ``python -c "import numpy, scipy.sparse, skfem"``  the floor: the imports
+  every command needs
+* ``skfem-granular --help``
+* ``skfem-granular run``                      the default scene, in an empty
+  temporary directory (it writes ``out/`` there), plus the split it prints
+  itself (start-up and imports, runs, figures)
+* ``skfem-granular arrays --out TMP`` and ``skfem-granular scm --out TMP``
+
+Each command is run once to warm the caches (the numba kernel cache, the
+bytecode, the page cache), then ``--repeat`` times (default 3); the median
+is printed, and with two or more trees the ratio of each tree to the first.
+Timings of a shared machine are noisy: compare the ratios of one run.
+
+Usage::
+
+    PYTHONPATH=. python benchmarks/startup.py
+    python benchmarks/startup.py --tree before=/work/wt/old --tree after=.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+_SPLIT = re.compile(r"total wall time ([\d.]+) s \(start-up and imports ([\d.]+) s, "
+                    r"runs ([\d.]+) s, figures ([\d.]+) s\)")
+
+
+def _env(tree):
+    env = dict(os.environ, OMP_NUM_THREADS="1", NUMBA_NUM_THREADS="1")
+    env["PYTHONPATH"] = os.path.abspath(tree) + (os.pathsep + env["PYTHONPATH"]
+                                                 if env.get("PYTHONPATH") else "")
+    return env
+
+
+def _script():
+    """The console script's real file (a pyenv shim's target, else the one on
+    PATH); run with this interpreter so that no shim is timed."""
+    here = os.path.join(os.path.dirname(sys.executable), "skfem-granular")
+    return here if os.path.exists(here) else shutil.which("skfem-granular")
+
+
+def commands():
+    """name → argv (``{tmp}`` is a fresh temporary directory per call)."""
+    py = sys.executable
+    cli = [py, _script()] if _script() else [py, "-m", "skfem_granular.app.cli"]
+    return {
+        "python -c pass": [py, "-c", "pass"],
+        "floor: import numpy, scipy.sparse, skfem": [py, "-c", "import numpy, scipy.sparse, skfem"],
+        "skfem-granular --help": cli + ["--help"],
+        "skfem-granular run": cli + ["run"],
+        "skfem-granular arrays": cli + ["arrays", "--out", "{tmp}"],
+        "skfem-granular scm": cli + ["scm", "--out", "{tmp}"],
+    }
+
+
+def time_once(argv, tree):
+    """(wall seconds, stdout) of one process, in an empty temporary directory."""
+    with tempfile.TemporaryDirectory(prefix="startup_bench_") as tmp:
+        args = [a.replace("{tmp}", tmp) for a in argv]
+        t0 = time.perf_counter()
+        p = subprocess.run(args, cwd=tmp, env=_env(tree), capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+    if p.returncode != 0:
+        raise RuntimeError(f"{' '.join(args)} exited {p.returncode}:\n{p.stderr[-2000:]}")
+    return wall, p.stdout
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--tree", action="append", default=None, metavar="NAME=DIR",
+                    help="a source tree to time (repeatable; default: this checkout)")
+    ap.add_argument("--repeat", type=int, default=3, help="timed runs per command (median; default 3)")
+    ap.add_argument("--only", default=None, help="time only the commands whose name contains this")
+    a = ap.parse_args(argv)
+    if a.repeat < 1:
+        ap.error("--repeat must be >= 1")
+    trees = {}
+    for t in a.tree or [f"this={os.path.dirname(os.path.dirname(os.path.abspath(__file__)))}"]:
+        name, sep, d = t.partition("=")
+        if not sep or not os.path.isdir(os.path.join(d, "skfem_granular")):
+            ap.error(f"--tree must be NAME=DIR with DIR holding skfem_granular/, got {t!r}")
+        trees[name] = d
+    cmds = {k: v for k, v in commands().items() if a.only is None or a.only in k}
+    walls = {(c, t): [] for c in cmds for t in trees}
+    splits = {t: [] for t in trees}
+    for c, argv_ in cmds.items():
+        for t, d in trees.items():            # warm-up, not timed
+            time_once(argv_, d)
+        for _ in range(a.repeat):
+            for t, d in trees.items():        # interleaved: the trees see the same load
+                w, out = time_once(argv_, d)
+                walls[c, t].append(w)
+                m = _SPLIT.search(out) if c == "skfem-granular run" else None
+                if m:
+                    splits[t].append(tuple(float(x) for x in m.groups()))
+    first = next(iter(trees))
+    names = list(trees)
+    head = f"{'command (median of ' + str(a.repeat) + ', warm)':<44}" + "".join(f"{n:>12}" for n in names)
+    if len(names) > 1:
+        head += "".join(f"{n + '/' + first:>16}" for n in names[1:])
+    print(f"python {sys.version.split()[0]}, {os.cpu_count()} cores, load average "
+          f"{os.getloadavg()[0]:.2f}; wall seconds")
+    print(head)
+    print("-" * len(head))
+    for c in cmds:
+        med = {t: statistics.median(walls[c, t]) for t in trees}
+        line = f"{c:<44}" + "".join(f"{med[t]:>12.2f}" for t in names)
+        line += "".join(f"{med[t] / med[first]:>16.2f}" for t in names[1:])
+        print(line)
+    if any(splits.values()):
+        print("the run's own split (median): total / start-up and imports / runs / figures (s)")
+        for t in names:
+            if splits[t]:
+                cols = list(zip(*splits[t]))
+                print(f"  {t:<10} " + " / ".join(f"{statistics.median(col):.2f}" for col in cols))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
