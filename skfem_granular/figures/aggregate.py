@@ -48,7 +48,7 @@ def plot_shear_curves(path, runs, title: str | None = None, dpi: int = DPI) -> P
         or tau, or a (γ, q) pair) marked with a cross.
     Returns ``Path(path)``.
     """
-    fig, ax = new_figure(size=(6.4, 4.8))
+    fig, ax = new_figure(size=(6.4, 4.8), layout="fixed")
     markers_done = False
     for i, r in enumerate(runs):
         g = np.asarray(r["gamma"], dtype=float)

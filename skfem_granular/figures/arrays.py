@@ -36,7 +36,7 @@ def write_array_figures(outdir, material=QUARTZ_TABLE3):
     paths = []
 
     s0 = np.logspace(-1, 3, 100)                      # psi
-    fig, ax = new_figure(size=_SIZE)
+    fig, ax = new_figure(size=_SIZE, layout="fixed")
     ax.loglog(s0, 100 * arrays.threshold_strain("sc", s0, m), label="sc, pure shear (Eq. B4)")
     ax.loglog(s0, 100 * arrays.threshold_strain("bcc", s0, m), label="bcc, triaxial (derived)")
     ax.loglog(s0, 4.5e-3 * s0 ** (2 / 3), "k:", lw=1, label="report B5: 4.5e-3 σ0^{2/3} %")
@@ -45,21 +45,21 @@ def write_array_figures(outdir, material=QUARTZ_TABLE3):
     paths.append(_save(fig, outdir, "fig27_threshold_strain.png"))
 
     K = np.linspace(1, 4, 100)
-    fig, ax = new_figure(size=_SIZE)
+    fig, ax = new_figure(size=_SIZE, layout="fixed")
     ax.plot(K, arrays.normalized_gmax(K, 0.5), label="Ĝ = 2K^{0.25}/(1+K^{0.5})")
     ax.plot(K, arrays.normalized_gmax(K, 1 / 3), "--", label="Hertz exponent 1/3")
     label(ax, "K = σ_v/σ_h", "normalised G_max", title="Fig. 30 — sc array, G_max vs stress ratio", legend=8, grid="major")
     paths.append(_save(fig, outdir, "fig30_gmax_vs_K.png"))
 
     nus = np.linspace(0.0, 0.499, 60)
-    fig, ax = new_figure(size=_SIZE)
+    fig, ax = new_figure(size=_SIZE, layout="fixed")
     for kind in arrays.KINDS:
         ax.plot(nus, arrays.poisson_ratio(kind, nus, material), label=kind)
     label(ax, "Poisson's ratio of the spheres ν_s", "Poisson's ratio of the array ν", title="Fig. 32 — Poisson's ratio of cubic arrays", legend=True, grid="major")
     paths.append(_save(fig, outdir, "fig32_poisson.png"))
 
     f = np.linspace(0.0, 0.9, 91)
-    fig, ax = new_figure(size=_SIZE)
+    fig, ax = new_figure(size=_SIZE, layout="fixed")
     labels = {"sc": "sc along [110]", "bcc": "bcc (B40)", "fcc": "fcc (B50)"}
     for kind in arrays.KINDS:
         ax.plot(f, arrays.failure_obliquity(kind, f), label=labels[kind])
@@ -88,25 +88,33 @@ def write_scm_figures(outdir, material=QUARTZ_TABLE3, verbose=True):
     os.makedirs(outdir, exist_ok=True)
     m = arrays.psi_material(material)
     s0 = np.logspace(-1, 3, 100)
+    sig = np.array(RATIO_SIGMA0_PSI)
     paths, info = [], {"ratio": {}, "fractions": {}, "nu_star": {}}
+    solved = {}
     for num, e in zip((41, 42, 43), SCM_VOID_RATIOS):
-        r = scm.self_consistent(e, s0, m)
+        # one solve per void ratio, on the plotted σ0 and the table's σ0 together:
+        # the scaled solution does not depend on σ0 (G*, K* ∝ σ0^{1/3}, Eqs. 55-61),
+        # so these are the numbers of separate calls
+        both = scm.self_consistent(e, np.concatenate([s0, sig]), m)
+        r = {k: (v[:s0.size] if isinstance(v, np.ndarray) and v.shape[:1] == (s0.size + sig.size,) else v)
+             for k, v in both.items()}
+        solved[e] = r
         hr = scm.hardin_richart_G(e, s0, "psi")
-        fig, ax = new_figure(size=_SIZE)
+        fig, ax = new_figure(size=_SIZE, layout="fixed")
         ax.loglog(s0, r["G"], label="self-consistent model G*")
         ax.fill_between(s0, r["reuss_G"], r["voigt_G"], alpha=0.2, label="Reuss–Voigt bounds")
         ax.loglog(s0, hr, "k--", label="Hardin–Richart (Eq. 1), uncycled sand")
         label(ax, "isotropic confining pressure σ0 (psi)", "G_max (psi)", title=f"Fig. {num} — e = {e}", legend=8, grid="both")
         paths.append(_save(fig, outdir, f"fig{num}_gmax_e{e:.2f}.png"))
-        sig = np.array(RATIO_SIGMA0_PSI)
-        info["ratio"][e] = dict(zip(RATIO_SIGMA0_PSI, model_to_correlation_ratio(e, sig, material).tolist()))
+        ratio = both["G"][s0.size:] / scm.hardin_richart_G(e, sig, "psi")     # model_to_correlation_ratio
+        info["ratio"][e] = dict(zip(RATIO_SIGMA0_PSI, ratio.tolist()))
         info["fractions"][e] = r["fractions"]
         info["nu_star"][e] = r["nu"]
 
     e = 0.54
-    ev = scm.volumetric_strain(e, s0, m)
-    _, K = scm.effective_moduli(e, s0, m)
-    fig, ax = new_figure(size=_SIZE)
+    K = solved[e]["K"] if e in solved else scm.effective_moduli(e, s0, m)[1]
+    ev = 1.5 * s0 / K                                 # scm.volumetric_strain: ∫dσ/K* = 1.5σ0/K*
+    fig, ax = new_figure(size=_SIZE, layout="fixed")
     ax.plot(100 * ev, s0, label="model, ε_v = ∫dσ/K* = 1.5σ0/K*")
     ax.plot(100 * s0 / K, s0, ":", label="report's ε_v = σ0/K*")
     ax.set_xlim(0, 100 * ev[s0 <= 100].max())
