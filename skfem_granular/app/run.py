@@ -220,14 +220,14 @@ def run_scene(scene=None, out=None, progress=None, on_result=None):
     if out is not None:
         Path(out).mkdir(parents=True, exist_ok=True)
     summary = dict(units="stress kgf/cm², length cm, strain dimensionless", scene=sc.to_dict(), runs=entries)
-    for run in runs:
+    for i, run in enumerate(runs):
         if out is not None:
             summary["in_progress"] = run.label          # an interrupted run says which one it was
             write_summary(Path(out) / "summary.json", summary)
         e, h = run_one(run, out, progress=progress)
         entries.append(e)
         hists[run.label] = h
-        if out is not None:
+        if out is not None and i < len(runs) - 1:      # after the last run: the final write below
             summary["wall_time_s"] = time.perf_counter() - t0
             write_summary(Path(out) / "summary.json", summary)
     summary["wall_time_s"] = time.perf_counter() - t0

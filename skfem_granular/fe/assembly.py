@@ -12,10 +12,13 @@ Signs: tension positive (FE convention).  Units kgf/cm², cm.
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sp
-import skfem as fe
 
 from skfem_granular.fe import voigt
+
+# scipy.sparse and scikit-fem are imported in the functions that use them:
+# 0.3-0.45 s of every start (scipy's array-API set-up, scikit-fem's modules)
+# that the commands without a finite-element run (--help, arrays, scm,
+# schema, contact) need not pay.
 
 
 class StiffnessPattern:
@@ -58,6 +61,7 @@ class StiffnessPattern:
     def fill(self, Ke):
         """CSR matrix of the element matrices ``Ke`` (nel, nloc, nloc) summed
         into the pattern (the index arrays are shared between calls)."""
+        import scipy.sparse as sp      # third-party, lazy: see the imports above
         data = np.bincount(self.pos, weights=Ke.ravel(), minlength=self.nnz + 1)[:self.nnz]
         K = sp.csr_matrix((data, self.indices, self.indptr), shape=self.shape, copy=False)
         K.has_sorted_indices = True          # by construction (sorted keys)
@@ -138,6 +142,7 @@ def traction_vectors(mesh, element, intorder=4):
     (n_v, N) for σ⁰ = e_xx, e_yy, e_xy in 2-D and e_xx, e_yy, e_zz, e_yz,
     e_xz, e_xy in 3-D (a unit shear component is σ⁰_ij = σ⁰_ji = 1).  The
     load of an FE stress vector σ⁰ (tension positive) is Σ_a σ⁰_a F[a]."""
+    import skfem as fe                 # third-party, lazy: see the imports above
     d = int(mesh.dim())
     I, J = voigt.index_pairs(d)
     fb = fe.FacetBasis(mesh, element, facets=mesh.boundary_facets(), intorder=intorder)

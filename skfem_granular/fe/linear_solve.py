@@ -9,11 +9,13 @@ stability monitors use (:mod:`skfem_granular.fe.stability`).
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from skfem_granular.fe.amg_solve import AMGSolver
 from skfem_granular.key_types import LINEAR_SOLVERS  # noqa: F401  (the names and what each does)
+
+# scipy.sparse(.linalg) is imported in the functions that use it: 0.3-0.45 s
+# of every start (with scikit-fem, fe.assembly) that the commands without a
+# finite-element run (--help, arrays, scm, schema, contact) need not pay.
 
 
 class SingularTangent(RuntimeError):
@@ -68,6 +70,7 @@ class _SuperLU:
         self._lu = None
 
     def factor(self, A):
+        import scipy.sparse.linalg as spla      # third-party, lazy: see the imports above
         try:
             self._lu = spla.splu(A.tocsc(), permc_spec=self.permc_spec)
         except RuntimeError as exc:           # "Factor is exactly singular"
@@ -115,6 +118,7 @@ def det_sign(lu):
 def node_graph(A, dof_node):
     """The node graph (CSR, no diagonal, symmetric) of A's sparsity, the
     DOFs grouped into nodes by ``dof_node`` (DOF → node index)."""
+    import scipy.sparse as sp      # third-party, lazy: see the imports above
     m = int(dof_node.max()) + 1
     C = A.tocoo()
     G = sp.csr_matrix((np.ones(C.nnz, np.int8), (dof_node[C.row], dof_node[C.col])), shape=(m, m))
@@ -208,6 +212,8 @@ class _NestedDissectionSuperLU:
         return np.argsort(rank[dof_node], kind="stable")
 
     def factor(self, A):
+        import scipy.sparse as sp      # third-party, lazy: see the imports above
+        import scipy.sparse.linalg as spla      # third-party, lazy: see the imports above
         A = A.tocsr()
         p = self._pattern
         if p is None or not (np.array_equal(p[0], A.indptr) and np.array_equal(p[1], A.indices)):
@@ -452,6 +458,7 @@ class LinearSolver:
         return self.direct if ok else None
 
     def _krylov(self, A, b, rtol):
+        import scipy.sparse.linalg as spla      # third-party, lazy: see the imports above
         M = spla.LinearOperator(A.shape, matvec=self.direct.solve, dtype=float)
         count = [0]
 

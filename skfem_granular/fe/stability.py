@@ -19,7 +19,6 @@ sign(det K) or Kᵀ solves here).
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse.linalg as spla
 
 from skfem_granular.fe.linear_solve import SingularTangent, _SuperLU, det_sign
 
@@ -62,6 +61,7 @@ def state_stability(K, g, factor=None, eig=True, K0_scale=1.0):
     psi = _inverse_iteration(factor.solve_t, g.size)
     out["mode_load"] = float(abs(psi @ g) / max(np.linalg.norm(g), 1e-300))
     if eig:
+        import scipy.sparse.linalg as spla   # third-party, lazy, as in fe.linear_solve
         Ks = 0.5 * (K + K.T).tocsc()
         try:
             val = spla.eigsh(Ks, k=1, sigma=0.0, which="LM", return_eigenvectors=False, tol=1e-6)[0]

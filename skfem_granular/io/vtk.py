@@ -16,8 +16,24 @@ from skfem_granular.io.results import _atomic_write_text
 import math
 import os
 from pathlib import Path
-from xml.sax.saxutils import quoteattr
 import numpy as np
+
+
+#: what :func:`quoteattr` replaces, in this order (``&`` first)
+_ATTR_ENTITIES = (("&", "&amp;"), (">", "&gt;"), ("<", "&lt;"), ("\n", "&#10;"), ("\r", "&#13;"), ("\t", "&#9;"))
+
+
+def quoteattr(data: str) -> str:
+    """An XML attribute value, quoted: the result of
+    ``xml.sax.saxutils.quoteattr(data)``, without importing xml.sax (which
+    imports urllib.request, http.client and email: 10-30 ms of every start)."""
+    for a, b in _ATTR_ENTITIES:
+        data = data.replace(a, b)
+    if '"' not in data:
+        return f'"{data}"'
+    if "'" not in data:
+        return f"'{data}'"
+    return '"' + data.replace('"', "&quot;") + '"'
 
 
 class PVDWriter:
