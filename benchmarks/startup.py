@@ -5,8 +5,10 @@ first on PYTHONPATH; default: this checkout), with the trees' runs
 interleaved so that every tree sees the same load of a shared machine:
 
 * ``python -c pass``                          the interpreter's start-up
-* ``python -c "import numpy, scipy.sparse, skfem"``  the floor: the imports
-  every command needs
+* ``python -c "import numpy, scipy.sparse, skfem"``  the floor of a run: the
+  imports every finite-element run needs (and the same after ``import
+  skfem_granular``; ``import numba``; ``import matplotlib``'s Figure and Agg:
+  what the default run adds)
 * ``skfem-granular --help``
 * ``skfem-granular run``                      the default scene, in an empty
   temporary directory (it writes ``out/`` there), plus the split it prints
@@ -60,6 +62,10 @@ def commands():
     return {
         "python -c pass": [py, "-c", "pass"],
         "floor: import numpy, scipy.sparse, skfem": [py, "-c", "import numpy, scipy.sparse, skfem"],
+        # the same with the tree's package first (its lazy_numpy, if it has one)
+        "  the same after import skfem_granular": [py, "-c", "import skfem_granular, scipy.sparse, skfem"],
+        "  import numba": [py, "-c", "import numba"],
+        "  import matplotlib (Figure, Agg)": [py, "-c", "import matplotlib.figure, matplotlib.backends.backend_agg"],
         "skfem-granular --help": cli + ["--help"],
         "skfem-granular run": cli + ["run"],
         "skfem-granular arrays": cli + ["arrays", "--out", "{tmp}"],
