@@ -17,8 +17,10 @@ interleaved so that every tree sees the same load of a shared machine:
 
 Each command is run once to warm the caches (the numba kernel cache, the
 bytecode, the page cache), then ``--repeat`` times (default 3); the median
-is printed, and with two or more trees the ratio of each tree to the first.
-Timings of a shared machine are noisy: compare the ratios of one run.
+of the wall and of the CPU time (user + system of the process) is printed,
+and with two or more trees the ratio of each tree to the first.  Timings of
+a shared machine are noisy: compare the ratios of one run, and the CPU
+times rather than the wall times when the machine is loaded.
 
 Usage::
 
@@ -30,6 +32,7 @@ from __future__ import annotations
 import argparse
 import os
 import re
+import resource
 import shutil
 import statistics
 import subprocess
@@ -73,16 +76,24 @@ def commands():
     }
 
 
+def _children_cpu():
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
 def time_once(argv, tree):
-    """(wall seconds, stdout) of one process, in an empty temporary directory."""
+    """(wall seconds, CPU seconds, stdout) of one process, in an empty
+    temporary directory."""
     with tempfile.TemporaryDirectory(prefix="startup_bench_") as tmp:
         args = [a.replace("{tmp}", tmp) for a in argv]
+        c0 = _children_cpu()
         t0 = time.perf_counter()
         p = subprocess.run(args, cwd=tmp, env=_env(tree), capture_output=True, text=True)
         wall = time.perf_counter() - t0
+        cpu = _children_cpu() - c0
     if p.returncode != 0:
         raise RuntimeError(f"{' '.join(args)} exited {p.returncode}:\n{p.stderr[-2000:]}")
-    return wall, p.stdout
+    return wall, cpu, p.stdout
 
 
 def main(argv=None):
@@ -102,31 +113,36 @@ def main(argv=None):
         trees[name] = d
     cmds = {k: v for k, v in commands().items() if a.only is None or a.only in k}
     walls = {(c, t): [] for c in cmds for t in trees}
+    cpus = {(c, t): [] for c in cmds for t in trees}
     splits = {t: [] for t in trees}
     for c, argv_ in cmds.items():
         for t, d in trees.items():            # warm-up, not timed
             time_once(argv_, d)
         for _ in range(a.repeat):
             for t, d in trees.items():        # interleaved: the trees see the same load
-                w, out = time_once(argv_, d)
+                w, cpu, out = time_once(argv_, d)
                 walls[c, t].append(w)
+                cpus[c, t].append(cpu)
                 m = _SPLIT.search(out) if c == "skfem-granular run" else None
                 if m:
                     splits[t].append(tuple(float(x) for x in m.groups()))
     first = next(iter(trees))
     names = list(trees)
-    head = f"{'command (median of ' + str(a.repeat) + ', warm)':<44}" + "".join(f"{n:>12}" for n in names)
-    if len(names) > 1:
-        head += "".join(f"{n + '/' + first:>16}" for n in names[1:])
     print(f"python {sys.version.split()[0]}, {os.cpu_count()} cores, load average "
-          f"{os.getloadavg()[0]:.2f}; wall seconds")
-    print(head)
-    print("-" * len(head))
-    for c in cmds:
-        med = {t: statistics.median(walls[c, t]) for t in trees}
-        line = f"{c:<44}" + "".join(f"{med[t]:>12.2f}" for t in names)
-        line += "".join(f"{med[t] / med[first]:>16.2f}" for t in names[1:])
-        print(line)
+          f"{os.getloadavg()[0]:.2f}")
+    for short, title, data in (("wall s", "wall seconds", walls),
+                               ("CPU s", "CPU seconds (user + system; steadier on a shared machine)", cpus)):
+        head = f"{short + ', median of ' + str(a.repeat) + ', warm':<44}" + "".join(f"{n:>12}" for n in names)
+        if len(names) > 1:
+            head += "".join(f"{n + '/' + first:>16}" for n in names[1:])
+        print(title)
+        print(head)
+        print("-" * len(head))
+        for c in cmds:
+            med = {t: statistics.median(data[c, t]) for t in trees}
+            line = f"{c:<44}" + "".join(f"{med[t]:>12.2f}" for t in names)
+            line += "".join(f"{med[t] / med[first]:>16.2f}" for t in names[1:])
+            print(line)
     if any(splits.values()):
         print("the run's own split (median): total / start-up and imports / runs / figures (s)")
         for t in names:
