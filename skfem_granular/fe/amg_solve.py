@@ -39,7 +39,9 @@ Units: whatever K and r carry (kgf/cm, kgf in the FE model).
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse.linalg as spla
+
+# scipy.sparse.linalg is imported where it is used, as in fe.linear_solve (the
+# commands without a finite-element run need not pay its import)
 
 
 def rigid_body_modes(coords, components):
@@ -124,6 +126,7 @@ class AMGSolver:
 
     # ------------------------------------------------------------------ solve
     def _bicgstab(self, b, rtol, maxiter):
+        import scipy.sparse.linalg as spla      # third-party, lazy: see the imports above
         A = self._A
         M = self._ml.aspreconditioner(cycle="V")
         count = [0]
