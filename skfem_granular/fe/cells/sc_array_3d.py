@@ -135,6 +135,7 @@ class ConeLegs:
     def __init__(self, law):
         self.law = law
         self.f = law.f
+        self.compiled = getattr(law, "backend", "numpy") == "kernel" and law.max_groups is None
 
     def initial(self, m, N0):
         """m virgin contacts under the normal force N0 (m,)."""
@@ -156,7 +157,12 @@ class ConeLegs:
         """A straight force leg of every contact from ``state`` to (N1 (m,),
         T1 (m, 2)).  Returns (δ (m, 2), ∂δ/∂T (m, 2, 2) with [a, b] = ∂δ_a/∂T_b,
         ∂δ/∂N (m, 2), new state): one vectorised pass of 3m complex contacts
-        (complex step in Tx, Ty and N; exact to round-off)."""
+        (complex step in Tx, Ty and N; exact to round-off) with the numpy law
+        (``backend="numpy"``), or the compiled plane kernel's legs and
+        analytic derivatives (``backend="kernel"``)."""
+        if self.compiled:
+            new, D = self.law.plane_force_step(state, N1, T1)
+            return np.array(new.delta, copy=True), D[:, :, :2].copy(), D[:, :, 2].copy(), new
         m = state.n
         big = type(state)(*(np.concatenate([getattr(state, k)] * 3) for k in state.__slots__))
         Nc = np.concatenate([N1, N1, N1 + 1j * _H]).astype(complex)
@@ -352,7 +358,9 @@ class ArrayElementMaterial3D:
     material : sphere material (default QUARTZ_1964).
     radius : sphere radius R (cm; results do not depend on it).
     law_options : options of the yield-cone law (checked by the law), e.g.
-        ``substeps`` of every load step (default 1 here).
+        ``substeps`` of every load step (default 1 here), ``backend``:
+        "numpy" (default here: unbounded history, complex-step derivatives)
+        or "kernel" (the compiled plane kernel, bounded history).
     tol : relative tolerance of the point solve (default 1e-12);
         max_iterations : its iteration cap (RuntimeError beyond it).
 
@@ -381,7 +389,7 @@ class ArrayElementMaterial3D:
         self.area = 4.0 * self.R * self.R
         self.tol = float(tol)
         self.max_iterations = int(max_iterations)
-        opts = {"substeps": 1, **(law_options or {})}
+        opts = {"substeps": 1, "backend": "numpy", **(law_options or {})}
         self.legs = ConeLegs(make_law("yield-cone", material=material, radius=self.R, **opts))
         self.f = self.legs.f
         self.rotations = Q
