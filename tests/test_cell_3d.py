@@ -299,3 +299,28 @@ def test_isotropic_compression_through_the_solver_on_hex20():
         np.testing.assert_allclose(fl["stress"], -s1 * voigt.kronecker(3)[:, None, None] + 0 * fl["stress"],
                                    atol=1e-8 * s1)
 
+
+
+def test_compiled_backend_equals_the_numpy_reference_on_a_mixed_path():
+    """The default backend (the compiled plane kernel) and the numpy law give
+    the same stresses, to 1e-9 of their scale, along a path of mixed shears
+    with partial slip, reloading and normal changes on rotated cells (both
+    integrate the same law).  Tangents to 1e-7 of their scale: measured,
+    they agree to ≤ 1.5e-12 at seven of the eight steps and to 2.3e-9 at one
+    (also with merges off, so not the bounded history; no contact slides
+    there) — the cause of that one is not pinned down, and the bound is
+    the accuracy the tangent needs (the cell's tangent is checked against
+    central differences to 1e-6)."""
+    Q = _rot(4, 7)
+    cells = [ArrayElementMaterial3D(Q, 2, material=MAT, law_options={"backend": b}) for b in ("kernel", "numpy")]
+    e0 = [_iso(c) for c in cells][0]
+    rng = np.random.default_rng(3)
+    e = e0.copy()
+    for k in range(8):
+        e = e0 + np.r_[0.02 * e0[:3] * rng.uniform(-1, 1, 3), 0.35 * GT * rng.uniform(-1, 1, 3)]
+        out = [c.integrate(_axes_strain(c, e)) for c in cells]
+        for c in cells:
+            c.commit()
+        (s1, D1), (s2, D2) = out
+        assert np.abs(s1 - s2).max() <= 1e-9 * np.abs(s2).max(), k
+        assert np.abs(D1 - D2).max() <= 1e-7 * np.abs(D2).max(), k

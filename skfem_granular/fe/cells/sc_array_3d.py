@@ -359,8 +359,9 @@ class ArrayElementMaterial3D:
     radius : sphere radius R (cm; results do not depend on it).
     law_options : options of the yield-cone law (checked by the law), e.g.
         ``substeps`` of every load step (default 1 here), ``backend``:
-        "numpy" (default here: unbounded history, complex-step derivatives)
-        or "kernel" (the compiled plane kernel, bounded history).
+        "kernel" (default: the compiled plane kernel, analytic derivatives,
+        bounded history) or "numpy" (the reference: unbounded history,
+        complex-step derivatives; 7–10× slower per point).
     tol : relative tolerance of the point solve (default 1e-12);
         max_iterations : its iteration cap (RuntimeError beyond it).
 
@@ -389,7 +390,7 @@ class ArrayElementMaterial3D:
         self.area = 4.0 * self.R * self.R
         self.tol = float(tol)
         self.max_iterations = int(max_iterations)
-        opts = {"substeps": 1, "backend": "numpy", **(law_options or {})}
+        opts = {"substeps": 1, "backend": "kernel", **(law_options or {})}
         self.legs = ConeLegs(make_law("yield-cone", material=material, radius=self.R, **opts))
         self.f = self.legs.f
         self.rotations = Q
