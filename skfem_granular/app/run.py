@@ -179,6 +179,10 @@ def run_one(run, out_dir=None, progress=None):
                  wall_time_s=wall,
                  steps=res.steps, newton_iterations=res.newton_iterations, cut_steps=res.cut_steps,
                  line_search_cuts=res.line_search_cuts, linear_solver=solver.linear_solver,
+                 # stick–slip corners (fe.newton): iterations in which some point changed
+                 # state, steps solved with the regularised cap and its largest error
+                 corner_iterations=res.corner_iterations, corner_retries=res.corner_retries,
+                 cap_error=res.cap_error,
                  max_residual=res.max_residual, message=res.message, n_elements=mm.n_elements,
                  element_first_slip=res.element_first_slip.tolist() if res.element_first_slip is not None else None,
                  newton_residuals=res.residual_log,

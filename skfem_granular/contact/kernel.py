@@ -684,8 +684,9 @@ def series_shear(A, B, NA, NB, target, k, f, cH, capacity, tol, root_tol, tA, tB
     that force; an open contact carries no shear and takes the kinematics.
 
     A, B, tA, tB: tuples (Q, m, lo, hi, ng, sc, st) of committed and trial
-    arrays.  out (n, 8): T, slip (0/±1), dT/dtarget, dT/dN_A, dT/dN_B,
-    iterations, storage overflow flag, open flag bits (1: A, 2: B).
+    arrays.  out (n, 9): T, slip (0/±1), dT/dtarget, dT/dN_A, dT/dN_B,
+    iterations, storage overflow flag, open flag bits (1: A, 2: B), the
+    excess of the target over δ_A + δ_B at the cap in gross slip (≥ 0).
     Points i0 ≤ i < i1; releases the GIL (see :func:`run_chunks`)."""
     Q, m, lo, hi, dQ, dm, dlo, dhi, sc, dsc = _scratch(A[0].shape[1])
     csca = A[5]
@@ -696,7 +697,7 @@ def series_shear(A, B, NA, NB, target, k, f, cH, capacity, tol, root_tol, tA, tB
         openA = not NA[i] > 0.0
         openB = not NB[i] > 0.0
         tgt = target[i]
-        for s in range(8):
+        for s in range(9):
             out[i, s] = 0.0
         out[i, 7] = (1.0 if openA else 0.0) + (2.0 if openB else 0.0)
         for s in range(3):
@@ -762,6 +763,7 @@ def series_shear(A, B, NA, NB, target, k, f, cH, capacity, tol, root_tol, tA, tB
                     if (ge <= 0.0) if e == 0 else (ge >= 0.0):
                         slip = 1.0 if e == 0 else -1.0
                         T = end
+                        out[i, 8] = -slip * ge
                     elif e == 0:
                         known_hi = True
                     else:

@@ -121,7 +121,11 @@ class SeriesShear:
     slip (n,) bool: gross slip of the weak contact; dT_dtarget, dT_dNA,
     dT_dNB (n,): the consistent derivatives of T with respect to the
     relative displacement 2Rγ12 (cm) and the two normal forces (kgf);
-    iterations: root-solve iterations (largest over the points, and total)."""
+    iterations: root-solve iterations (largest over the points, and total);
+    excess_slip (n,) or None: at points in gross slip, the part of the
+    target 2Rγ12 beyond the sum of both contacts' displacements at the cap
+    T = ±f N_weak (cm, ≥ 0; 0 elsewhere) — what a regularised cap
+    (:mod:`skfem_granular.fe.cells.sc_array`) turns into stress."""
 
     T: np.ndarray
     A: object
@@ -132,6 +136,7 @@ class SeriesShear:
     dT_dNB: np.ndarray
     iterations: int = 0
     iterations_total: int = 0
+    excess_slip: np.ndarray | None = None
 
 
 def _put(dst, idx, src):

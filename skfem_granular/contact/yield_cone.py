@@ -628,7 +628,7 @@ class YieldConeLaw(ContactLaw):
         else:
             tA = LineState.empty(n, A.width)
             tB = LineState.empty(n, B.width)
-        out = np.zeros((n, 8))
+        out = np.zeros((n, 9))
         f, cH = self._kernel_consts()
         kernel.run_chunks(kernel.series_shear, n, A.arrays(), B.arrays(), NA, NB, target, self.substeps, f, cH,
                           self.capacity, self.merge_tol, float(root_tol), tA.arrays(), tB.arrays(), out)
@@ -638,7 +638,7 @@ class YieldConeLaw(ContactLaw):
                                "this is a bug, please report it")
         it = out[:, 5]
         return SeriesShear(out[:, 0].copy(), tA, tB, out[:, 1] != 0.0, out[:, 2].copy(), out[:, 3].copy(),
-                           out[:, 4].copy(), int(it.max(initial=0)), int(it.sum()))
+                           out[:, 4].copy(), int(it.max(initial=0)), int(it.sum()), out[:, 8].copy())
 
     def line_gross_slip(self, s, N, sign, delta):
         """Reference (numpy) state in gross slip at T = sign·fN carrying δ."""

@@ -30,6 +30,19 @@ iteration cap raise :class:`NewtonFailure` with the cells reverted to their
 committed state; success leaves a trial state that the caller commits or
 reverts (integrate / commit / revert of the cell protocol).
 
+Stick–slip corners (:mod:`skfem_granular.fe.corners`): every iteration
+records which quadrature points changed state (stick / gross slip / open);
+``corner_iterations`` counts the iterations in which some did.  A step whose
+plain Newton solve does not converge (iteration cap, stall, divergence) is
+solved once more from the same start with the Coulomb cap of the cells
+regularised (``Solver.cap_regularisation`` ε_c: in gross slip
+T = ±(f N_weak + ε_c k_el e), e the excess slip, k_el the virgin series
+stiffness; :mod:`skfem_granular.fe.cells.sc_array`): sliding points keep a
+small shear stiffness, which removes the zero-stiffness mechanisms of a
+sliding band on which Newton cycles.  The regularised equilibrium is
+accepted when its cap error — the largest ε_c k_el e / (f N_weak) over the
+points — is at most ``cap_error_max``; the record carries it (``cap_error``).
+
 Signs: tension positive (FE convention).  Units kgf/cm², cm.
 """
 from __future__ import annotations
@@ -39,9 +52,11 @@ import time
 import numpy as np
 
 from skfem_granular.fe.assembly import Assembler, support_dofs, traction_vectors, uniform_strain_displacement
+from skfem_granular.fe.corners import StateWatch, state_codes
 from skfem_granular.fe.linear_solve import LinearSolver, SingularTangent
 
-__all__ = ["NewtonFailure", "Solver", "LoadControl", "LinearConstraint", "ArcLength", "LINE_SEARCH_CUTS"]
+__all__ = ["NewtonFailure", "Solver", "LoadControl", "LinearConstraint", "ArcLength", "LINE_SEARCH_CUTS",
+           "CAP_REGULARISATION", "CAP_ERROR_MAX", "CORNER_RETRY_ITERATIONS"]
 
 #: Halvings of a Newton increment that does not lower the merit (strain and
 #: arc-length control); the last trial is taken.
@@ -54,9 +69,30 @@ LINE_SEARCH_CUTS = 4
 #: can still break a cycle, and no stall is declared).
 STALL_FACTOR = 0.5
 
+#: Regularisation ε_c of the Coulomb cap in the corner retry of a step: the
+#: shear stiffness of a point in gross slip, relative to its virgin series
+#: stiffness (dimensionless).
+CAP_REGULARISATION = 1e-3
+
+#: Largest cap error (ε_c k_el e / (f N_weak), relative to the cap) of an
+#: accepted regularised step; a larger one is a failed step.
+CAP_ERROR_MAX = 1e-3
+
+#: The corner retry may take this many times ``max_iterations``.
+CORNER_RETRY_ITERATIONS = 2
+
 
 class NewtonFailure(RuntimeError):
-    """A load step whose Newton iteration did not converge."""
+    """A load step whose Newton iteration did not converge.  ``retryable``:
+    it ran out of iterations, stalled or diverged (not a failed
+    integration or a singular tangent); ``iterations``, ``corner_iterations``:
+    what the failed solve spent."""
+
+    def __init__(self, message, retryable=False, iterations=0, corner_iterations=0):
+        super().__init__(message)
+        self.retryable = retryable
+        self.iterations = iterations
+        self.corner_iterations = corner_iterations
 
 
 # ------------------------------------------------------------ constraints
@@ -157,10 +193,15 @@ class Solver:
     Newton loop without line search fails once the best residual of its
     last ``stall_window`` iterations is not below :data:`STALL_FACTOR` × the
     best before them (None: only divergence and ``max_iterations`` end it).
+    ``corner_retry``: solve a step whose plain Newton fails once more with
+    the regularised cap (module docstring), for cells that have one
+    (attribute ``cap_regularisation``); ``cap_regularisation`` ε_c in
+    (0, 0.1], ``cap_error_max`` in (0, 0.1]: the largest accepted cap error.
     """
 
     def __init__(self, basis, material, L, tol=1e-8, tol_u=1e-8, max_iterations=25,
-                 linear_solver="auto", stall_window=5):
+                 linear_solver="auto", stall_window=5, corner_retry=True, cap_regularisation=CAP_REGULARISATION,
+                 cap_error_max=CAP_ERROR_MAX):
         self.asm = Assembler(basis)
         self.material = material
         self.L = float(L)
@@ -182,6 +223,12 @@ class Solver:
             raise ValueError(f"stall_window must be None or an integer >= 1, got {stall_window!r}")
         self.stall_window = stall_window
         self.on_isotropic = None                    # callback(σ0) after set_isotropic (a run's step 0)
+        for name, v in (("cap_regularisation", cap_regularisation), ("cap_error_max", cap_error_max)):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (0.0 < v <= 0.1):
+                raise ValueError(f"{name} must be a number in (0, 0.1], got {v!r}")
+        self.corner_retry = bool(corner_retry)
+        self.cap_regularisation = float(cap_regularisation)
+        self.cap_error_max = float(cap_error_max)
 
     def set_isotropic(self, sigma0):
         """Exact initial state under isotropic compression σ0 (kgf/cm²):
@@ -200,10 +247,11 @@ class Solver:
         return sum(s * F for s, F in zip(np.asarray(sig0, dtype=float), self.F))
 
     # ------------------------------------------------------------ Newton
-    def solve_step(self, sig0, u0=None):
-        """Stress control: Newton for the FE stress σ⁰.  Returns the record
+    def solve_step(self, sig0, u0=None, line_search=0):
+        """Stress control: Newton for the FE stress σ⁰ (``line_search``:
+        halvings per iteration, as in :meth:`newton`).  Returns the record
         of :meth:`newton`; raises NewtonFailure when it does not converge."""
-        return self.newton(self.external(sig0), None, 0.0, LoadControl(), u0=u0)
+        return self.newton(self.external(sig0), None, 0.0, LoadControl(), line_search=line_search, u0=u0)
 
     def newton(self, f0, g, lam, constraint, line_search=0, u0=None):
         """The Newton loop: equilibrium under f(λ) = f0 + λ g closed by
@@ -211,7 +259,38 @@ class Solver:
         (or ``u0``) and the load factor ``lam``.  ``line_search``: halvings
         allowed per iteration (0: full steps).  Returns a record dict:
         lam, iterations, residuals (merit per iteration), du (relative
-        increments), line_search_cuts, linear (solver counters), u, D."""
+        increments), line_search_cuts, corner_iterations (iterations in which
+        some point changed stick/slip/open state), corner_retries (0 or 1:
+        solved by the regularised retry), cap_error (0 unless retried),
+        linear (solver counters), u, D.  A retried step's iterations and
+        corner iterations include the failed attempt's."""
+        try:
+            return self._solve(f0, g, lam, constraint, line_search, u0, self.max_iterations)
+        except NewtonFailure as exc:
+            if not (exc.retryable and self.corner_retry and hasattr(self.material, "cap_regularisation")):
+                raise
+            first = exc
+        mat = self.material
+        mat.cap_regularisation = self.cap_regularisation
+        try:
+            rec = self._solve(f0, g, lam, constraint, line_search, u0, CORNER_RETRY_ITERATIONS * self.max_iterations)
+            rec["cap_error"] = float(mat.cap_error("trial"))
+            if rec["cap_error"] > self.cap_error_max:
+                mat.revert()
+                raise NewtonFailure(f"regularised cap error {rec['cap_error']:.2e} > {self.cap_error_max:.0e}")
+        except NewtonFailure as exc:
+            raise NewtonFailure(f"{first} (then with the regularised cap: {exc})",
+                                iterations=first.iterations + exc.iterations,
+                                corner_iterations=first.corner_iterations + exc.corner_iterations) from None
+        finally:
+            mat.cap_regularisation = 0.0
+        rec["iterations"] += first.iterations
+        rec["corner_iterations"] += first.corner_iterations
+        rec["corner_retries"] = 1
+        return rec
+
+    def _solve(self, f0, g, lam, constraint, line_search, u0, max_iterations):
+        """One Newton solve of :meth:`newton` with at most ``max_iterations``."""
         fr = self.free
         mat = self.material
         gf = None if g is None else g[fr]
@@ -238,10 +317,17 @@ class Solver:
         t0 = time.perf_counter()
         st0 = dict(self.linear.stats)
         r, rn, h, hn, D = evaluate(u, lam)
+        watch = StateWatch(state_codes(mat))
         res = [max(rn, hn)]
+        it = 0
+
+        def fail(message):
+            mat.revert()
+            return NewtonFailure(message, retryable=True, iterations=it, corner_iterations=watch.corner_iterations)
+
         du_norms = []
         cuts = 0
-        for it in range(self.max_iterations + 1):
+        for it in range(max_iterations + 1):
             if rn < self.tol and hn < self.tol and (it > 0 or rn == 0.0):
                 small = (not constraint.needs_small_increment or not du_norms or du_norms[-1] < self.tol_u
                          or rn < 1e-3 * self.tol)
@@ -251,16 +337,16 @@ class Solver:
                     self.timing["seconds"] += time.perf_counter() - t0
                     st = {k: v - st0[k] for k, v in self.linear.stats.items()}
                     return dict(lam=lam, iterations=it, residuals=res, du=du_norms, line_search_cuts=cuts,
+                                corner_iterations=watch.corner_iterations, corner_retries=0, cap_error=0.0,
                                 linear=st, u=u, D=D)
-            if it == self.max_iterations:
+            if it == max_iterations:
                 break
             if it >= 3 and rn > 10 * res[1] and rn > 1e-3:
-                mat.revert()
-                raise NewtonFailure(f"diverging after {it} iterations (residual {rn:.3e}, first {res[1]:.3e})")
+                raise fail(f"diverging after {it} iterations (residual {rn:.3e}, first {res[1]:.3e})")
             w = self.stall_window
-            if w and not line_search and it >= 2 * w and min(res[-w:]) > STALL_FACTOR * min(res[:-w]):
-                mat.revert()
-                raise NewtonFailure(f"stalled after {it} iterations (residual {rn:.3e}: the best of the last {w} "
+            stall_test = not line_search or constraint.needs_small_increment
+            if w and stall_test and it >= 2 * w and min(res[-w:]) > STALL_FACTOR * min(res[:-w]):
+                raise fail(f"stalled after {it} iterations (residual {rn:.3e}: the best of the last {w} "
                                     f"is not below {STALL_FACTOR} × the best before)")
             K = self.asm.stiffness(D, fr)
             self.last_tangent = K
@@ -290,11 +376,11 @@ class Solver:
                 s *= 0.5
                 cuts += 1
             u, lam = u_new, lam_new
+            watch.update(state_codes(mat))
             res.append(max(rn, hn))
             du_norms.append(float(s * np.linalg.norm(du) / max(np.linalg.norm(u[fr] - uc[fr]), 1e-300)))
-        mat.revert()
         tail = f", {cuts} line-search cuts" if line_search else ""
-        raise NewtonFailure(f"no convergence in {self.max_iterations} iterations (residual {res[-1]:.3e}{tail})")
+        raise fail(f"no convergence in {max_iterations} iterations (residual {res[-1]:.3e}{tail})")
 
     # -------------------------------------------------------------- state
     def commit(self):

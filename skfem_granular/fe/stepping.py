@@ -80,7 +80,10 @@ class LoadHistory:
     wall_time_s: float = 0.0
     newton_iterations: int = 0
     cut_steps: int = 0
-    line_search_cuts: int = 0     # halved Newton increments (strain / arc-length control)
+    line_search_cuts: int = 0     # halved Newton increments
+    corner_iterations: int = 0    # Newton iterations in which some point changed stick/slip/open state
+    corner_retries: int = 0       # steps solved by the regularised-cap retry (fe.newton)
+    cap_error: float = 0.0        # largest cap error of those steps (relative to the cap f N_weak)
     message: str = ""
     residual_log: list = field(default_factory=list)   # Newton residual norms of every step
     stability: list = field(default_factory=list)      # constrained controls: one record per step
@@ -111,6 +114,9 @@ class LoadHistory:
         self.newton_iterations += leg.newton_iterations
         self.cut_steps += leg.cut_steps
         self.line_search_cuts += leg.line_search_cuts
+        self.corner_iterations += leg.corner_iterations
+        self.corner_retries += leg.corner_retries
+        self.cap_error = max(self.cap_error, leg.cap_error)
         self.wall_time_s += leg.wall_time_s
         if first_slip and leg.element_first_slip is not None:
             if self.element_first_slip is None:
@@ -158,6 +164,9 @@ def march(control, ctl: StepControl, observe, on_step=None, step0=0, label=""):
         step += 1
         res.newton_iterations += rec["iterations"]
         res.line_search_cuts += rec["line_search_cuts"]
+        res.corner_iterations += rec["corner_iterations"]
+        res.corner_retries += rec["corner_retries"]
+        res.cap_error = max(res.cap_error, rec["cap_error"])
         tau, stress = control.tau(), control.stress()
         row, slip_el = observe(step0 + step, tau, stress, rec)
         first[(first < 0) & slip_el] = step0 + step
@@ -175,6 +184,8 @@ def march(control, ctl: StepControl, observe, on_step=None, step0=0, label=""):
 class StressControl:
     """λ prescribed: σ⁰ = stress_of(λ) from ``lam0`` to ``lam_end`` (or to
     failure); ``scale`` is the step scale, ``tau_of(λ)`` the history's τ."""
+
+    line_search = LINE_SEARCH_CUTS
 
     def __init__(self, solver, stress_of, lam_end, scale, lam0=0.0, to_failure=False, tau_of=None):
         self.solver = solver
@@ -196,7 +207,7 @@ class StressControl:
 
     def attempt(self, d):
         self._d = d
-        return self.solver.solve_step(self.stress_of(self.lam + d))
+        return self.solver.solve_step(self.stress_of(self.lam + d), line_search=self.line_search)
 
     def give_up(self, d_new, d, exc, res, ctl):
         lam = self.lam

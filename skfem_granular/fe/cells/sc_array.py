@@ -60,6 +60,7 @@ class ElementState:
     T: np.ndarray
     slip: np.ndarray
     open: np.ndarray
+    cap_excess: np.ndarray | None = None
 
 
 def rotation(beta_deg):
@@ -89,6 +90,16 @@ class ArrayElementMaterial:
         default 4).
     shear : False for a scene that never shears: no tangential histories are
         carried; σ12 follows the elastic series stiffness of the two contacts.
+
+    ``cap_regularisation`` ε_c (attribute, default 0: the report's law): when
+    > 0, a point in gross slip carries T = ±(f N_weak + ε_c k_el e) instead of
+    ±f N_weak (Eq. 21's cap), e ≥ 0 the excess of 2Rγ12 over both contacts'
+    displacements at the cap (cm) and k_el = (1/H0_A + 1/H0_B)⁻¹ the virgin
+    series tangential stiffness (kgf/cm): sliding keeps a shear stiffness
+    ε_c k_el.  The contact histories stay those of the exact cap; the stress
+    excess relative to the cap is :meth:`cap_error`.  The Newton solver sets
+    it only to retry a step that did not converge
+    (:meth:`skfem_granular.fe.newton.Solver.newton`).
 
     The element talks to the law through its public series interface only
     (:meth:`~skfem_granular.contact.law.ContactLaw.series_state`,
@@ -124,6 +135,7 @@ class ArrayElementMaterial:
         self._spare = None          # contact-state storage of a discarded state, reused
         self.last_root_iterations = 0
         self.root_iterations_total = 0
+        self.cap_regularisation = 0.0
 
     # ------------------------------------------------------------- state
     def set_isotropic(self, sigma0):
@@ -196,6 +208,7 @@ class ArrayElementMaterial:
         Dax[:, 0, 0] = kA * 2 * R / area
         Dax[:, 1, 1] = kB * 2 * R / area
         target = 2 * R * g12
+        cap_excess = None                        # relative stress excess of a regularised cap
         if not self.shear:
             H0A = hertz.tangential_stiffness(NA, self.material, R)
             H0B = hertz.tangential_stiffness(NB, self.material, R)
@@ -214,7 +227,19 @@ class ArrayElementMaterial:
             T, sA, sB, slip = res.T, res.A, res.B, res.slip
             self.last_root_iterations = res.iterations
             self.root_iterations_total += res.iterations_total
-            Dax[:, 2, 2] = res.dT_dtarget * 2 * R / area
+            if self.cap_regularisation > 0.0 and res.excess_slip is not None:
+                # regularised cap: T = ±(f N_weak + κ e), κ = ε_c × the virgin
+                # series stiffness, e the excess slip (≥ 0; 0 off gross slip)
+                kap = np.zeros(self.n)
+                kap[slip] = self.cap_regularisation / (1.0 / hertz.tangential_stiffness(NA[slip], self.material, R)
+                                                       + 1.0 / hertz.tangential_stiffness(NB[slip], self.material, R))
+                sgn = np.sign(T)
+                T = T + sgn * kap * res.excess_slip
+                dTdt = res.dT_dtarget + kap
+                cap_excess = np.where(slip, kap * res.excess_slip / np.maximum(np.abs(res.T), 1e-300), 0.0)
+            else:
+                dTdt = res.dT_dtarget
+            Dax[:, 2, 2] = dTdt * 2 * R / area
             # dN/dε_FE = −k·2R (compression-positive law, tension-positive FE)
             Dax[:, 2, 0] = res.dT_dNA * (-kA * 2 * R) / area
             Dax[:, 2, 1] = res.dT_dNB * (-kB * 2 * R) / area
@@ -228,7 +253,7 @@ class ArrayElementMaterial:
         stress = np.moveaxis(sg.reshape(self.n_el, self.n_qp, 3), -1, 0)
         D = np.transpose(Dg.reshape(self.n_el, self.n_qp, 3, 3), (2, 3, 0, 1))
         self.trial = ElementState(A=sA, B=sB, strain=strain.copy(), stress_axes=sax, T=T, slip=slip,
-                                  open=np.stack([openA, openB]))
+                                  open=np.stack([openA, openB]), cap_excess=cap_excess)
         return stress, D
 
     # -------------------------------------------------------- accessor
@@ -260,6 +285,16 @@ class ArrayElementMaterial:
             slip=st.slip.reshape(sh).copy(), open_A=st.open[0].reshape(sh).copy(),
             open_B=st.open[1].reshape(sh).copy(),
         )
+
+    def cap_error(self, which="committed"):
+        """Error of the regularised Coulomb cap in the committed (or trial)
+        state: the largest ε_c k_el e / (f N_weak) over the points in gross
+        slip (dimensionless, relative to the cap); 0 for a state integrated
+        with the exact cap (``cap_regularisation`` = 0)."""
+        st = self.committed if which == "committed" else self.trial
+        if st is None or st.cap_excess is None:
+            return 0.0
+        return float(st.cap_excess.max(initial=0.0))
 
     def history(self, which="committed"):
         """The tangential history of the state: groups per contact (largest,
