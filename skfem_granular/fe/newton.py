@@ -34,8 +34,8 @@ Stick–slip corners (:mod:`skfem_granular.fe.corners`): every iteration
 records which quadrature points changed state (stick / gross slip / open);
 ``corner_iterations`` counts the iterations in which some did.  A step whose
 plain Newton solve does not converge (iteration cap, stall, divergence) is
-solved once more from the same start with the Coulomb cap of the cells
-regularised (``Solver.cap_regularisation`` ε_c: in gross slip
+solved again from the same start with the Coulomb cap of the cells
+regularised (``Solver.cap_regularisation``: ε_c = 1e-3, then 1e-2; in gross slip
 T = ±(f N_weak + ε_c k_el e), e the excess slip, k_el the virgin series
 stiffness; :mod:`skfem_granular.fe.cells.sc_array`): sliding points keep a
 small shear stiffness, which removes the zero-stiffness mechanisms of a
@@ -69,10 +69,10 @@ LINE_SEARCH_CUTS = 4
 #: can still break a cycle, and no stall is declared).
 STALL_FACTOR = 0.5
 
-#: Regularisation ε_c of the Coulomb cap in the corner retry of a step: the
-#: shear stiffness of a point in gross slip, relative to its virgin series
-#: stiffness (dimensionless).
-CAP_REGULARISATION = 1e-3
+#: Regularisations ε_c of the Coulomb cap tried in turn by the corner retry
+#: of a step: the shear stiffness of a point in gross slip, relative to its
+#: virgin series stiffness (dimensionless).
+CAP_REGULARISATION = (1e-3, 1e-2)
 
 #: Largest cap error (ε_c k_el e / (f N_weak), relative to the cap) of an
 #: accepted regularised step; a larger one is a failed step.
@@ -195,8 +195,9 @@ class Solver:
     best before them (None: only divergence and ``max_iterations`` end it).
     ``corner_retry``: solve a step whose plain Newton fails once more with
     the regularised cap (module docstring), for cells that have one
-    (attribute ``cap_regularisation``); ``cap_regularisation`` ε_c in
-    (0, 0.1], ``cap_error_max`` in (0, 0.1]: the largest accepted cap error.
+    (attribute ``cap_regularisation``); ``cap_regularisation``: the ε_c tried
+    in turn, each in (0, 0.1]; ``cap_error_max`` in (0, 0.1]: the largest
+    accepted cap error.
     """
 
     def __init__(self, basis, material, L, tol=1e-8, tol_u=1e-8, max_iterations=25,
@@ -223,11 +224,14 @@ class Solver:
             raise ValueError(f"stall_window must be None or an integer >= 1, got {stall_window!r}")
         self.stall_window = stall_window
         self.on_isotropic = None                    # callback(σ0) after set_isotropic (a run's step 0)
-        for name, v in (("cap_regularisation", cap_regularisation), ("cap_error_max", cap_error_max)):
+        regs = (cap_regularisation,) if isinstance(cap_regularisation, (int, float)) else tuple(cap_regularisation)
+        for name, v in [("cap_regularisation", r) for r in regs] + [("cap_error_max", cap_error_max)]:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (0.0 < v <= 0.1):
-                raise ValueError(f"{name} must be a number in (0, 0.1], got {v!r}")
+                raise ValueError(f"{name} must be a number (or a sequence of numbers) in (0, 0.1], got {v!r}")
+        if not regs:
+            raise ValueError("cap_regularisation must name at least one ε_c in (0, 0.1]")
         self.corner_retry = bool(corner_retry)
-        self.cap_regularisation = float(cap_regularisation)
+        self.cap_regularisation = tuple(float(r) for r in regs)
         self.cap_error_max = float(cap_error_max)
 
     def set_isotropic(self, sigma0):
@@ -271,23 +275,30 @@ class Solver:
                 raise
             first = exc
         mat = self.material
-        mat.cap_regularisation = self.cap_regularisation
-        try:
-            rec = self._solve(f0, g, lam, constraint, line_search, u0, CORNER_RETRY_ITERATIONS * self.max_iterations)
-            rec["cap_error"] = float(mat.cap_error("trial"))
-            if rec["cap_error"] > self.cap_error_max:
-                mat.revert()
-                raise NewtonFailure(f"regularised cap error {rec['cap_error']:.2e} > {self.cap_error_max:.0e}")
-        except NewtonFailure as exc:
-            raise NewtonFailure(f"{first} (then with the regularised cap: {exc})",
-                                iterations=first.iterations + exc.iterations,
-                                corner_iterations=first.corner_iterations + exc.corner_iterations) from None
-        finally:
-            mat.cap_regularisation = 0.0
-        rec["iterations"] += first.iterations
-        rec["corner_iterations"] += first.corner_iterations
-        rec["corner_retries"] = 1
-        return rec
+        spent, corners, why = first.iterations, first.corner_iterations, []
+        for eps_c in self.cap_regularisation:
+            mat.cap_regularisation = eps_c
+            try:
+                rec = self._solve(f0, g, lam, constraint, line_search, u0,
+                                  CORNER_RETRY_ITERATIONS * self.max_iterations)
+                rec["cap_error"] = float(mat.cap_error("trial"))
+                if rec["cap_error"] > self.cap_error_max:
+                    mat.revert()
+                    raise NewtonFailure(f"cap error {rec['cap_error']:.2e} > {self.cap_error_max:.0e}",
+                                        iterations=rec["iterations"], corner_iterations=rec["corner_iterations"])
+            except NewtonFailure as exc:
+                spent += exc.iterations
+                corners += exc.corner_iterations
+                why.append(f"ε_c = {eps_c:g}: {exc}")
+                continue
+            finally:
+                mat.cap_regularisation = 0.0
+            rec["iterations"] += spent
+            rec["corner_iterations"] += corners
+            rec["corner_retries"] = 1
+            return rec
+        raise NewtonFailure(f"{first} (then with the regularised cap, {'; '.join(why)})", iterations=spent,
+                            corner_iterations=corners)
 
     def _solve(self, f0, g, lam, constraint, line_search, u0, max_iterations):
         """One Newton solve of :meth:`newton` with at most ``max_iterations``."""

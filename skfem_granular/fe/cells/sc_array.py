@@ -93,7 +93,7 @@ class ArrayElementMaterial:
 
     ``cap_regularisation`` ε_c (attribute, default 0: the report's law): when
     > 0, a point in gross slip carries T = ±(f N_weak + ε_c k_el e) instead of
-    ±f N_weak (Eq. 21's cap), e ≥ 0 the excess of 2Rγ12 over both contacts'
+    ±f N_weak (the Coulomb cap of §7.2), e ≥ 0 the excess of 2Rγ12 over both contacts'
     displacements at the cap (cm) and k_el = (1/H0_A + 1/H0_B)⁻¹ the virgin
     series tangential stiffness (kgf/cm): sliding keeps a shear stiffness
     ε_c k_el.  The contact histories stay those of the exact cap; the stress
