@@ -182,7 +182,7 @@ def run_one(run, out_dir=None, progress=None):
                  # stick–slip corners (fe.newton): iterations in which some point changed
                  # state, steps solved with the regularised cap and its largest error
                  corner_iterations=res.corner_iterations, corner_retries=res.corner_retries,
-                 cap_error=res.cap_error,
+                 retry_failed_iterations=res.retry_failed_iterations, cap_error=res.cap_error,
                  max_residual=res.max_residual, message=res.message, n_elements=mm.n_elements,
                  element_first_slip=res.element_first_slip.tolist() if res.element_first_slip is not None else None,
                  newton_residuals=res.residual_log,

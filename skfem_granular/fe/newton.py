@@ -266,8 +266,10 @@ class Solver:
         increments), line_search_cuts, corner_iterations (iterations in which
         some point changed stick/slip/open state), corner_retries (0 or 1:
         solved by the regularised retry), cap_error (0 unless retried),
-        linear (solver counters), u, D.  A retried step's iterations and
-        corner iterations include the failed attempt's."""
+        failed_iterations (of the attempts before the one that converged),
+        linear (solver counters), u, D.  ``iterations`` are those of the
+        converged solve; a retried step's corner iterations include the
+        failed attempts'."""
         try:
             return self._solve(f0, g, lam, constraint, line_search, u0, self.max_iterations)
         except NewtonFailure as exc:
@@ -293,7 +295,7 @@ class Solver:
                 continue
             finally:
                 mat.cap_regularisation = 0.0
-            rec["iterations"] += spent
+            rec["failed_iterations"] = spent
             rec["corner_iterations"] += corners
             rec["corner_retries"] = 1
             return rec
@@ -349,6 +351,7 @@ class Solver:
                     st = {k: v - st0[k] for k, v in self.linear.stats.items()}
                     return dict(lam=lam, iterations=it, residuals=res, du=du_norms, line_search_cuts=cuts,
                                 corner_iterations=watch.corner_iterations, corner_retries=0, cap_error=0.0,
+                                failed_iterations=0,
                                 linear=st, u=u, D=D)
             if it == max_iterations:
                 break

@@ -83,6 +83,7 @@ class LoadHistory:
     line_search_cuts: int = 0     # halved Newton increments
     corner_iterations: int = 0    # Newton iterations in which some point changed stick/slip/open state
     corner_retries: int = 0       # steps solved by the regularised-cap retry (fe.newton)
+    retry_failed_iterations: int = 0   # iterations of the failed first attempts of those steps
     cap_error: float = 0.0        # largest cap error of those steps (relative to the cap f N_weak)
     message: str = ""
     residual_log: list = field(default_factory=list)   # Newton residual norms of every step
@@ -116,6 +117,7 @@ class LoadHistory:
         self.line_search_cuts += leg.line_search_cuts
         self.corner_iterations += leg.corner_iterations
         self.corner_retries += leg.corner_retries
+        self.retry_failed_iterations += leg.retry_failed_iterations
         self.cap_error = max(self.cap_error, leg.cap_error)
         self.wall_time_s += leg.wall_time_s
         if first_slip and leg.element_first_slip is not None:
@@ -166,6 +168,7 @@ def march(control, ctl: StepControl, observe, on_step=None, step0=0, label=""):
         res.line_search_cuts += rec["line_search_cuts"]
         res.corner_iterations += rec["corner_iterations"]
         res.corner_retries += rec["corner_retries"]
+        res.retry_failed_iterations += rec["failed_iterations"]
         res.cap_error = max(res.cap_error, rec["cap_error"])
         tau, stress = control.tau(), control.stress()
         row, slip_el = observe(step0 + step, tau, stress, rec)
