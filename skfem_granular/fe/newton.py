@@ -62,11 +62,12 @@ __all__ = ["NewtonFailure", "Solver", "LoadControl", "LinearConstraint", "ArcLen
 #: arc-length control); the last trial is taken.
 LINE_SEARCH_CUTS = 4
 
-#: A Newton loop without line search (stress control) stalls when the best
-#: residual of its last ``stall_window`` iterations is not below this
-#: fraction of the best one before them: the step fails there instead of at
-#: the iteration cap (under strain and arc-length control the line search
-#: can still break a cycle, and no stall is declared).
+#: A Newton loop under load control (stress control, with or without line
+#: search) or without line search stalls when the best residual of its last
+#: ``stall_window`` iterations is not below this fraction of the best one
+#: before them: the step fails there instead of at the iteration cap (under
+#: strain and arc-length control the line search can still break a cycle
+#: through the constraint, and no stall is declared).
 STALL_FACTOR = 0.5
 
 #: Regularisations ε_c of the Coulomb cap tried in turn by the corner retry
@@ -190,10 +191,10 @@ class Solver:
     is a ValueError listing them; after construction ``linear_solver`` holds
     the solver actually used (e.g. "splu", "gmres+splu": what "auto"
     resolved to), reported in each run's summary.  ``stall_window``: a
-    Newton loop without line search fails once the best residual of its
+    Newton loop under load control or without line search fails once the best residual of its
     last ``stall_window`` iterations is not below :data:`STALL_FACTOR` × the
     best before them (None: only divergence and ``max_iterations`` end it).
-    ``corner_retry``: solve a step whose plain Newton fails once more with
+    ``corner_retry``: solve a step whose plain Newton fails again with
     the regularised cap (module docstring), for cells that have one
     (attribute ``cap_regularisation``); ``cap_regularisation``: the ε_c tried
     in turn, each in (0, 0.1]; ``cap_error_max`` in (0, 0.1]: the largest
