@@ -217,7 +217,7 @@ def test_arc_length_reaches_the_same_peak(strain_path):
 def test_line_search_carries_the_path_past_a_stick_slip_cycle():
     """Medium 2 at α = 45° with Δγ up to 0.05 σ0/G_max: past the peak, full
     Newton steps cycle (points flip between gross slip and stick from one
-    iterate to the next) and without the line search the path stopped at
+    iterate to the next) and without the line search (and the corner retry) the path stopped at
     γ = 4.4e-4 (no convergence in 30 iterations, residual 3e-6).  With it the
     path goes on to twice γ at the peak, every step in equilibrium to the
     Newton tolerance, τ below the peak after it, and the cuts are counted."""
@@ -229,12 +229,19 @@ def test_line_search_carries_the_path_past_a_stick_slip_cycle():
     assert np.all(tau[g > f["gamma"]] <= f["tau"])
     assert h.max_residual < 1e-8
     assert h.line_search_cuts > 0
-    # the full-step Newton (no halving) does not get there: the test shows the line search at work
+    # the full-step Newton (no halving, no corner retry) does not get there:
+    # the test shows the line search at work; with the corner retry (the
+    # regularised cap, fe.newton) and still no halving it does
     saved = StrainControl.line_search
     try:
         StrainControl.line_search = 0
-        h0, _, f0 = shear_strain_path(solver(), 1.0, 45.0, ctl, eig_every=0)
+        s0 = solver()
+        s0.corner_retry = False
+        h0, _, f0 = shear_strain_path(s0, 1.0, 45.0, ctl, eig_every=0)
+        h1, _, f1 = shear_strain_path(solver(), 1.0, 45.0, ctl, eig_every=0)
     finally:
         StrainControl.line_search = saved
-    assert h0.line_search_cuts == 0
+    assert h0.line_search_cuts == 0 and h0.corner_retries == 0
     assert h0.array("gamma")[-1] < 2.0 * f0["gamma"]
+    assert h1.line_search_cuts == 0 and h1.corner_retries > 0 and 0 < h1.cap_error <= 1e-3
+    assert f1["peak_passed"] and h1.array("gamma")[-1] >= 2.0 * f1["gamma"] * (1 - 1e-9)
