@@ -58,8 +58,8 @@ from skfem_granular.fe.linear_solve import LinearSolver, SingularTangent
 __all__ = ["NewtonFailure", "Solver", "LoadControl", "LinearConstraint", "ArcLength", "LINE_SEARCH_CUTS",
            "CAP_REGULARISATION", "CAP_ERROR_MAX", "CORNER_RETRY_ITERATIONS"]
 
-#: Halvings of a Newton increment that does not lower the merit (strain and
-#: arc-length control); the last trial is taken.
+#: Halvings of a Newton increment that does not lower the merit (stress,
+#: strain and arc-length control); the last trial is taken.
 LINE_SEARCH_CUTS = 4
 
 #: A Newton loop under load control (stress control, with or without line
