@@ -182,11 +182,12 @@ def test_the_table_has_every_amplitude(curve):
 @pytest.mark.parametrize("after_stop,last,said", [("next", "stopped", "2 of 3 amplitudes stopped"),
                                                    ("stop", "skipped", "1 of 3 amplitudes stopped")])
 def test_a_stopped_amplitude_is_recorded_not_dropped(after_stop, last, said):
-    """Two Newton iterations per step suffice only where the aggregate is
-    nearly elastic: at the larger amplitudes steps are cut until a leg's 12
-    steps (max_steps) are spent; each amplitude keeps its row."""
+    """One Newton iteration per step (two in the corner retry of a failed
+    step) suffices only where the aggregate is nearly elastic: at the larger
+    amplitudes steps are cut until a leg's 12 steps (max_steps) are spent;
+    each amplitude keeps its row."""
     amps = [1e-6, 3e-4, 1e-3]
-    _, e = _run(amps, max_iterations=2, after_stop=after_stop, max_steps=12)
+    _, e = _run(amps, max_iterations=1, after_stop=after_stop, max_steps=12)
     rows = e["modulus_reduction"]
     assert [r["gamma_c"] for r in rows] == amps
     assert rows[0]["status"] == "ok" and rows[1]["status"] == "stopped" and rows[2]["status"] == last
