@@ -42,6 +42,10 @@ small shear stiffness, which removes the zero-stiffness mechanisms of a
 sliding band on which Newton cycles.  The regularised equilibrium is
 accepted when its cap error — the largest ε_c k_el e / (f N_weak) over the
 points — is at most ``cap_error_max``; the record carries it (``cap_error``).
+Under stress control (the load prescribed, its limit the output) a
+regularised equilibrium is only a start: plain Newton from it must reach an
+equilibrium of the report's cap, or the step fails (:meth:`Solver._polish`),
+so limit loads are never raised by the regularisation.
 
 Signs: tension positive (FE convention).  Units kgf/cm², cm.
 """
@@ -103,6 +107,10 @@ class LoadControl:
     also asks for a small relative displacement increment."""
 
     needs_small_increment = True
+    #: the prescribed load's limit is the output: a step is accepted only as
+    #: an equilibrium of the report's Coulomb cap (the corner retry's
+    #: regularised solution is polished, :meth:`Solver._polish`)
+    exact_limit = True
 
     def residual(self, u_free, Du):
         return 0.0, 0.0
@@ -116,6 +124,7 @@ class LinearConstraint:
     scale) (``scale``: the constraint's natural size, σ0/G_max for γ)."""
 
     needs_small_increment = False
+    exact_limit = False          # λ is an unknown: a regularised step carries its cap error
 
     def __init__(self, c, target, scale=1e-300):
         self.c = c
@@ -140,6 +149,7 @@ class ArcLength:
     load term), λ unknown; ``du_prev`` orients the predictor."""
 
     needs_small_increment = False
+    exact_limit = False          # λ is an unknown: a regularised step carries its cap error
 
     def __init__(self, ds, du_prev=None):
         self.ds = float(ds)
@@ -298,12 +308,34 @@ class Solver:
                 continue
             finally:
                 mat.cap_regularisation = 0.0
+            if constraint.exact_limit:
+                rec = self._polish(f0, g, constraint, line_search, rec, spent, corners)
             rec["failed_iterations"] = spent
             rec["corner_iterations"] += corners
             rec["corner_retries"] = 1
             return rec
         raise NewtonFailure(f"{first} (then with the regularised cap, {'; '.join(why)})", iterations=spent,
                             corner_iterations=corners)
+
+    def _polish(self, f0, g, constraint, line_search, rec, spent, corners):
+        """Plain Newton (the report's cap) from a regularised equilibrium
+        ``rec``: the exact equilibrium it leads to (cap error 0), or
+        NewtonFailure (not retried).  Used where the load is prescribed
+        (stress control: ``constraint.exact_limit``), whose output is the
+        limit load itself: a regularised cap carries up to ``cap_error_max``
+        more than the Coulomb cap, so accepting it would move the limit up
+        by as much (an aligned medium reached 1.0009 f σ0 against the exact
+        f σ0).  The regularised solution is only the start."""
+        try:
+            out = self._solve(f0, g, rec["lam"], constraint, line_search, rec["u"], self.max_iterations)
+        except NewtonFailure as exc:
+            raise NewtonFailure(f"a regularised equilibrium (cap error {rec['cap_error']:.1e}) but none of the "
+                                f"report's cap from it ({exc})", iterations=spent + rec["iterations"] + exc.iterations,
+                                corner_iterations=corners + rec["corner_iterations"] + exc.corner_iterations) from None
+        out["iterations"] += rec["iterations"]
+        out["corner_iterations"] += rec["corner_iterations"]
+        out["line_search_cuts"] += rec["line_search_cuts"]
+        return out
 
     def _solve(self, f0, g, lam, constraint, line_search, u0, max_iterations):
         """One Newton solve of :meth:`newton` with at most ``max_iterations``."""
