@@ -23,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from skfem_granular.app.entry import run_entry
+from skfem_granular.app.run3d import run_one_3d
 from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
 from skfem_granular.fe.newton import Solver
 from skfem_granular.fe.stepping import StepControl
@@ -108,7 +110,10 @@ def run_one(run, out_dir=None, progress=None):
     """Follow one RunSpec through its path's registry entry
     (:mod:`skfem_granular.paths`); returns (summary entry, history dict of
     arrays).  The entry holds the common fields and exactly the fields the
-    path declares."""
+    path declares.  A 3-D medium (``cells = [nx, ny, nz]``) runs in
+    :func:`skfem_granular.app.run3d.run_one_3d`."""
+    if run.medium.dim == 3:
+        return run_one_3d(run, out_dir, progress=progress)
     t0 = time.perf_counter()
     path = paths.get(run.path)
     med = _medium(run.medium)
@@ -175,23 +180,10 @@ def run_one(run, out_dir=None, progress=None):
         entry_map = None
     # "ok": the run reached what its scene asked; "stopped": it ended early (reason: why)
     status, reason = path.outcome(ctx, res)
-    entry = dict(label=run.label, status=status, reason=reason, parameters=run.to_dict(), failure=res.failure,
-                 wall_time_s=wall,
-                 steps=res.steps, newton_iterations=res.newton_iterations, cut_steps=res.cut_steps,
-                 line_search_cuts=res.line_search_cuts, linear_solver=solver.linear_solver,
-                 # stick–slip corners (fe.newton): iterations in which some point changed
-                 # state, steps solved with the regularised cap and its largest error
-                 corner_iterations=res.corner_iterations, corner_retries=res.corner_retries,
-                 retry_failed_iterations=res.retry_failed_iterations, cap_error=res.cap_error,
-                 max_residual=res.max_residual, message=res.message, n_elements=mm.n_elements,
-                 element_first_slip=res.element_first_slip.tolist() if res.element_first_slip is not None else None,
-                 newton_residuals=res.residual_log,
-                 # the mesh: [0, L]² in cells [columns, rows] × subdivide elements (cm)
-                 domain=[mm.L, mm.L], element_size=[mm.L / (med.n_cols * mm.subdivide),
-                                                    mm.L / (med.n_rows * mm.subdivide)],
-                 # tangential history of the committed state: groups per
-                 # contact, merges and the merge error (relative, in δ)
-                 history=mat.history())
+    entry = run_entry(run, ctx, res, status, reason, wall)
+    # the mesh: [0, L]² in cells [columns, rows] × subdivide elements (cm)
+    entry.update(domain=[mm.L, mm.L], element_size=[mm.L / (med.n_cols * mm.subdivide),
+                                                    mm.L / (med.n_rows * mm.subdivide)])
     entry.update(path.summarize(ctx, res, hist))
     if rdir is not None:
         entry["dir"] = str(rdir)
@@ -219,7 +211,7 @@ def run_scene(scene=None, out=None, progress=None, on_result=None):
     t0 = time.perf_counter()
     runs = sc.runs()
     # a mesh too large for this machine is refused here, before anything is built or written
-    check_mesh_memory(sc.medium.cells, sc.medium.subdivide, n_qp=sc.medium.quadrature_order ** 2)
+    check_mesh_memory(sc.medium.cells, sc.medium.subdivide, n_qp=sc.medium.n_qp)
     entries, hists = [], {}
     if out is not None:
         Path(out).mkdir(parents=True, exist_ok=True)

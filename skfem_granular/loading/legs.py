@@ -26,12 +26,16 @@ __all__ = ["stress_leg", "straight_leg", "shear_start", "shear_under_strain", "s
 
 
 def stress_leg(solver, stress_of, lam_end, ctl: StepControl, scale, alpha, on_step=None, to_failure=False,
-               lam0=0.0, label="", tau_of=None, step0=0):
+               lam0=0.0, label="", tau_of=None, step0=0, observe=None):
     """Drive λ from lam0 to lam_end (or to failure) with adaptive steps;
     σ⁰ = stress_of(λ).  Returns a LoadHistory (``failure`` = {lam, bracket,
-    reason} when a limit load was bracketed)."""
+    reason} when a limit load was bracketed).  ``observe``: the history
+    rows (default: the 2-D :func:`~skfem_granular.loading.history.observer`
+    of the axes at α; a 3-D path passes
+    :func:`~skfem_granular.loading.history3d.observer_3d`)."""
     control = StressControl(solver, stress_of, lam_end, scale, lam0=lam0, to_failure=to_failure, tau_of=tau_of)
-    return march(control, ctl, observer(solver, alpha), on_step=on_step, step0=step0, label=label)
+    obs = observer(solver, alpha) if observe is None else observe
+    return march(control, ctl, obs, on_step=on_step, step0=step0, label=label)
 
 
 def straight_leg(solver, s_from, s_to, ctl, alpha, steps=None, on_step=None, tau_from=0.0, tau_to=0.0,

@@ -25,7 +25,9 @@ clock, and registers one entry (:class:`LoadPath`):
   ("stopped", why); default :func:`reached`;
 * ``expand`` — the list-valued keys that make one run per value, and the
   label prefix of each; ``shear`` — whether elements carry tangential
-  history (False: the path never shears).
+  history (False: the path never shears); ``dims`` — the dimensions of
+  the media the path runs on ((2,): 2-D only; a 3-D medium, ``[medium]
+  cells = [nx, ny, nz]``, needs 3 in it).
 
 Adding a path is adding one module with one :func:`register` call (listed
 in :data:`BUILTIN`, or from outside: :func:`register` rebuilds the scene
@@ -96,12 +98,14 @@ def fmt(x) -> str:
 class PathContext:
     """What a runner and a summary get: the run (a
     :class:`skfem_granular.scene.RunSpec`), the solver, the stepping, the
-    per-step callback and the mesh (``mesh.beta``: element angles, degrees)."""
+    per-step callback, the mesh (``mesh.beta``: element angles, degrees, in
+    2-D; ``mesh.rotations`` in 3-D) and the dimension of the medium (2 or 3)."""
     run: Any
     solver: Any
     ctl: Any
     on_step: Callable | None
     mesh: Any
+    dim: int = 2
 
 
 def _no_summary(ctx, res, hist):
@@ -145,6 +149,7 @@ class LoadPath:
     omit_default: tuple = ()                 # expanded keys left out of the label at their default
     shear: bool = True
     doc: str = ""
+    dims: tuple = (2,)                       # the medium dimensions the path runs on (2-D, 3-D)
 
     @property
     def name(self) -> str:
@@ -214,7 +219,8 @@ def names() -> tuple:
 
 
 #: The modules of the built-in paths, registered in this order on import.
-BUILTIN = ("isotropic", "pure_shear", "biaxial", "cyclic_isotropic", "cyclic_shear", "moduli", "modulus_reduction")
+BUILTIN = ("isotropic", "pure_shear", "biaxial", "cyclic_isotropic", "cyclic_shear", "moduli", "modulus_reduction",
+           "triaxial")
 
 for _m in BUILTIN:
     importlib.import_module(f"skfem_granular.loading.{_m}")

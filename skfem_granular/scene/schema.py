@@ -19,7 +19,11 @@ ValueError) whose message is one line per problem,
   the law's own bounds.
 * ``[medium] name`` is one of the media found in meshes/ (every
   ``mediumN.toml`` there, see meshes/README.md) or ``"random"``;
-  ``cells = [columns, rows]`` (random media only).
+  ``cells = [columns, rows]`` (random media only); ``cells = [nx, ny, nz]``
+  (three entries) is a 3-D box of cubic arrays on hex20 elements
+  (:mod:`skfem_granular.fe.media3d`) with ``orientations`` "random" or
+  "icosahedral"; a 3-D medium runs only the paths registered for it
+  (``LoadPath.dims``: "isotropic", "triaxial").
 
 Conventions: stress in kgf/cm², compression positive; α is the angle
 between σ1 and the vertical axis, degrees; pure shear at constant mean
@@ -48,6 +52,7 @@ from skfem_granular.contact.yield_cone import YieldConeLaw
 from skfem_granular.key_types import (Allowed, SceneError, Stepping, Table, allowed_of, boolean, choice, default_of, integer, key_error, real, text, values)
 from skfem_granular.materials import Material, QUARTZ_1964, QUARTZ_TABLE3
 from skfem_granular.fe.media import REPORT_ANGLES, available_media, load_medium
+from skfem_granular.fe.orientations import ORIENTATION_SAMPLERS
 
 __all__ = [
     "DEFAULT_SCENE", "DEFAULT_LOADING", "default_scene", "load_scene", "loads_scene", "validate_scene",
@@ -59,7 +64,13 @@ __all__ = [
 #: Material presets.
 MATERIAL_PRESETS = {"QUARTZ_1964": QUARTZ_1964, "QUARTZ_TABLE3": QUARTZ_TABLE3}
 #: Keys of [medium] that only apply to name = "random".
-RANDOM_ONLY = ("cells", "seed", "rule", "angles")
+RANDOM_ONLY = ("cells", "seed", "rule", "angles", "orientations")
+#: Keys of [medium] that apply only to a 2-D (``cells = [columns, rows]``) medium.
+ONLY_2D = ("rule", "angles")
+#: Keys of [medium] that apply only to a 3-D (``cells = [nx, ny, nz]``) medium.
+ONLY_3D = ("orientations",)
+#: The orientation samplers of a 3-D medium (:data:`skfem_granular.fe.orientations.ORIENTATION_SAMPLERS`).
+ORIENTATIONS = tuple(ORIENTATION_SAMPLERS)
 
 
 def media_names() -> tuple:
@@ -136,7 +147,13 @@ class MediumTable(Table):
     ``cells`` is [columns, rows] of medium elements (filled in from the file
     for named media); ``subdivide`` splits each medium element into
     subdivide × subdivide quad8 elements; ``L`` is the side of the square
-    medium (cm); ``integration`` "reduced" (2×2) or "full" (3×3)."""
+    medium (cm); ``integration`` "reduced" (2×2) or "full" (3×3).
+
+    ``cells = [nx, ny, nz]`` (random only) is a 3-D box ``[0, L]³`` of cubic
+    arrays, each cell ``subdivide³`` hex20 elements (2×2×2 or 3×3×3 Gauss
+    points), with ``orientations`` drawn by "random" (uniform in SO(3)) or
+    "icosahedral" (the 60 rotations of the icosahedral group equally often)
+    from ``seed``; ``rule`` and ``angles`` are 2-D keys."""
     name: Annotated[str, _media_allowed, _MediaEnum()] = Field(
         "medium2", description="a medium of meshes/ (Appendix D: medium1 … medium5) or 'random'")
     subdivide: integer(1, 64) = Field(1, description="FE elements per medium element edge")
@@ -144,9 +161,10 @@ class MediumTable(Table):
                                                         "depend on it)")
     integration: choice("reduced", "full") = Field("reduced", description="'reduced' = 2×2 Gauss (CPE8R, the "
                                                                          "report), 'full' = 3×3")
-    cells: values(integer(1, 1000), scalar_ok=False, min_len=2, max_len=2, as_tuple=True,
-                  what="[columns, rows]") | None = Field(
-        None, description="random only (required): [columns, rows] of medium elements")
+    cells: values(integer(1, 1000), scalar_ok=False, min_len=2, max_len=3, as_tuple=True,
+                  what="[columns, rows] (2-D) or [nx, ny, nz] (3-D box)") | None = Field(
+        None, description="random only (required): [columns, rows] of medium elements, or [nx, ny, nz] "
+                          "cubic-array cells of a 3-D box")
     seed: integer(0) = Field(0, description="random only: seed of numpy.random.default_rng")
     rule: choice("uniform", "list", "balanced") | None = Field(
         None, description="random only: 'uniform' β ~ U[0°, 90°), 'list' β drawn from angles, 'balanced' "
@@ -155,6 +173,10 @@ class MediumTable(Table):
     angles: values(real(ge=0.0, lt=180.0, unit="degrees"), scalar_ok=False, as_tuple=True) | None = Field(
         None, description="random only, rules 'list' and 'balanced': the β values, degrees (absent: "
                           "10, 20, …, 80, the report's)")
+    orientations: choice(*ORIENTATIONS) | None = Field(
+        None, description="3-D only (cells = [nx, ny, nz]): orientations of the cells' arrays, 'random' "
+                          "(uniform in SO(3)) or 'icosahedral' (the 60 icosahedral rotations equally often) "
+                          "(absent: 'random')")
 
     @field_validator("name")
     @classmethod
@@ -175,6 +197,16 @@ class MediumTable(Table):
             return self
         if self.cells is None:
             raise key_error("cells", "is required for medium.name = 'random'")
+        if len(self.cells) == 3:
+            for k in ONLY_2D:
+                if k in self.model_fields_set:
+                    raise key_error(k, f"applies only to a 2-D medium (cells = [columns, rows]); the 3-D box "
+                                    f"cells = {list(self.cells)} takes medium.orientations", "absent in 3-D")
+            object.__setattr__(self, "orientations", self.orientations or "random")
+            return self
+        if self.orientations is not None:
+            raise key_error("orientations", "applies only to a 3-D medium (cells = [nx, ny, nz]); a 2-D "
+                            "medium takes medium.rule and medium.angles", "absent in 2-D")
         rule = self.rule or ("list" if self.angles is not None else "uniform")
         if rule == "uniform" and self.angles is not None:
             raise key_error("angles", "applies only to medium.rule = 'list' or 'balanced'",
@@ -195,6 +227,16 @@ class MediumTable(Table):
         return 2 if self.integration == "reduced" else 3
 
     @property
+    def dim(self) -> int:
+        """2 for a medium of [columns, rows], 3 for a box of [nx, ny, nz]."""
+        return len(self.cells)
+
+    @property
+    def n_qp(self) -> int:
+        """Gauss points per element: quadrature_order ** dim."""
+        return self.quadrature_order ** self.dim
+
+    @property
     def n_rows(self) -> int:
         return self.cells[1]
 
@@ -204,7 +246,9 @@ class MediumTable(Table):
 
     def to_dict(self) -> dict:
         d = {"name": self.name, "subdivide": self.subdivide, "L": self.L, "integration": self.integration}
-        if self.name == "random":
+        if self.name == "random" and self.dim == 3:
+            d.update(cells=list(self.cells), seed=self.seed, orientations=self.orientations)
+        elif self.name == "random":
             d.update(cells=list(self.cells), seed=self.seed, rule=self.rule)
             if self.angles is not None:
                 d["angles"] = list(self.angles)
@@ -319,6 +363,21 @@ class Scene(Table):
                                                  for k in type(self).model_fields)
 
     __hash__ = None
+
+    @model_validator(mode="after")
+    def _dimension(self):
+        """The path must run on the medium's dimension; 2-D outputs refused in 3-D."""
+        dim = self.medium.dim
+        entry = self.path
+        if dim not in entry.dims:
+            ok = [n for n, e in _paths.REGISTRY.items() if dim in e.dims]
+            raise key_error("loading.path", f"the {entry.name!r} path runs on a "
+                            f"{' or '.join(f'{d}-D' for d in entry.dims)} medium, and medium.cells = "
+                            f"{list(self.medium.cells)} is {dim}-D", " | ".join(map(repr, ok)))
+        if dim == 3 and self.output.stress_map:
+            raise key_error("output.stress_map", "the element stress map is drawn for 2-D media only "
+                            f"(medium.cells = {list(self.medium.cells)} is 3-D)", "false in 3-D")
+        return self
 
     @property
     def source(self) -> str | None:
