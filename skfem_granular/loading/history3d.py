@@ -111,8 +111,13 @@ def small_strain_moduli_3d(solver, p, probe=MODULUS_PROBE):
       K_max = 2Δp / (ε_vol(+Δp) − ε_vol(−Δp)).
 
     For an isotropic aggregate G_max is the shear modulus; for one array in
-    its axes it is (C11 − C12)/2 and K_max = (C11 + 2C12)/3.  A probe that
-    does not converge gives None."""
+    its axes it is (C11 − C12)/2 and K_max = (C11 + 2C12)/3.  K_max is the
+    tangent to O(probe²) (the Hertz law is smooth); G_max is the secant of
+    the contacts' virgin tangential curve (Mindlin, report Eqs. 9–17: δ ∝
+    1 − (1 − T/fN)^(2/3) is not smooth at T = 0), below the tangent by a
+    fraction ≈ probe/(6f) (3·10⁻⁵ at f = 0.5), as the 2-D probe of
+    :func:`~skfem_granular.loading.history.small_strain_shear_modulus`.  A
+    probe that does not converge gives None."""
     base = isotropic_stress(p)
     d = probe * float(p)
     shear = np.zeros(6)

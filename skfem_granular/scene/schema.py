@@ -374,6 +374,9 @@ class Scene(Table):
             raise key_error("loading.path", f"the {entry.name!r} path runs on a "
                             f"{' or '.join(f'{d}-D' for d in entry.dims)} medium, and medium.cells = "
                             f"{list(self.medium.cells)} is {dim}-D", " | ".join(map(repr, ok)))
+        if dim == 3 and self.contact.law != _laws.name_of(YieldConeLaw):
+            raise key_error("contact.law", f"a 3-D medium's arrays follow the {_laws.name_of(YieldConeLaw)!r} "
+                            f"law only, got {self.contact.law!r}", repr(_laws.name_of(YieldConeLaw)))
         if dim == 3 and self.output.stress_map:
             raise key_error("output.stress_map", "the element stress map is drawn for 2-D media only "
                             f"(medium.cells = {list(self.medium.cells)} is 3-D)", "false in 3-D")
