@@ -181,7 +181,7 @@ BAD = [
     ({"loading": {"path": "pure-shear", "sigma0": 1, "alpha": 0, "targets": [0.4, 0.2]}}, "loading.targets"),
     ({"loading": {"path": "isotropic", "targets": [3, -5]}}, "loading.targets[1]"),
     ({"loading": {"path": "isotropic", "targets": [3], "alpha": 0}}, "loading.alpha"),
-    ({"loading": {"path": "triaxial"}}, "loading.path"),
+    ({"loading": {"path": "simple-shear"}}, "loading.path"),
     ({"loading": {"sigma0": 1, "alpha": 0, "path": "pure-shear", "targets": [0.5, 1.2]}},
      "loading.targets[1]"),
     ({"loading": {"to_failure": False}}, "loading.targets"),
