@@ -742,7 +742,8 @@ def json_schema() -> dict:
     scene, what ``skfem-granular sweep`` does), except the checks that
     compare two values of the scene (``targets`` increasing, ``min_step <=
     initial_step <= max_step``, ``amplitude`` below σ0, a balanced rule's
-    cell count) and NaN, which JSON Schema cannot express.  ``integer`` is a
+    cell count, the 2-D or 3-D keys and paths by the number of ``cells``)
+    and NaN, which JSON Schema cannot express.  ``integer`` is a
     TOML integer: ``subdivide = 2.0`` is a float and rejected."""
     s = Scene.model_json_schema()
     defs = s["$defs"]
