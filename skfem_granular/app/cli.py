@@ -172,12 +172,43 @@ def cmd_scm(args, parser):
     return 0
 
 
+def _run_table_3d(entries):
+    """The result table of 3-D runs: q, p, η = q/p and φ at failure (triaxial),
+    G_max and K_max, steps, Newton iterations, residual, computation time."""
+    print(f"{'run':<28} {'q_f':>9} {'p_f':>9} {'eta_f':>7} {'phi_f':>6} {'G_max':>9} {'K_max':>9} "
+          f"{'steps':>5} {'newton':>6} {'max res':>8} {'time s':>7}")
+    num = lambda v, w, fmt: f"{v:{w}{fmt}}" if v is not None else f"{'—':>{w}}"      # noqa: E731
+    for e in entries:
+        f = e.get("failure") or {}
+        print(f"{e['label']:<28} {num(f.get('q'), 9, '.4f')} {num(f.get('p'), 9, '.4f')} "
+              f"{num(f.get('eta'), 7, '.4f')} {num(f.get('phi'), 6, '.2f')} {num(e.get('G_max'), 9, '.1f')} "
+              f"{num(e.get('K_max'), 9, '.1f')} {e['steps']:5d} {e['newton_iterations']:6d} "
+              f"{e['max_residual']:8.1e} {e['wall_time_s']:7.2f}")
+        if e.get("message"):
+            print(f"  {e['message']}")
+    print("  q_f, p_f, G_max, K_max in kgf/cm²; phi_f: mobilised friction angle, degrees; G_max, K_max: the "
+          "small-strain moduli at moduli_p (docs/runs3d.md)")
+
+
 def _run_table(summary):
     """The result table of a run: one line per run (τ_f/σ0, τ_f, γ_f, steps,
-    Newton iterations, residual, merge error, computation time)."""
+    Newton iterations, residual, merge error, computation time); 3-D runs in
+    their own table (:func:`_run_table_3d`)."""
+    runs3 = [e for e in summary["runs"] if e.get("dimension") == 3]
+    if runs3:
+        _run_table_3d(runs3)
+    runs2 = [e for e in summary["runs"] if e.get("dimension") != 3]
+    if runs2:
+        _run_table_2d(runs2)
+    render = sum((e.get("stress_map") or {}).get("render_time_s", 0.0) for e in summary["runs"])
+    print(f"run time {summary['wall_time_s']:.2f} s" + (f" (stress maps rendered in {render:.2f} s more)"
+                                                         if render else ""), flush=True)
+
+
+def _run_table_2d(entries):
     print(f"{'run':<28} {'tau_f/s0':>9} {'tau_f':>9} {'gamma_f':>10} {'slid':>5} {'steps':>5} "
           f"{'newton':>6} {'max res':>8} {'merge err':>9} {'time s':>7}")
-    for e in summary["runs"]:
+    for e in entries:
         f = e.get("failure")
         me = (e.get("history") or {}).get("merge_error", 0.0)
         if f:
@@ -191,9 +222,6 @@ def _run_table(summary):
             print(f"  {e['message']}")
     print("  tau_f, s0 in kgf/cm²; max res: largest relative Newton residual of a converged step; "
           "merge err: bound of the history merges (relative, in δ; docs/history.md); time s: the computation")
-    render = sum((e.get("stress_map") or {}).get("render_time_s", 0.0) for e in summary["runs"])
-    print(f"run time {summary['wall_time_s']:.2f} s" + (f" (stress maps rendered in {render:.2f} s more)"
-                                                         if render else ""), flush=True)
 
 
 def cmd_run(args, parser, t_start=None):
@@ -219,8 +247,10 @@ def cmd_run(args, parser, t_start=None):
         now = time.perf_counter()
         if now - last["t"] > 2.0:
             last["t"] = now
-            print(f"  {label}: step {row['step']}, tau {row['tau']:.4f}, gamma {row['gamma']:.3e}, "
-                  f"slid {row['slid_fraction']:.2f}", file=sys.stderr, flush=True)
+            load = (f"q {row['q']:.4f}, eps_z {row['eps_z']:.3e}" if "q" in row      # a 3-D row
+                    else f"tau {row['tau']:.4f}, gamma {row['gamma']:.3e}")
+            print(f"  {label}: step {row['step']}, {load}, slid {row['slid_fraction']:.2f}",
+                  file=sys.stderr, flush=True)
 
     def on_result(summary, _hists):
         _run_table(summary)
