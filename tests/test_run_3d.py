@@ -19,7 +19,7 @@ from skfem_granular.fe.newton import Solver
 from skfem_granular.fe.orientations import cubic_bounds
 from skfem_granular.fe.stepping import StepControl
 from skfem_granular.loading.history3d import HISTORY3D_COLUMNS, MODULUS_PROBE
-from skfem_granular.loading.triaxial import mobilised_friction_angle, triaxial
+from skfem_granular.loading.triaxial import mobilised_friction_angle, strain_controlled_triaxial, triaxial
 from skfem_granular.materials import QUARTZ_1964
 from skfem_granular.packings import regular_arrays as ra
 from skfem_granular.scene import SceneError, validate_scene
@@ -106,6 +106,23 @@ def test_triaxial_of_a_rotated_box_fails_where_contacts_1_and_3_slide(mode):
     assert h[: len(h) // 2].max() == 0.0
 
 
+@pytest.mark.parametrize("mode", ["compression", "extension"])
+def test_strain_controlled_triaxial_of_a_rotated_box_approaches_the_same_limit(mode):
+    """ε_z prescribed: q rises to the plateau σ1/σ3 = (1 + f)/(1 − f) of the
+    sliding contacts 1, 3 from below (the box is perfectly plastic there, the
+    run stops where no step converges), monotonically."""
+    f, s0 = MAT.friction, 1.3
+    r = strain_controlled_triaxial(_rotated_box(), s0, mode, StepControl())
+    ratio = (1 + f) / (1 - f)
+    q_f = s0 * (ratio - 1) if mode == "compression" else s0 * (1 - 1 / ratio)
+    q = r.array("q")
+    assert np.all(np.diff(q) > 0) and q[-1] <= q_f * (1 + 1e-12)
+    assert r.failure["q"] == q[-1] and r.failure["control"] == "strain" and not r.failure["peak"]
+    assert q_f - r.failure["q"] <= 1e-4 * q_f
+    ez = r.array("eps_z")
+    assert np.all(np.diff(ez) > 0) if mode == "compression" else np.all(np.diff(ez) < 0)
+
+
 def test_mobilised_friction_angle_closed_forms():
     """sin φ = (σ1 − σ3)/(σ1 + σ3) from η = q/p in both modes."""
     for s1, s3 in [(3.0, 1.0), (2.2, 1.1), (1.0, 0.25)]:
@@ -148,7 +165,9 @@ def test_bad_keys_name_the_key():
     _bad({"medium": {"name": "random", "cells": [2, 2]}, "loading": {"path": "triaxial", "sigma0": 1.0}},
          "loading.path")
     _bad({"medium": BOX, "loading": {"path": "triaxial", "sigma0": 1.0, "mode": "shear"}}, "loading.mode")
-    _bad({"medium": BOX, "loading": {"path": "triaxial", "sigma0": 1.0, "control": "strain"}}, "loading.control")
+    _bad({"medium": BOX, "loading": {"path": "triaxial", "sigma0": 1.0, "control": "arc-length"}},
+         "loading.control")
+    _bad({"medium": BOX, "loading": {"path": "triaxial", "sigma0": 1.0, "strain_max": 0.01}}, "loading.strain_max")
     _bad({"medium": BOX, "loading": {"path": "triaxial", "sigma0": 1.0}, "output": {"stress_map": True}},
          "output.stress_map")
     _bad({"medium": BOX, "contact": {"law": "mdr"}, "loading": {"path": "triaxial", "sigma0": 1.0}},

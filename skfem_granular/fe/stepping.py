@@ -253,13 +253,21 @@ class StrainControl:
     ``gamma_end`` (monotonic), or — with neither — once τ has passed its
     maximum and γ ≥ ``stop_after_peak`` × γ at the peak.  ``fixed_steps``:
     the leg in that many equal steps.  ``eig_every``: the symmetric-part
-    eigenvalue every that many steps (0: no stability records)."""
+    eigenvalue every that many steps (0: no stability records).
+    ``origin``: γ is cᵀu − origin (a strain measured from the isotropic
+    start when c measures a total strain, e.g. ε_z of a 3-D box);
+    ``load_key``, ``strain_key``: the history row's names of τ and γ (the
+    2-D rows' "tau", "gamma"; a 3-D triaxial row's "q" and None: γ = cᵀu −
+    origin itself, the axial strain from the isotropic start)."""
 
     line_search = LINE_SEARCH_CUTS
 
     def __init__(self, solver, s_base, g_fe, c, scale, tau_of=None, lam0=0.0, gamma_end=None, gamma_to=None,
-                 fixed_steps=None, stop_after_peak=2.0, eig_every=1, label=""):
+                 fixed_steps=None, stop_after_peak=2.0, eig_every=1, label="", origin=0.0, load_key="tau",
+                 strain_key="gamma"):
         self.solver = solver
+        self.origin = float(origin)
+        self.load_key, self.strain_key = load_key, strain_key
         self.s_base = np.asarray(s_base, dtype=float)
         self.g_fe = np.asarray(g_fe, dtype=float)
         self.f0 = solver.external(self.s_base)
@@ -281,7 +289,7 @@ class StrainControl:
         self.peak = None
 
     def gamma(self, u=None):
-        return float(self.c @ (self.solver.u if u is None else u))
+        return float(self.c @ (self.solver.u if u is None else u)) - self.origin
 
     def first_step(self, ctl):
         if self.fixed_steps is not None:
@@ -299,7 +307,7 @@ class StrainControl:
         if self.gamma_end is not None and g >= self.gamma_end - 1e-12 * self.scale:
             return True
         if self.gamma_to is None and self.gamma_end is None and self.peak is not None \
-                and res.rows[-1]["tau"] < self.peak[0] and g >= self.stop_after_peak * self.peak[1]:
+                and res.rows[-1][self.load_key] < self.peak[0] and g >= self.stop_after_peak * self.peak[1]:
             return True
         return False
 
@@ -312,7 +320,7 @@ class StrainControl:
         return d
 
     def _constraint(self, d):
-        return LinearConstraint(self.c[self.solver.free], self.gamma() + self.sign * d, self.scale)
+        return LinearConstraint(self.c[self.solver.free], self.origin + self.gamma() + self.sign * d, self.scale)
 
     def attempt(self, d):
         return self.solver.newton(self.f0, self.g, self.lam, self._constraint(d), line_search=self.line_search)
@@ -357,10 +365,11 @@ class StrainControl:
             st = state_stability(K, gf, fac, eig=want_eig, K0_scale=self.K0_scale or 1.0)
         else:
             st = dict(det_sign=None, eig_min=None, mode_load=None)
-        st.update(step=step, tau=row["tau"], gamma=row["gamma"])
+        gam = row[self.strain_key] if self.strain_key is not None else self.gamma()
+        st.update(step=step, tau=row[self.load_key], gamma=gam)
         res.stability.append(st)
-        if self.peak is None or row["tau"] > self.peak[0]:
-            self.peak = (row["tau"], row["gamma"], step)
+        if self.peak is None or row[self.load_key] > self.peak[0]:
+            self.peak = (row[self.load_key], gam, step)
 
     def next_step(self, d, rec, ctl):
         return min(d * self.grow, self.dmax) if rec["iterations"] <= ctl.easy_iterations else d
@@ -377,7 +386,7 @@ class ArcLengthControl(StrainControl):
     def finished(self, res):
         if super().finished(res):
             return True
-        if self.gamma_to is None and res.rows and res.rows[-1]["tau"] < 0:
+        if self.gamma_to is None and res.rows and res.rows[-1][self.load_key] < 0:
             res.message = (f"{self.label}: arc length turned back through τ = 0 (γ = {self.gamma():.6g}); "
                            "stopped (the predictor followed the unloading branch)")
             return True
