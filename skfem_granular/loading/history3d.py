@@ -66,7 +66,7 @@ class History3D(LoadHistory):
 
 def isotropic_stress(p):
     """FE stress (6,) of the isotropic compression p (kgf/cm², > 0)."""
-    return -float(p) * voigt.kronecker(3)
+    return 0.0 - float(p) * voigt.kronecker(3)         # +0.0 shears
 
 
 def observer_3d(solver):

@@ -48,12 +48,12 @@ def isotropic(solver, targets, ctl: StepControl, start=None, on_step=None, obser
     for tgt in targets:
         r = None
         if tgt > lam:
-            r = stress_leg(solver, lambda s: -s * kron, tgt, ctl, abs(tgt), 0.0, on_step=on_step,
+            r = stress_leg(solver, lambda s: 0.0 - s * kron, tgt, ctl, abs(tgt), 0.0, on_step=on_step,
                            lam0=lam, label="isotropic", tau_of=lambda s: 0.0, step0=len(out.rows),
                            observe=observe)
         elif tgt < lam:
             # unloading: parametrise by the decrease
-            r = stress_leg(solver, lambda d, l0=lam: -(l0 - d) * kron, lam - tgt, ctl,
+            r = stress_leg(solver, lambda d, l0=lam: 0.0 - (l0 - d) * kron, lam - tgt, ctl,
                            abs(lam), 0.0, on_step=on_step, label="isotropic", tau_of=lambda d: 0.0,
                            step0=len(out.rows), observe=observe)
         if r is not None:
