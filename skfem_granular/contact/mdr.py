@@ -44,6 +44,7 @@ import numpy as np
 from skfem_granular.contact.law import (ContactLaw, ContactState, SeriesShear, _as_tangential, _check_int,
                                         _check_real, check_newton, check_substeps)
 from skfem_granular.contact import hertz
+from skfem_granular.contact.compiled import load as load_kernel
 from skfem_granular.materials import QUARTZ_1964
 
 #: ``springs``: integers in [lo, hi].
@@ -59,14 +60,6 @@ def _check_N_max(N_max):
     if a.size == 0 or np.any(~np.isfinite(a)) or np.any(a <= 0):
         raise ValueError(f"N_max must be finite and > 0 (kgf; it sets the MDR spring grid), got {N_max!r}")
     return a.copy() if a.ndim else float(a)
-
-
-def _kernel():
-    """The compiled kernel module (:mod:`.mdr_kernel`), imported on first
-    use as the yield-cone law does: importing it imports numba (about
-    0.25 s), which jobs that never integrate the compiled law need not pay."""
-    from skfem_granular.contact import mdr_kernel
-    return mdr_kernel
 
 
 def _re(x):
@@ -134,7 +127,7 @@ class MDRLineState:
     def in_contact(self, law):
         """Springs in contact per contact (n,) (the valid part of u)."""
         out = np.zeros(self.n, dtype=np.int64)
-        _kernel().n_contacts(np.ascontiguousarray(self.alpha), np.ascontiguousarray(self.xmax), self.springs,
+        load_kernel("mdr_kernel").n_contacts(np.ascontiguousarray(self.alpha), np.ascontiguousarray(self.xmax), self.springs,
                              float(law.Rstar), out)
         return out
 
@@ -371,7 +364,7 @@ class MDRLaw(ContactLaw):
     compiled = True
 
     def _kernel_params(self):
-        k = _kernel()
+        k = load_kernel("mdr_kernel")
         m = self.material
         hk = float(hertz.hertz_k(m, self.radius))
         cB = 3.0 * (1.0 - m.nu) * self.radius / (8.0 * m.G)
@@ -391,7 +384,7 @@ class MDRLaw(ContactLaw):
         substeps.  Returns (new state, D) with D (n, 2) = (∂δ/∂T, ∂δ/∂N) the
         compliances of the numpy law's ``line_leg`` / ``line_dN``.  Same
         checks as :meth:`force_step`."""
-        k = _kernel()
+        k = load_kernel("mdr_kernel")
         n = state.n
         N1 = np.ascontiguousarray(np.asarray(N1, dtype=float).reshape(n))
         T1 = np.ascontiguousarray(np.asarray(T1, dtype=float).reshape(n))
@@ -405,7 +398,7 @@ class MDRLaw(ContactLaw):
         return out, out.sc[:, 6:8].copy()
 
     def _raise(self, flags, out, state, what):
-        k = _kernel()
+        k = load_kernel("mdr_kernel")
         if np.any(flags == k.ERR_GRID):
             i = int(np.flatnonzero(flags == k.ERR_GRID)[0])
             raise RuntimeError(f"mdr: {what} {i} grew beyond its spring grid (x_max {state.xmax[i]:.4g} cm); "
@@ -441,7 +434,7 @@ class MDRLaw(ContactLaw):
     def _plane_force_step(self, state, N1, T1, substeps):
         """Compiled force legs with T turning in its plane (n contacts,
         kgf): :func:`.mdr_kernel.force_legs_plane`, the numpy law's substeps."""
-        k = _kernel()
+        k = load_kernel("mdr_kernel")
         n = state.n
         ks = self.substeps if substeps is None else check_substeps(substeps)
         sc = np.stack([state.N, state.alpha, state.T[:, 0], state.T[:, 1], state.delta[:, 0], state.delta[:, 1],
@@ -464,7 +457,7 @@ class MDRLaw(ContactLaw):
         version of the base class runs: the test reference."""
         if not isinstance(A, MDRLineState):
             return super().series_shear(A, B, NA, NB, target, root_tol)
-        k = _kernel()
+        k = load_kernel("mdr_kernel")
         n = A.n
         NA = np.ascontiguousarray(NA, dtype=float)
         NB = np.ascontiguousarray(NB, dtype=float)

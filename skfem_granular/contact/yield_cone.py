@@ -82,23 +82,9 @@ import numpy as np
 from skfem_granular.contact.law import (COULOMB_TOL, ContactLaw, ContactState, SeriesShear, _as_tangential,
                                         _check_int, _check_real, check_newton, check_substeps)
 from skfem_granular.contact import hertz
+from skfem_granular.contact.compiled import load as load_kernel
 from skfem_granular.materials import QUARTZ_1964
 
-
-def _kernel():
-    """The compiled kernel module, imported on first use: importing it
-    imports numba (about 0.25 s), which jobs that never integrate the
-    compiled law (regular arrays, the self-consistent model, the numpy
-    reference paths) need not pay."""
-    from skfem_granular.contact import kernel
-    return kernel
-
-
-def _plane_kernel():
-    """The compiled plane kernel (:mod:`.kernel_plane`), imported on first
-    use for the same reason as :func:`_kernel`."""
-    from skfem_granular.contact import kernel_plane
-    return kernel_plane
 
 _TINY = 1e-300
 #: Default per-contact capacity and merge tolerance of the line kernel
@@ -639,7 +625,7 @@ class YieldConeLaw(ContactLaw):
         D (n, 2, 3) = ∂δ/∂(Tx1, Ty1, N1) (cm/kgf), the analytic derivatives
         of the end displacement.  Same checks as :meth:`force_step`
         (ValueError naming the first contact past the Coulomb limit)."""
-        kp = _plane_kernel()
+        kp = load_kernel("kernel_plane")
         n = state.n
         N1 = np.ascontiguousarray(np.asarray(N1, dtype=float).reshape(n))
         T1 = np.ascontiguousarray(_as_tangential(T1, n), dtype=float)
@@ -663,7 +649,7 @@ class YieldConeLaw(ContactLaw):
         Coulomb disc or gross slip.  Returns (new state, D) with D (n, 3, 3)
         the consistent tangent, rows (N, Tx, Ty), columns (α, δx, δy)
         (kgf/cm), from the analytic derivatives."""
-        kp = _plane_kernel()
+        kp = load_kernel("kernel_plane")
         n = state.n
         a1 = np.ascontiguousarray(np.asarray(alpha1, dtype=float).reshape(n))
         d1 = np.ascontiguousarray(_as_tangential(delta1, n), dtype=float)
@@ -698,7 +684,7 @@ class YieldConeLaw(ContactLaw):
         past the Coulomb limit, with :meth:`force_step`'s message."""
         if state.n != 1 or not self._compiled(state, N, T):
             return None
-        kp = _plane_kernel()
+        kp = load_kernel("kernel_plane")
         N = np.ascontiguousarray(N, dtype=float)
         T = np.ascontiguousarray(T, dtype=float)
         ks = np.ascontiguousarray(substeps, dtype=np.int64)
@@ -773,7 +759,7 @@ class YieldConeLaw(ContactLaw):
         substeps.  Returns (new state, D) with D (n, 2) = (∂δ/∂T1, ∂δ/∂N1),
         the analytic derivatives of the end displacement.  Same checks as
         :meth:`force_step`."""
-        kernel = _kernel()
+        kernel = load_kernel("kernel")
         n = state.n
         N1 = np.ascontiguousarray(np.asarray(N1, dtype=float).reshape(n))
         T1 = np.ascontiguousarray(np.asarray(T1, dtype=float).reshape(n))
@@ -798,7 +784,7 @@ class YieldConeLaw(ContactLaw):
         shape to write the trial states into (storage reused by the element;
         their contents are overwritten).  The numpy version of the base
         class, run on :class:`YieldConeState`, is its test reference."""
-        kernel = _kernel()
+        kernel = load_kernel("kernel")
         if not isinstance(A, LineState):
             return super().series_shear(A, B, NA, NB, target, root_tol)
         n = A.n

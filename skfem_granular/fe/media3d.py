@@ -37,9 +37,11 @@ import numbers
 from dataclasses import dataclass
 
 import numpy as np
-from skfem import Basis, ElementHexS2, ElementVector, MeshHex
 
 from skfem_granular.fe.orientations import ORIENTATION_SAMPLERS, sample_orientations
+
+# scikit-fem is imported where a mesh or basis is built (as in fe.assembly):
+# the command line imports this module and need not pay for scikit-fem.
 
 __all__ = ["Medium3D", "MediumMesh3D", "random_medium_3d", "build_mesh_3d", "BOX_BOUNDARIES"]
 
@@ -205,6 +207,7 @@ class MediumMesh3D:
             intorder = self._REDUCED if reduced else self._FULL
         elif not (_is_int(intorder) and intorder >= 1):
             raise ValueError(f"intorder must be an integer >= 1 or None, got {intorder!r}")
+        from skfem import Basis           # third-party, lazy: see the imports above
         return Basis(self.mesh, self.element, intorder=int(intorder))
 
     def __repr__(self) -> str:
@@ -223,6 +226,7 @@ def build_mesh_3d(medium: Medium3D, L: float = 1.0, subdivide: int = 1) -> Mediu
         raise ValueError(f"subdivide must be an integer >= 1, got {subdivide!r}")
     s = int(subdivide)
     axes = [np.linspace(0.0, L, n * s + 1) for n in medium.cells]
+    from skfem import ElementHexS2, ElementVector, MeshHex   # third-party, lazy: see the imports above
     mesh = MeshHex.init_tensor(*axes)
     tol = 1e-9 * L
     mesh = mesh.with_boundaries({

@@ -39,9 +39,11 @@ from __future__ import annotations
 import numbers
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from skfem_granular.fe import voigt
+
+# scipy.spatial.transform is imported where rotations are drawn (as scipy.sparse
+# in fe.assembly): the command line imports this module and need not pay for it.
 
 __all__ = [
     "ORIENTATION_SAMPLERS", "cube_group", "icosahedral_group", "sample_orientations",
@@ -58,15 +60,21 @@ def _q_of(rot):
     return np.ascontiguousarray(np.swapaxes(rot.as_matrix(), -1, -2))
 
 
+def _rotation():
+    """scipy's Rotation (third-party, lazy: see the imports above)."""
+    from scipy.spatial.transform import Rotation
+    return Rotation
+
+
 def cube_group():
     """The 24 proper rotations of the cube (group O) as Q (24, 3, 3): the
     symmetries of a cubic array."""
-    return _q_of(Rotation.create_group("O"))
+    return _q_of(_rotation().create_group("O"))
 
 
 def icosahedral_group():
     """The 60 proper rotations of the icosahedron (group I) as Q (60, 3, 3)."""
-    return _q_of(Rotation.create_group("I"))
+    return _q_of(_rotation().create_group("I"))
 
 
 def _check_count(n):
@@ -88,7 +96,7 @@ def sample_orientations(n, orientations="random", seed=0):
                          f"got {orientations!r}")
     rng = np.random.default_rng(int(seed))
     if orientations == "random":
-        return _q_of(Rotation.random(n, rng=rng))
+        return _q_of(_rotation().random(n, rng=rng))
     group = icosahedral_group()
     m = group.shape[0]
     idx = np.concatenate([np.repeat(np.arange(m), n // m), rng.choice(m, size=n % m, replace=False)])
