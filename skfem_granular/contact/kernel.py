@@ -2,11 +2,11 @@
 one line (report §4.1, Eqs. 9–17; Appendix C, subroutine CONTACT).
 
 This is the production integration of the yield-cone law wherever the
-tangential force keeps one direction — every contact of the FE element
-(:mod:`skfem_granular.element`: T = 4R²σ12 along the contact plane) and every
-one-dimensional force path.  Paths with T turning in its plane use the
-vectorised numpy law of :mod:`.yield_cone`, which also serves the tests as the
-reference of this kernel (the two agree to round-off on 1-D paths).
+tangential force keeps one direction — every contact of the 2-D FE element
+(:mod:`skfem_granular.fe.cells.sc_array`: T = 4R²σ12 along the contact
+plane).  Paths with T turning in its plane run the plane kernel
+(:mod:`.kernel_plane`); the vectorised numpy law of :mod:`.yield_cone` is the
+tests' reference of both (they agree to round-off on 1-D paths).
 
 One line of tangential force
 ----------------------------
