@@ -258,6 +258,10 @@ class ElementState3D:
     lam: np.ndarray
 
 
+#: the per-point fields of :class:`ElementState3D` (n, 3)
+_POINT_FIELDS = ("N", "tau", "slip", "limit", "tie", "open", "lam")
+
+
 def check_rotations(rotations, tol=1e-10):
     """(n_el, 3, 3) float array of proper rotations (rows: the array's axes
     in global components); ValueError naming ``rotations`` otherwise."""
@@ -373,7 +377,7 @@ class ArrayElementMaterial3D:
     initial_strain = float("nan")
 
     def __init__(self, rotations, n_qp, material: Material = QUARTZ_1964, radius=1.0, law_options=None,
-                 tol=1e-12, max_iterations=60):
+                 tol=1e-12, max_iterations=60, max_subdivisions=6):
         Q = check_rotations(rotations)
         if isinstance(n_qp, bool) or not isinstance(n_qp, (int, np.integer)) or n_qp < 1:
             raise ValueError(f"n_qp must be an integer >= 1, got {n_qp!r}")
@@ -382,6 +386,9 @@ class ArrayElementMaterial3D:
         if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)) \
                 or not 1 <= max_iterations <= 10000:
             raise ValueError(f"max_iterations must be an integer in [1, 10000], got {max_iterations!r}")
+        if isinstance(max_subdivisions, bool) or not isinstance(max_subdivisions, (int, np.integer)) \
+                or not 0 <= max_subdivisions <= 20:
+            raise ValueError(f"max_subdivisions must be an integer in [0, 20], got {max_subdivisions!r}")
         self.n_el = Q.shape[0]
         self.n_qp = int(n_qp)
         self.n = self.n_el * self.n_qp
@@ -390,6 +397,7 @@ class ArrayElementMaterial3D:
         self.area = 4.0 * self.R * self.R
         self.tol = float(tol)
         self.max_iterations = int(max_iterations)
+        self.max_subdivisions = int(max_subdivisions)
         opts = {"substeps": 1, "backend": "kernel", **(law_options or {})}
         self.legs = ConeLegs(make_law("yield-cone", material=material, radius=self.R, **opts))
         self.f = self.legs.f
@@ -400,6 +408,9 @@ class ArrayElementMaterial3D:
         self.trial: ElementState3D | None = None
         self.last_iterations = 0
         self.iterations_total = 0
+        self.last_subdivided = 0            # points of the last integrate solved in sub-increments
+        self.last_subincrements = 1         # the largest number of sub-increments they took
+        self.subincrements_total = 0        # point sub-increments solved so far
 
     # ------------------------------------------------------------- state
     def set_isotropic(self, sigma0):
@@ -432,9 +443,10 @@ class ArrayElementMaterial3D:
         self.trial = None
 
     # ------------------------------------------------------- point problem
-    def _contacts_of(self, idx):
-        """Indices of the 3 contacts of the points idx in the contact-major state."""
-        return np.concatenate([idx, idx + self.n, idx + 2 * self.n])
+    def _contacts_of(self, idx, n):
+        """Indices of the 3 contacts of the points idx in the contact-major
+        state of n points."""
+        return np.concatenate([idx, idx + n, idx + 2 * n])
 
     def _system(self, cs, N, tau, act, lam, gam, free, opn, tie):
         """Residual (m, 6) and Jacobian (m, 6, 6) of the point problem in
@@ -512,9 +524,10 @@ class ArrayElementMaterial3D:
         return R, J, dRdN, delta, states, nv, lam_min
 
     def _solve(self, comm, N, gam):
-        """Newton with active set on (τ, λ) at every point (module docstring).
-        Returns (τ, λ, S, tie, open, free)."""
-        n, A, f = self.n, self.area, self.f
+        """Newton with active set on (τ, λ) at every point of ``comm`` (module
+        docstring).  Returns (τ, λ, S, tie, open, free, converged (n,) bool,
+        iterations)."""
+        n, A, f = N.shape[0], self.area, self.f
         r3 = np.arange(n)
         opn = N <= 0
         free = ~(opn[:, PAIR[:, 0]] | opn[:, PAIR[:, 1]])
@@ -548,7 +561,7 @@ class ArrayElementMaterial3D:
             m = idx.size
             r = np.arange(m)
             self.iterations_total += m
-            cs = self.legs.take(comm.contacts, self._contacts_of(idx))
+            cs = self.legs.take(comm.contacts, self._contacts_of(idx, n))
             ti, li, ai, oi, fi, ci = tau[idx], lam[idx], act[idx], opn[idx], free[idx], cap[idx]
             tj = tie[idx]
             R, J, _, _, _, _, lmin = self._system(cs, N[idx], ti, ai, li, gam[idx], fi, oi, tj)
@@ -649,38 +662,54 @@ class ArrayElementMaterial3D:
             floor = (err <= 1e4 * self.tol) & (err >= 0.5 * prev[idx])
             prev[idx] = np.where(change, np.inf, err)
             conv[idx] = ~change & (s == 1.0) & ((err <= self.tol) | floor)
-        if not np.all(conv):
-            bad = np.flatnonzero(~conv)
-            i = int(bad[0])
-            raise RuntimeError(f"sc-array 3-D point solve did not converge in {self.max_iterations} iterations "
-                               f"at {bad.size} of {n} points (first: point {i}, element {i // self.n_qp})")
-        self.last_iterations = it
-        return tau, lam, act, tie, opn, free
+        return tau, lam, act, tie, opn, free, conv, it
 
     # ----------------------------------------------------------- integrate
-    def integrate(self, strain):
-        """Stress and consistent tangent for the total FE strain
-        (6, n_el, n_qp).  Returns (stress (6, n_el, n_qp) kgf/cm²,
-        D (6, 6, n_el, n_qp)) in global axes, tension positive; stores the
-        trial state."""
-        if self.committed is None:
-            raise RuntimeError("set the initial state first (set_isotropic)")
-        strain = np.asarray(strain, dtype=float)
-        if strain.shape != (6, self.n_el, self.n_qp):
-            raise ValueError(f"strain must have shape (6, {self.n_el}, {self.n_qp}), got {strain.shape}")
-        if not np.all(np.isfinite(strain)):
-            raise ValueError("strain must be finite")
-        n, R, A = self.n, self.R, self.area
-        eg = np.moveaxis(strain, 0, -1).reshape(n, 6)
-        ea = np.einsum("nij,nj->ni", self.Tr, eg)
-        alpha = 2 * R * (-ea[:, :3])                                        # approaches (n, 3)
+    def _take(self, st, idx):
+        """The state of the points idx (n points in ``st``); strain dropped."""
+        n = st.N.shape[0]
+        return ElementState3D(contacts=self.legs.take(st.contacts, self._contacts_of(idx, n)), strain=None,
+                              **{k: getattr(st, k)[idx].copy() for k in _POINT_FIELDS})
+
+    def _put(self, st, idx, sub):
+        """``st`` with the points idx replaced by those of ``sub``.  In place."""
+        n = st.N.shape[0]
+        st.contacts = self.legs.put(st.contacts, self._contacts_of(idx, n), sub.contacts)
+        for k in _POINT_FIELDS:
+            getattr(st, k)[idx] = getattr(sub, k)
+        return st
+
+    def _step(self, comm, ea):
+        """One load step of m points from their state ``comm`` to the axes
+        strain ea (m, 6) (FE signs, Voigt order of the module docstring).
+        Returns (converged (m,) bool, stress (m, 6), tangent (m, 6, 6) in the
+        array's axes, trial state of the converged points (the others keep
+        their committed state), iterations); kgf/cm²."""
+        m, R, A = ea.shape[0], self.R, self.area
+        alpha = 2 * R * (-ea[:, :3])                                        # approaches (m, 3)
         N = hertz.force(alpha, self.material, R)
         k = hertz.stiffness(alpha, self.material, R)
         gam = ea[:, VOIGT_OF_SHEAR]                                        # γ12, γ13, γ23
-        comm = self.committed
-        tau, lam, act, tie, opn, free = self._solve(comm, N, gam)
-        # the converged point: legs, states and tangent
-        Rs, J, dRdN, delta, states, nv, _ = self._system(comm.contacts, N, tau, act, lam, gam, free, opn, tie)
+        tau, lam, act, tie, opn, free, ok, it = self._solve(comm, N, gam)
+        sax = np.zeros((m, 6))
+        Dax = np.zeros((m, 6, 6))
+        if np.all(ok):
+            g, cs = slice(None), comm.contacts
+        else:
+            g = np.flatnonzero(ok)
+            cs = self.legs.take(comm.contacts, self._contacts_of(g, m))
+        out = self._finish(cs, N[g], k[g], gam[g], tau[g], lam[g], act[g], tie[g], opn[g], free[g])
+        sax[g], Dax[g] = out[0], out[1]
+        if np.all(ok):
+            return ok, sax, Dax, out[2], it
+        trial = self._take(comm, np.arange(m))
+        return ok, sax, Dax, self._put(trial, g, out[2]), it
+
+    def _finish(self, cs, N, k, gam, tau, lam, act, tie, opn, free):
+        """Stress (m, 6), consistent tangent (m, 6, 6) (array's axes, FE
+        signs) and trial state at m converged points (module docstring)."""
+        n, R, A = N.shape[0], self.R, self.area
+        Rs, J, dRdN, delta, states, nv, _ = self._system(cs, N, tau, act, lam, gam, free, opn, tie)
         rhs = np.zeros((n, 6, 6))
         rhs[:, :3, :3] = np.where(free[:, :, None], 2 * R * np.eye(3), 0.0)     # −∂R/∂γ
         rhs[:, :, 3:] = -dRdN
@@ -707,7 +736,6 @@ class ArrayElementMaterial3D:
                     b = int(np.flatnonzero(SHEARS_OF[j] == kk)[0])
                     d_all[:, i, a] = np.where(opn[:, i], 2 * R * gam[:, kk] - d_all[:, j, b], d_all[:, i, a])
             states = self.legs.set_delta(states, opn.T.ravel(), d_all.transpose(1, 0, 2).reshape(3 * n, 2))
-        # stress and tangent in the array's axes (FE signs), then global
         sax = np.zeros((n, 6))
         sax[:, :3] = -Nl / A
         sax[:, VOIGT_OF_SHEAR] = tau
@@ -716,12 +744,96 @@ class ArrayElementMaterial3D:
         V = VOIGT_OF_SHEAR
         Dax[:, V[:, None], V[None, :]] = dtau_dgam
         Dax[:, V[:, None], np.arange(3)[None, :]] = dtau_dN * (-k * 2 * R)[:, None, :]
+        trial = ElementState3D(contacts=states, strain=None, N=Nl, tau=tau, slip=slip, limit=lim, tie=tie,
+                               open=opn, lam=np.where(lim, lam, 0.0))
+        return sax, Dax, trial
+
+    def _subdivided(self, comm, e0, e1):
+        """The load step of m points from their state ``comm`` at the axes
+        strain e0 (m, 6) to e1 along the proportional strain path
+        e0 + s (e1 − e0), s ∈ [0, 1], in K = 2, 4, …, 2^max_subdivisions
+        equal sub-increments (each a load step of the law: one straight force
+        leg per contact); a point takes the smallest K at which every
+        sub-increment converges.  Returns (stress, tangent of the last
+        sub-increment, trial state, K (m,)); RuntimeError if some point
+        fails at every K."""
+        m = e0.shape[0]
+        sax = np.zeros((m, 6))
+        Dax = np.zeros((m, 6, 6))
+        trial = self._take(comm, np.arange(m))
+        K = np.zeros(m, dtype=int)
+        todo = np.arange(m)
+        for level in range(1, self.max_subdivisions + 1):
+            nk = 2 ** level
+            st = self._take(comm, todo)
+            alive = np.ones(todo.size, dtype=bool)
+            for j in range(1, nk + 1):
+                w = np.flatnonzero(alive)
+                sub = st if w.size == todo.size else self._take(st, w)
+                ej = e0[todo[w]] + (j / nk) * (e1[todo[w]] - e0[todo[w]])
+                ok, s_j, D_j, t_j, _ = self._step(sub, ej)
+                self.subincrements_total += w.size
+                alive[w[~ok]] = False
+                st = t_j if w.size == todo.size else self._put(st, w, t_j)
+                if not np.any(alive):
+                    break
+            done = np.flatnonzero(alive)
+            if done.size:
+                pts = todo[done]
+                sax[pts], Dax[pts], K[pts] = s_j[ok], D_j[ok], nk
+                self._put(trial, pts, self._take(st, done))
+            todo = todo[~alive]
+            if todo.size == 0:
+                return sax, Dax, trial, K
+        raise RuntimeError(f"sc-array 3-D point solve did not converge in {self.max_iterations} iterations, "
+                           f"nor in 2^{self.max_subdivisions} sub-increments, at {todo.size} points")
+
+    def integrate(self, strain):
+        """Stress and consistent tangent for the total FE strain
+        (6, n_el, n_qp).  Returns (stress (6, n_el, n_qp) kgf/cm²,
+        D (6, 6, n_el, n_qp)) in global axes, tension positive; stores the
+        trial state.
+
+        A point whose solve does not converge in ``max_iterations`` is solved
+        again in sub-increments of its step (:meth:`_subdivided`: the
+        proportional strain path from the committed strain, the FE step's own
+        path, in 2, 4, … equal parts); its tangent is then the consistent
+        tangent of the last sub-increment.  ``last_subdivided`` counts those
+        points."""
+        if self.committed is None:
+            raise RuntimeError("set the initial state first (set_isotropic)")
+        strain = np.asarray(strain, dtype=float)
+        if strain.shape != (6, self.n_el, self.n_qp):
+            raise ValueError(f"strain must have shape (6, {self.n_el}, {self.n_qp}), got {strain.shape}")
+        if not np.all(np.isfinite(strain)):
+            raise ValueError("strain must be finite")
+        n = self.n
+        comm = self.committed
+        eg = np.moveaxis(strain, 0, -1).reshape(n, 6)
+        ea = np.einsum("nij,nj->ni", self.Tr, eg)
+        ok, sax, Dax, trial, it = self._step(comm, ea)
+        self.last_iterations = it
+        self.last_subdivided = int(np.sum(~ok))
+        if not np.all(ok):
+            bad = np.flatnonzero(~ok)
+            if self.max_subdivisions == 0:
+                i = int(bad[0])
+                raise RuntimeError(f"sc-array 3-D point solve did not converge in {self.max_iterations} "
+                                   f"iterations at {bad.size} of {n} points (first: point {i}, "
+                                   f"element {i // self.n_qp})")
+            e0 = np.einsum("nij,nj->ni", self.Tr[bad], np.moveaxis(comm.strain, 0, -1).reshape(n, 6)[bad])
+            s_b, D_b, t_b, K = self._subdivided(self._take(comm, bad), e0, ea[bad])
+            sax[bad], Dax[bad] = s_b, D_b
+            self._put(trial, bad, t_b)
+            self.last_subincrements = int(K.max())
+        else:
+            self.last_subincrements = 1
         sg = np.einsum("nji,nj->ni", self.Tr, sax)
         Dg = np.einsum("nki,nkl,nlj->nij", self.Tr, Dax, self.Tr)
         stress = np.moveaxis(sg.reshape(self.n_el, self.n_qp, 6), -1, 0)
         D = np.transpose(Dg.reshape(self.n_el, self.n_qp, 6, 6), (2, 3, 0, 1))
-        self.trial = ElementState3D(contacts=states, strain=strain.copy(), N=Nl, tau=tau, slip=slip,
-                                    limit=lim, tie=tie, open=opn, lam=np.where(lim, lam, 0.0))
+        trial.strain = strain.copy()
+        self.trial = trial
         return stress, D
 
     # -------------------------------------------------------- accessor
