@@ -60,17 +60,17 @@ def run(amp, seed, max_subdivisions, n_el=100, steps=30):
 
 
 def main(amps):
-    run(0.1, 0, 6, n_el=4, steps=2)                 # compile / warm up
+    run(0.1, 0, 10, n_el=4, steps=2)                 # compile / warm up
     for amp in amps:
         tot = {}
-        for ms in (0, 6):
+        for ms in (0, 10):
             acc = dict(points=0, newton_failed=0, failed=0, time=0.0, iters=0, subinc=0, kmax=1)
             for seed in range(3):
                 o = run(amp, seed, ms)
                 for k in acc:
                     acc[k] = max(acc[k], o[k]) if k == "kmax" else acc[k] + o[k]
             tot[ms] = acc
-        a, b = tot[0], tot[6]
+        a, b = tot[0], tot[10]
         print(f"increment {amp:g} γt: Newton failed at {b['newton_failed']}/{b['points']} points "
               f"({b['newton_failed'] / b['points']:.2%}); with sub-increments failed {b['failed']} "
               f"(largest K {b['kmax']}, {b['subinc']} point sub-increments); "

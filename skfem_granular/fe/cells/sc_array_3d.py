@@ -377,7 +377,7 @@ class ArrayElementMaterial3D:
     initial_strain = float("nan")
 
     def __init__(self, rotations, n_qp, material: Material = QUARTZ_1964, radius=1.0, law_options=None,
-                 tol=1e-12, max_iterations=60, max_subdivisions=6):
+                 tol=1e-12, max_iterations=60, max_subdivisions=10):
         Q = check_rotations(rotations)
         if isinstance(n_qp, bool) or not isinstance(n_qp, (int, np.integer)) or n_qp < 1:
             raise ValueError(f"n_qp must be an integer >= 1, got {n_qp!r}")
@@ -409,7 +409,7 @@ class ArrayElementMaterial3D:
         self.last_iterations = 0
         self.iterations_total = 0
         self.last_subdivided = 0            # points of the last integrate solved in sub-increments
-        self.last_subincrements = 1         # the largest number of sub-increments they took
+        self.last_subincrements = 1         # the largest number of sub-increments a point took
         self.subincrements_total = 0        # point sub-increments solved so far
 
     # ------------------------------------------------------------- state
@@ -751,42 +751,45 @@ class ArrayElementMaterial3D:
     def _subdivided(self, comm, e0, e1):
         """The load step of m points from their state ``comm`` at the axes
         strain e0 (m, 6) to e1 along the proportional strain path
-        e0 + s (e1 − e0), s ∈ [0, 1], in K = 2, 4, …, 2^max_subdivisions
-        equal sub-increments (each a load step of the law: one straight force
-        leg per contact); a point takes the smallest K at which every
-        sub-increment converges.  Returns (stress, tangent of the last
-        sub-increment, trial state, K (m,)); RuntimeError if some point
-        fails at every K."""
+        e(s) = e0 + s (e1 − e0), s ∈ [0, 1], in sub-increments (each a load
+        step of the law: one straight force leg per contact from the state
+        at the previous sub-increment's end), sized by bisection: a
+        sub-increment whose solve fails is halved (down to
+        2^−max_subdivisions), one that converges is committed and the next
+        one doubled (up to what is left).  Returns (stress, tangent of the
+        last sub-increment, trial state, sub-increments (m,)); RuntimeError
+        if a point fails at the smallest sub-increment."""
         m = e0.shape[0]
         sax = np.zeros((m, 6))
         Dax = np.zeros((m, 6, 6))
-        trial = self._take(comm, np.arange(m))
-        K = np.zeros(m, dtype=int)
-        todo = np.arange(m)
-        for level in range(1, self.max_subdivisions + 1):
-            nk = 2 ** level
-            st = self._take(comm, todo)
-            alive = np.ones(todo.size, dtype=bool)
-            for j in range(1, nk + 1):
-                w = np.flatnonzero(alive)
-                sub = st if w.size == todo.size else self._take(st, w)
-                ej = e0[todo[w]] + (j / nk) * (e1[todo[w]] - e0[todo[w]])
-                ok, s_j, D_j, t_j, _ = self._step(sub, ej)
-                self.subincrements_total += w.size
-                alive[w[~ok]] = False
-                st = t_j if w.size == todo.size else self._put(st, w, t_j)
-                if not np.any(alive):
-                    break
-            done = np.flatnonzero(alive)
-            if done.size:
-                pts = todo[done]
-                sax[pts], Dax[pts], K[pts] = s_j[ok], D_j[ok], nk
-                self._put(trial, pts, self._take(st, done))
-            todo = todo[~alive]
-            if todo.size == 0:
-                return sax, Dax, trial, K
-        raise RuntimeError(f"sc-array 3-D point solve did not converge in {self.max_iterations} iterations, "
-                           f"nor in 2^{self.max_subdivisions} sub-increments, at {todo.size} points")
+        st = self._take(comm, np.arange(m))
+        done = np.zeros(m)                          # s reached
+        h = np.full(m, 0.5)                         # the plain step (h = 1) has failed
+        count = np.zeros(m, dtype=int)
+        hmin = 0.5 ** self.max_subdivisions
+        while True:
+            w = np.flatnonzero(done < 1.0)
+            if w.size == 0:
+                return sax, Dax, st, count
+            s1 = np.minimum(done[w] + h[w], 1.0)
+            s1 = np.where(1.0 - s1 < 1e-12, 1.0, s1)
+            ej = e0[w] + s1[:, None] * (e1[w] - e0[w])
+            sub = self._take(st, w)
+            ok, s_j, D_j, t_j, _ = self._step(sub, ej)
+            self.subincrements_total += w.size
+            g = w[ok]
+            if g.size:
+                self._put(st, g, self._take(t_j, np.flatnonzero(ok)))
+                sax[g], Dax[g] = s_j[ok], D_j[ok]
+                done[g] = s1[ok]
+                count[g] += 1
+                h[g] = np.minimum(2 * h[g], 1.0)
+            f = w[~ok]
+            h[f] *= 0.5
+            if np.any(h[f] < hmin):
+                raise RuntimeError(f"sc-array 3-D point solve did not converge in {self.max_iterations} "
+                                   f"iterations, nor in sub-increments of 2^-{self.max_subdivisions} of the "
+                                   f"step, at {int(np.sum(h[f] < hmin))} points")
 
     def integrate(self, strain):
         """Stress and consistent tangent for the total FE strain
