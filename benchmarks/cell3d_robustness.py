@@ -6,13 +6,16 @@ every step a random increment of the three shears (amplitude `amp`·γ_t,
 strains (0.05 of the isotropic strain), for 3 seeds.
 
 Prints, per amplitude: the points whose plain Newton solve failed (solved
-again in sub-increments), points still failing, µs/point per integrate,
-Newton iterations per point, and the ratio of the time with sub-increments
-to the time without (max_subdivisions=0: a failing step is skipped, as the
-FE solver would cut it) measured back to back in one run.
+again with a widened band, then in sub-increments), points still failing,
+µs/point per integrate, Newton iterations per point.  With
+``--before FILE`` (a copy of sc_array_3d.py of another revision) the same
+runs with that revision's cell, back to back in one process, and the time
+ratio (a step where that cell fails is skipped, as the FE solver would cut
+it).
 
-    python benchmarks/cell3d_robustness.py [amp ...]      (default 0.1 0.4 1.0 2.0)
+    python benchmarks/cell3d_robustness.py [--before FILE] [amp ...]   (default 0.1 0.4 1.0 2.0)
 """
+import importlib.util
 import sys
 import time
 
@@ -26,19 +29,18 @@ from skfem_granular.packings import regular_arrays as ra
 GT = float(ra.threshold_strain("sc", 1.0, QUARTZ_1964))
 
 
-def run(amp, seed, max_subdivisions, n_el=100, steps=30):
+def run(cls, amp, seed, n_el=100, steps=30):
     rng = np.random.default_rng(seed)
-    cell = ArrayElementMaterial3D(Rotation.random(n_el, random_state=11).as_matrix(), 1, material=QUARTZ_1964,
-                                  max_subdivisions=max_subdivisions)
+    cell = cls(Rotation.random(n_el, random_state=11).as_matrix(), 1, material=QUARTZ_1964)
     e0 = cell.set_isotropic(1.0)
     eps = e0.copy()
-    out = dict(points=0, newton_failed=0, failed=0, time=0.0, iters=0, subinc=0, kmax=1)
+    out = dict(points=0, newton_failed=0, widened=0, subdivided=0, failed=0, time=0.0, iters=0, subinc=0, kmax=1)
     for _ in range(steps):
         d = np.zeros_like(eps)
         d[3:] = rng.normal(size=(3, n_el, 1)) * amp * GT
         d[:3] = rng.normal(size=(3, n_el, 1)) * 0.05 * abs(e0[0, 0, 0])
         out["points"] += n_el
-        it0, s0 = cell.iterations_total, cell.subincrements_total
+        it0, s0 = cell.iterations_total, getattr(cell, "subincrements_total", 0)
         t0 = time.perf_counter()
         try:
             cell.integrate(eps + d)
@@ -51,33 +53,51 @@ def run(amp, seed, max_subdivisions, n_el=100, steps=30):
             continue
         out["time"] += time.perf_counter() - t0
         out["iters"] += cell.iterations_total - it0
-        out["subinc"] += cell.subincrements_total - s0
-        out["newton_failed"] += cell.last_subdivided
-        out["kmax"] = max(out["kmax"], cell.last_subincrements)
+        out["subinc"] += getattr(cell, "subincrements_total", 0) - s0
+        out["newton_failed"] += getattr(cell, "last_failed_plain", 0)
+        out["widened"] += getattr(cell, "last_widened", 0)
+        out["subdivided"] += getattr(cell, "last_subdivided", 0)
+        out["kmax"] = max(out["kmax"], getattr(cell, "last_subincrements", 1))
         cell.commit()
         eps = eps + d
     return out
 
 
-def main(amps):
-    run(0.1, 0, 10, n_el=4, steps=2)                 # compile / warm up
+def main(amps, before=None):
+    cells = {"after": ArrayElementMaterial3D}
+    if before:
+        spec = importlib.util.spec_from_file_location("sc_array_3d_before", before)
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules["sc_array_3d_before"] = mod
+        spec.loader.exec_module(mod)
+        cells = {"before": mod.ArrayElementMaterial3D, **cells}
+    for cls in cells.values():
+        run(cls, 0.1, 0, n_el=4, steps=2)                 # compile / warm up
     for amp in amps:
         tot = {}
-        for ms in (0, 10):
-            acc = dict(points=0, newton_failed=0, failed=0, time=0.0, iters=0, subinc=0, kmax=1)
+        for name, cls in cells.items():
+            acc = dict(points=0, newton_failed=0, widened=0, subdivided=0, failed=0, time=0.0, iters=0, subinc=0, kmax=1)
             for seed in range(3):
-                o = run(amp, seed, ms)
+                o = run(cls, amp, seed)
                 for k in acc:
                     acc[k] = max(acc[k], o[k]) if k == "kmax" else acc[k] + o[k]
-            tot[ms] = acc
-        a, b = tot[0], tot[10]
-        print(f"increment {amp:g} γt: Newton failed at {b['newton_failed']}/{b['points']} points "
-              f"({b['newton_failed'] / b['points']:.2%}); with sub-increments failed {b['failed']} "
-              f"(largest K {b['kmax']}, {b['subinc']} point sub-increments); "
-              f"{1e6 * b['time'] / b['points']:.0f} µs/point, {b['iters'] / b['points']:.1f} iterations/point; "
-              f"without sub-increments: failed {a['failed']} points, {1e6 * a['time'] / a['points']:.0f} µs/point, "
-              f"time ratio with/without {b['time'] / a['time']:.2f}", flush=True)
+            tot[name] = acc
+        b = tot["after"]
+        line = (f"increment {amp:g} γt: plain Newton failed at {b['newton_failed']}/{b['points']} points "
+                f"({b['newton_failed'] / b['points']:.2%}), widened band {b['widened']}, sub-increments {b['subdivided']}; "
+                f"failed in the end {b['failed']} (largest sub-increments {b['kmax']}, {b['subinc']} point sub-increments); "
+                f"{1e6 * b['time'] / b['points']:.0f} µs/point, {b['iters'] / b['points']:.1f} iterations/point")
+        if "before" in tot:
+            a = tot["before"]
+            line += (f"; before: failed {a['failed']} points ({a['failed'] / a['points']:.2%}), "
+                     f"{1e6 * a['time'] / a['points']:.0f} µs/point, {a['iters'] / a['points']:.1f} iterations/point, "
+                     f"time ratio after/before {b['time'] / a['time']:.2f}")
+        print(line, flush=True)
 
 
 if __name__ == "__main__":
-    main([float(x) for x in sys.argv[1:]] or [0.1, 0.4, 1.0, 2.0])
+    args = sys.argv[1:]
+    before = None
+    if args[:1] == ["--before"]:
+        before, args = args[1], args[2:]
+    main([float(x) for x in args] or [0.1, 0.4, 1.0, 2.0], before)

@@ -120,8 +120,13 @@ RHO = 1.0 - 2e-13
 #: failure circle the law's complex-step derivatives lose accuracy; the band
 #: between is modelled as on the limit, T = ρ f N n, with λ ≥ λ_min < 0
 RHO_BAND = 1.0 - 1e-6
+#: wider bands 1 − ρ_band for the points whose solve does not converge with
+#: the default (the force of a contact in the band is off by at most this·fN)
+WIDE_BANDS = (1e-4, 1e-3)
 #: largest step of the shears per point iteration, relative to f·max σ_ii
 TRUST = 0.25
+#: iterations after which a contact on its cap whose step runs along it joins S
+STALL = 20
 _H = 1e-30                      # complex step
 
 
@@ -351,6 +356,32 @@ def _partners(blocked, S, p, pn):
     return out
 
 
+def _weakest_in_series(act, tie, N):
+    """Of two contacts in series along one shear (a contact tied to one of
+    S), the one with the smaller normal force carries the constraint: its
+    cylinder |T| ≤ fN is the smaller, the other's is then implied.  Where a
+    tied contact is weaker than its partner the two swap (the partner's other
+    tied contacts follow).  Returns (act, tie, swapped (m,) bool)."""
+    act, tie = act.copy(), tie.copy()
+    swapped = np.zeros(act.shape[0], dtype=bool)
+    r = np.arange(act.shape[0])
+    for j in range(3):
+        i = tie[:, j]
+        w = (i >= 0) & (N[:, j] < N[r, np.maximum(i, 0)])
+        if not np.any(w):
+            continue
+        rw, iw = r[w], i[w]
+        act[rw, iw] = False
+        act[rw, j] = True
+        for k in range(3):
+            follow = tie[rw, k] == iw
+            tie[rw[follow], k] = j
+        tie[rw, iw] = j
+        tie[rw, j] = -1
+        swapped |= w
+    return act, tie, swapped
+
+
 class ArrayElementMaterial3D:
     """sc-array material (3-D) at every quadrature point of a mesh.
 
@@ -410,6 +441,8 @@ class ArrayElementMaterial3D:
         self.iterations_total = 0
         self.last_subdivided = 0            # points of the last integrate solved in sub-increments
         self.last_subincrements = 1         # the largest number of sub-increments a point took
+        self.last_widened = 0               # points of the last integrate solved with a widened band
+        self.last_failed_plain = 0          # points of the last integrate whose plain solve failed
         self.subincrements_total = 0        # point sub-increments solved so far
 
     # ------------------------------------------------------------- state
@@ -448,7 +481,7 @@ class ArrayElementMaterial3D:
         state of n points."""
         return np.concatenate([idx, idx + n, idx + 2 * n])
 
-    def _system(self, cs, N, tau, act, lam, gam, free, opn, tie):
+    def _system(self, cs, N, tau, act, lam, gam, free, opn, tie, rb):
         """Residual (m, 6) and Jacobian (m, 6, 6) of the point problem in
         x = (τ, λ) at m points, with dR/dN (m, 6, 3) and the contact legs.
         Frozen unknowns (shears of open contacts, λ of contacts not in S)
@@ -478,7 +511,7 @@ class ArrayElementMaterial3D:
             w = np.flatnonzero(sl)
             nvf = nv.transpose(1, 0, 2).reshape(3 * m, 2)
             d_s, dth_s, dN_s, lmin_s, st_s = self.legs.slide_leg(self.legs.take(cs, w), Nl.T.ravel()[w],
-                                                                 nvf[w], RHO, RHO_BAND)
+                                                                 nvf[w], RHO, np.tile(rb, 3)[w])
             states = self.legs.put(states, w, st_s)
             ci, pi = np.divmod(w, m)
             lam_min[pi, ci] = lmin_s
@@ -523,7 +556,7 @@ class ArrayElementMaterial3D:
         dRdN = np.where(frozen[:, :, None], 0.0, dRdN)
         return R, J, dRdN, delta, states, nv, lam_min
 
-    def _solve(self, comm, N, gam):
+    def _solve(self, comm, N, gam, rb):
         """Newton with active set on (τ, λ) at every point of ``comm`` (module
         docstring).  Returns (τ, λ, S, tie, open, free, converged (n,) bool,
         iterations)."""
@@ -531,14 +564,15 @@ class ArrayElementMaterial3D:
         r3 = np.arange(n)
         opn = N <= 0
         free = ~(opn[:, PAIR[:, 0]] | opn[:, PAIR[:, 1]])
-        cap = RHO_BAND * f * np.where(opn, 0.0, N) / A                    # inside: |P_i τ| ≤ cap_i
+        cap = rb[:, None] * f * np.where(opn, 0.0, N) / A                    # inside: |P_i τ| ≤ cap_i
         tau = np.where(free, comm.tau, 0.0)
         act = comm.limit & ~opn & (comm.tie < 0)
         tie = np.where(~opn & (comm.tie >= 0), comm.tie, -1)
         tie = np.where((tie >= 0) & act[r3[:, None], np.maximum(tie, 0)], tie, -1)
+        act, tie, _ = _weakest_in_series(act, tie, N)
         a = tau[:, SHEARS_OF]
         an = np.sqrt(np.sum(a * a, axis=2))
-        lim = np.where(act | (tie >= 0), cap * (RHO / RHO_BAND), cap)
+        lim = np.where(act | (tie >= 0), RHO * f * np.where(opn, 0.0, N) / A, cap)
         over = np.where(~opn & (an > lim), lim / np.where(an > 0, an, 1.0), 1.0)
         tau = tau * over.min(axis=1)[:, None]
         lam = np.zeros((n, 3))
@@ -564,7 +598,7 @@ class ArrayElementMaterial3D:
             cs = self.legs.take(comm.contacts, self._contacts_of(idx, n))
             ti, li, ai, oi, fi, ci = tau[idx], lam[idx], act[idx], opn[idx], free[idx], cap[idx]
             tj = tie[idx]
-            R, J, _, _, _, _, lmin = self._system(cs, N[idx], ti, ai, li, gam[idx], fi, oi, tj)
+            R, J, _, _, _, _, lmin = self._system(cs, N[idx], ti, ai, li, gam[idx], fi, oi, tj, rb[idx])
             # backtracking: a plain step that did not reduce the compatibility
             # residual is halved (up to 6 times) from its base; the law's δ(T)
             # has kinks (a circle just touched), where Newton alone can cycle
@@ -598,7 +632,8 @@ class ArrayElementMaterial3D:
             # whose λ (with its tied partners') falls below λ_min leaves S
             on = ~ai & ~tied & ~oi & (pn >= ci * (1 - 1e-10))
             push = np.sum(p * q, axis=2) / np.where(pn > 0, pn, 1.0)
-            cand = on & (push > self.tol * tau_scale[idx, None]) & ~tabu[idx]
+            thr = self.tol if it <= STALL else -self.tol
+            cand = on & (push > thr * tau_scale[idx, None]) & ~tabu[idx]
             join, blocked = _joiners(cand, ai, p, pn, N[idx])
             new_tie = _partners(blocked, ai | join, p, pn)
             lsum = li + dl
@@ -650,6 +685,8 @@ class ArrayElementMaterial3D:
             tn_ = np.where(new_tie >= 0, new_tie, tn_)
             ln = np.where(join | (new_tie >= 0), 0.0, ln)
             lam[idx] = np.where(an_ | (tn_ >= 0), ln, 0.0)
+            an_, tn_, swap = _weakest_in_series(an_, tn_, N[idx])
+            change |= swap
             act[idx] = an_
             tie[idx] = tn_
             tabu[idx] = leave                  # no rejoining in the next iteration
@@ -679,7 +716,7 @@ class ArrayElementMaterial3D:
             getattr(st, k)[idx] = getattr(sub, k)
         return st
 
-    def _step(self, comm, ea):
+    def _step(self, comm, ea, rb):
         """One load step of m points from their state ``comm`` to the axes
         strain ea (m, 6) (FE signs, Voigt order of the module docstring).
         Returns (converged (m,) bool, stress (m, 6), tangent (m, 6, 6) in the
@@ -690,7 +727,7 @@ class ArrayElementMaterial3D:
         N = hertz.force(alpha, self.material, R)
         k = hertz.stiffness(alpha, self.material, R)
         gam = ea[:, VOIGT_OF_SHEAR]                                        # γ12, γ13, γ23
-        tau, lam, act, tie, opn, free, ok, it = self._solve(comm, N, gam)
+        tau, lam, act, tie, opn, free, ok, it = self._solve(comm, N, gam, rb)
         sax = np.zeros((m, 6))
         Dax = np.zeros((m, 6, 6))
         if np.all(ok):
@@ -698,18 +735,18 @@ class ArrayElementMaterial3D:
         else:
             g = np.flatnonzero(ok)
             cs = self.legs.take(comm.contacts, self._contacts_of(g, m))
-        out = self._finish(cs, N[g], k[g], gam[g], tau[g], lam[g], act[g], tie[g], opn[g], free[g])
+        out = self._finish(cs, N[g], k[g], gam[g], tau[g], lam[g], act[g], tie[g], opn[g], free[g], rb[g])
         sax[g], Dax[g] = out[0], out[1]
         if np.all(ok):
             return ok, sax, Dax, out[2], it
         trial = self._take(comm, np.arange(m))
         return ok, sax, Dax, self._put(trial, g, out[2]), it
 
-    def _finish(self, cs, N, k, gam, tau, lam, act, tie, opn, free):
+    def _finish(self, cs, N, k, gam, tau, lam, act, tie, opn, free, rb):
         """Stress (m, 6), consistent tangent (m, 6, 6) (array's axes, FE
         signs) and trial state at m converged points (module docstring)."""
         n, R, A = N.shape[0], self.R, self.area
-        Rs, J, dRdN, delta, states, nv, _ = self._system(cs, N, tau, act, lam, gam, free, opn, tie)
+        Rs, J, dRdN, delta, states, nv, _ = self._system(cs, N, tau, act, lam, gam, free, opn, tie, rb)
         rhs = np.zeros((n, 6, 6))
         rhs[:, :3, :3] = np.where(free[:, :, None], 2 * R * np.eye(3), 0.0)     # −∂R/∂γ
         rhs[:, :, 3:] = -dRdN
@@ -748,6 +785,26 @@ class ArrayElementMaterial3D:
                                open=opn, lam=np.where(lim, lam, 0.0))
         return sax, Dax, trial
 
+    def _robust_step(self, comm, ea):
+        """:meth:`_step` with the band ρ_band = 1 − 10⁻⁶; the points that do
+        not converge are solved again with the wider bands of WIDE_BANDS
+        (module docstring).  Returns (converged, stress, tangent, trial
+        state, iterations, band 1 − ρ_band used (m,))."""
+        m = ea.shape[0]
+        ok, sax, Dax, trial, it = self._step(comm, ea, np.full(m, RHO_BAND))
+        band = np.full(m, 1.0 - RHO_BAND)
+        for b in WIDE_BANDS:
+            if np.all(ok):
+                break
+            w = np.flatnonzero(~ok)
+            ok_w, s_w, D_w, t_w, _ = self._step(self._take(comm, w), ea[w], np.full(w.size, 1.0 - b))
+            g = np.flatnonzero(ok_w)
+            if g.size:
+                sax[w[g]], Dax[w[g]], band[w[g]] = s_w[g], D_w[g], b
+                self._put(trial, w[g], self._take(t_w, g))
+                ok[w[g]] = True
+        return ok, sax, Dax, trial, it, band
+
     def _subdivided(self, comm, e0, e1):
         """The load step of m points from their state ``comm`` at the axes
         strain e0 (m, 6) to e1 along the proportional strain path
@@ -757,7 +814,8 @@ class ArrayElementMaterial3D:
         sub-increment whose solve fails is halved (down to
         2^−max_subdivisions), one that converges is committed and the next
         one doubled (up to what is left).  Returns (stress, tangent of the
-        last sub-increment, trial state, sub-increments (m,)); RuntimeError
+        last sub-increment, trial state, sub-increments (m,), the widest band
+        used (m,)); RuntimeError
         if a point fails at the smallest sub-increment."""
         m = e0.shape[0]
         sax = np.zeros((m, 6))
@@ -766,17 +824,19 @@ class ArrayElementMaterial3D:
         done = np.zeros(m)                          # s reached
         h = np.full(m, 0.5)                         # the plain step (h = 1) has failed
         count = np.zeros(m, dtype=int)
+        band = np.zeros(m)
         hmin = 0.5 ** self.max_subdivisions
         while True:
             w = np.flatnonzero(done < 1.0)
             if w.size == 0:
-                return sax, Dax, st, count
+                return sax, Dax, st, count, band
             s1 = np.minimum(done[w] + h[w], 1.0)
             s1 = np.where(1.0 - s1 < 1e-12, 1.0, s1)
             ej = e0[w] + s1[:, None] * (e1[w] - e0[w])
             sub = self._take(st, w)
-            ok, s_j, D_j, t_j, _ = self._step(sub, ej)
+            ok, s_j, D_j, t_j, _, b_j = self._robust_step(sub, ej)
             self.subincrements_total += w.size
+            band[w] = np.maximum(band[w], b_j)
             g = w[ok]
             if g.size:
                 self._put(st, g, self._take(t_j, np.flatnonzero(ok)))
@@ -814,8 +874,9 @@ class ArrayElementMaterial3D:
         comm = self.committed
         eg = np.moveaxis(strain, 0, -1).reshape(n, 6)
         ea = np.einsum("nij,nj->ni", self.Tr, eg)
-        ok, sax, Dax, trial, it = self._step(comm, ea)
+        ok, sax, Dax, trial, it, band = self._robust_step(comm, ea)
         self.last_iterations = it
+        self.last_failed_plain = int(np.sum(~ok | (band > 1.0 - RHO_BAND)))
         self.last_subdivided = int(np.sum(~ok))
         if not np.all(ok):
             bad = np.flatnonzero(~ok)
@@ -825,12 +886,13 @@ class ArrayElementMaterial3D:
                                    f"iterations at {bad.size} of {n} points (first: point {i}, "
                                    f"element {i // self.n_qp})")
             e0 = np.einsum("nij,nj->ni", self.Tr[bad], np.moveaxis(comm.strain, 0, -1).reshape(n, 6)[bad])
-            s_b, D_b, t_b, K = self._subdivided(self._take(comm, bad), e0, ea[bad])
+            s_b, D_b, t_b, K, band[bad] = self._subdivided(self._take(comm, bad), e0, ea[bad])
             sax[bad], Dax[bad] = s_b, D_b
             self._put(trial, bad, t_b)
             self.last_subincrements = int(K.max())
         else:
             self.last_subincrements = 1
+        self.last_widened = int(np.sum(band > 1.0 - RHO_BAND))
         sg = np.einsum("nji,nj->ni", self.Tr, sax)
         Dg = np.einsum("nki,nkl,nlj->nij", self.Tr, Dax, self.Tr)
         stress = np.moveaxis(sg.reshape(self.n_el, self.n_qp, 6), -1, 0)

@@ -1,0 +1,120 @@
+"""Robustness of the 3-D sc-array cell's point solve (fe/cells/sc_array_3d.py):
+every point of a seeded batch of random mixed-shear increments from random
+histories converges (plain Newton, then a widened band, then bisected
+sub-increments of the proportional strain path), the stresses stay
+admissible (|T_i| ≤ f N_i, Eq. 9), and the work done over closed strain
+cycles is non-negative (the law dissipates, report Eqs. 9–17)."""
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from skfem_granular.fe.cells import ArrayElementMaterial3D
+from skfem_granular.materials import QUARTZ_1964
+from skfem_granular.packings import regular_arrays as ra
+
+MAT = QUARTZ_1964
+GT = float(ra.threshold_strain("sc", 1.0, MAT))          # γ_t at σ0 = 1 kgf/cm²
+
+
+def _cell(n_el, seed=11, **kw):
+    return ArrayElementMaterial3D(Rotation.random(n_el, random_state=seed).as_matrix(), 1, material=MAT, **kw)
+
+
+def _admissible(cell):
+    fl = cell.fields()
+    T = np.sqrt(np.sum(fl["T"] ** 2, axis=1))                               # (3, n_el, n_qp)
+    return np.all(T <= cell.f * fl["N"] * (1 + 1e-12) + 1e-300)
+
+
+def test_random_history_batch_converges_everywhere():
+    """200 points × 20 random steps of 0.4 γ_t: no point solve fails, some
+    need the fallbacks (the plain solve alone fails at ~1 % of them), every
+    committed state is admissible."""
+    n_el = 200
+    cell = _cell(n_el)
+    e0 = cell.set_isotropic(1.0)
+    rng = np.random.default_rng(1)
+    eps = e0.copy()
+    fallback = 0
+    for _ in range(20):
+        d = np.zeros_like(eps)
+        d[3:] = rng.normal(size=(3, n_el, 1)) * 0.4 * GT
+        d[:3] = rng.normal(size=(3, n_el, 1)) * 0.05 * abs(e0[0, 0, 0])
+        eps = eps + d
+        cell.integrate(eps)
+        fallback += cell.last_failed_plain
+        cell.commit()
+        assert _admissible(cell)
+    assert fallback > 0
+
+
+def test_sub_increments_converge_along_the_proportional_strain_path():
+    """A step solved in K equal sub-increments of its proportional strain
+    path (as the fallback does) is K load steps of the law, K straight force
+    legs per contact instead of one: the law is path dependent, so the result
+    depends on K, and converges (first order, the differences of successive
+    halvings shrink by about 2) to the continuous strain path's as K grows."""
+    n_el = 30
+    out = {}
+    for K in (1, 2, 4, 8):
+        cell = _cell(n_el, seed=2)
+        e0 = cell.set_isotropic(1.0)
+        rng = np.random.default_rng(4)
+        eps = e0.copy()
+        for step in range(4):
+            d = np.zeros_like(eps)
+            d[3:] = rng.normal(size=(3, n_el, 1)) * 0.3 * GT
+            d[:3] = rng.normal(size=(3, n_el, 1)) * 0.03 * abs(e0[0, 0, 0])
+            if step == 3:
+                for j in range(1, K):
+                    cell.integrate(eps + j / K * d)
+                    cell.commit()
+            eps = eps + d
+            sig, _ = cell.integrate(eps)
+            cell.commit()
+        out[K] = sig
+    f_sigma = cell.f * 1.0
+    d = [np.abs(out[2 * K] - out[K]).max() / f_sigma for K in (1, 2, 4)]
+    assert d[0] > 1e-3
+    assert d[0] > 1.4 * d[1] > 1.4 ** 2 * d[2]
+
+
+@pytest.mark.parametrize("amp", [0.2, 1.5])
+def test_closed_strain_cycles_dissipate(amp):
+    """∮ σ·dε ≥ 0 over a closed strain path (a random mixed shear and normal
+    excursion and back along another path) at every point: the Hertz normals
+    are elastic, the contacts' tangential work is dissipated by slip."""
+    n_el = 40
+    cell = _cell(n_el, seed=5)
+    e0 = cell.set_isotropic(1.0)
+    rng = np.random.default_rng(7)
+    a = np.zeros_like(e0)
+    b = np.zeros_like(e0)
+    a[3:] = rng.normal(size=(3, n_el, 1)) * amp * GT
+    b[3:] = rng.normal(size=(3, n_el, 1)) * amp * GT
+    a[:3] = rng.normal(size=(3, n_el, 1)) * 0.05 * abs(e0[0, 0, 0])
+    b[:3] = rng.normal(size=(3, n_el, 1)) * 0.05 * abs(e0[0, 0, 0])
+    corners = [e0, e0 + a, e0 + a + b, e0 + b, e0]         # a closed quadrilateral in strain space
+    m = 24
+    path = [c0 + s * (c1 - c0) for c0, c1 in zip(corners[:-1], corners[1:]) for s in np.arange(1, m + 1) / m]
+    sig_prev, _ = cell.integrate(e0)
+    cell.commit()
+    eps_prev = e0
+    W = np.zeros((n_el, 1))
+    for eps in path:
+        sig, _ = cell.integrate(eps)
+        cell.commit()
+        W += np.sum(0.5 * (sig + sig_prev) * (eps - eps_prev), axis=0)
+        sig_prev, eps_prev = sig, eps
+    np.testing.assert_allclose(cell.fields()["strain"], e0, atol=0)
+    # the trapezoidal rule is exact to O(1/m²) on the elastic part: bound it by
+    # the work of one leg times (1/m)²
+    scale = np.abs(np.sum(sig * (e0 + a - e0), axis=0)) / m ** 2
+    assert np.all(W >= -scale)
+    assert np.mean(W) > 0
+
+
+def test_bad_max_subdivisions():
+    for bad in (-1, 21, 1.5, True):
+        with pytest.raises(ValueError, match="max_subdivisions"):
+            _cell(1, max_subdivisions=bad)
