@@ -29,9 +29,9 @@ from skfem_granular.packings import regular_arrays as ra
 GT = float(ra.threshold_strain("sc", 1.0, QUARTZ_1964))
 
 
-def run(cls, amp, seed, n_el=100, steps=30):
+def run(cls, amp, seed, n_el=100, steps=30, **kw):
     rng = np.random.default_rng(seed)
-    cell = cls(Rotation.random(n_el, random_state=11).as_matrix(), 1, material=QUARTZ_1964)
+    cell = cls(Rotation.random(n_el, random_state=11).as_matrix(), 1, material=QUARTZ_1964, **kw)
     e0 = cell.set_isotropic(1.0)
     eps = e0.copy()
     out = dict(points=0, newton_failed=0, widened=0, subdivided=0, failed=0, time=0.0, iters=0, subinc=0, kmax=1)
@@ -44,9 +44,9 @@ def run(cls, amp, seed, n_el=100, steps=30):
         t0 = time.perf_counter()
         try:
             cell.integrate(eps + d)
-        except RuntimeError as ex:
+        except (RuntimeError, np.linalg.LinAlgError) as ex:        # LinAlgError: a singular tangent (all points)
             out["time"] += time.perf_counter() - t0
-            k = int(str(ex).split("at ")[1].split(" ")[0])
+            k = int(str(ex).split("at ")[1].split(" ")[0]) if isinstance(ex, RuntimeError) else n_el
             out["failed"] += k
             out["newton_failed"] += k
             cell.revert()

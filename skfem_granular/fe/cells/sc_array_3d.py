@@ -70,11 +70,36 @@ floor.  An open contact fixes its two shears to zero and drops the two
 compatibility equations it enters (its δ takes the kinematics, as in the
 2-D element).
 
-Known limit: on random mixed-shear increments of 0.1 (0.4) γ_t from random
-histories, 0.16 % (0.8 %) of the point solves do not converge in 60 iterations
-(mostly 2-cycles of the active set, and Newton cycling at kinks of the law's
-δ(T), e.g. |ΔT| = f ΔN where an elastic leg turns into a drag); integrate
-then raises RuntimeError (the FE solver cuts the step).
+Ties: of two contacts in series the weaker (smaller N) is the one in S and
+the stronger is tied to it (its cylinder is then implied); when N changes
+in a step so that a tied contact becomes the weaker, the two swap.
+
+Fallbacks (points where Newton does not converge in ``max_iterations``:
+0.1–1 % of random mixed-shear increments of 0.1–2 γ_t from random
+histories, mostly Newton cycling with a contact a hair inside its cap,
+where the law's compliance is unbounded, and active-set cycling):
+
+1. the point is solved again with a wider band, 1 − ρ_band = 10⁻⁴, then
+   10⁻³ (``WIDE_BANDS``): a contact within the band of its limit is
+   modelled on it (T = ρ f N n, displacement continuous), so its force is
+   off by at most 10⁻⁴ (10⁻³) fN; the first sliding threshold stays exact;
+2. a point still failing is solved in sub-increments of its step, sized by
+   bisection (down to 2^−max_subdivisions of the step).  A sub-increment is
+   a load step of the law along the proportional strain path from the
+   committed strain to the target, e(s) = e0 + s (e1 − e0) (the FE step's
+   own path): every contact follows one straight force leg per
+   sub-increment instead of one per step.  The law is path dependent, so
+   the result depends on the partition: it converges to the continuous
+   strain path's as the sub-increments shrink (first order; on random
+   0.3 γ_t steps the single step differs from the K = 16 partition by up
+   to 8 % fσ, median 0.2 %), i.e. the sub-incremented point is the more
+   accurate one.  Its tangent is the consistent tangent of the last
+   sub-increment (from the state at its start), not the derivative of the
+   whole partitioned step.
+
+The counters ``last_failed_plain``, ``last_widened``, ``last_subdivided``
+and ``last_subincrements`` of the last integrate report their use; a point
+that fails at the smallest sub-increment raises RuntimeError.
 
 Consistent tangent: with x = (τ, λ_S) and the converged Jacobian J = ∂(R, φ)/∂x,
 dx = J⁻¹ (2R dγ − ∂(R, φ)/∂N dN), dN_i = −k_i 2R dε_ii (FE signs): the
@@ -288,12 +313,15 @@ def check_rotations(rotations, tol=1e-10):
 
 
 def _solve6(J, R):
-    """x with J x = R for (m, 6, 6), (m, 6); least squares (pseudo-inverse)
-    where J is singular."""
+    """x with J x = R for (m, 6, 6) and R (m, 6) or (m, 6, k); least squares
+    (pseudo-inverse) where J is singular."""
+    vec = R.ndim == 2
+    Rm = R[..., None] if vec else R
     try:
-        return np.linalg.solve(J, R[..., None])[..., 0]
+        x = np.linalg.solve(J, Rm)
     except np.linalg.LinAlgError:
-        return np.einsum("mij,mj->mi", np.linalg.pinv(J), R)
+        x = np.linalg.pinv(J) @ Rm
+    return x[..., 0] if vec else x
 
 
 def _slip_columns(p, pn):
@@ -398,7 +426,12 @@ class ArrayElementMaterial3D:
         bounded history) or "numpy" (the reference: unbounded history,
         complex-step derivatives; 7–10× slower per point).
     tol : relative tolerance of the point solve (default 1e-12);
-        max_iterations : its iteration cap (RuntimeError beyond it).
+        max_iterations : its iteration cap (default 30; the fallbacks of the
+        module docstring beyond it: a point still cycling after 30 iterations
+        rarely converges by 60, and each fallback costs a solve); max_subdivisions : the smallest sub-increment
+        of a step is 2^−max_subdivisions of it (integer in [0, 20], default
+        10; 0: no sub-increments, RuntimeError where the plain and
+        widened-band solves fail).
 
     Implements the cell protocol :class:`skfem_granular.fe.cells.protocol.Cell`
     (``n_voigt = 6``; ``initial_strain`` is NaN until :meth:`set_isotropic`).
@@ -408,7 +441,7 @@ class ArrayElementMaterial3D:
     initial_strain = float("nan")
 
     def __init__(self, rotations, n_qp, material: Material = QUARTZ_1964, radius=1.0, law_options=None,
-                 tol=1e-12, max_iterations=60, max_subdivisions=10):
+                 tol=1e-12, max_iterations=30, max_subdivisions=10):
         Q = check_rotations(rotations)
         if isinstance(n_qp, bool) or not isinstance(n_qp, (int, np.integer)) or n_qp < 1:
             raise ValueError(f"n_qp must be an integer >= 1, got {n_qp!r}")
@@ -750,7 +783,7 @@ class ArrayElementMaterial3D:
         rhs = np.zeros((n, 6, 6))
         rhs[:, :3, :3] = np.where(free[:, :, None], 2 * R * np.eye(3), 0.0)     # −∂R/∂γ
         rhs[:, :, 3:] = -dRdN
-        sol = np.linalg.solve(J, rhs)                                           # dx/d(γ, N)
+        sol = _solve6(J, rhs)                                                   # dx/d(γ, N)
         dtau_dgam = sol[:, :3, :3]
         dtau_dN = sol[:, :3, 3:]
         # contact states: gross slip on S, kinematics of the open contacts
@@ -858,11 +891,11 @@ class ArrayElementMaterial3D:
         trial state.
 
         A point whose solve does not converge in ``max_iterations`` is solved
-        again in sub-increments of its step (:meth:`_subdivided`: the
-        proportional strain path from the committed strain, the FE step's own
-        path, in 2, 4, … equal parts); its tangent is then the consistent
-        tangent of the last sub-increment.  ``last_subdivided`` counts those
-        points."""
+        again with a widened band (:meth:`_robust_step`), then in bisected
+        sub-increments of its step (:meth:`_subdivided`: the proportional
+        strain path from the committed strain, the FE step's own path); its
+        tangent is then the consistent tangent of the last sub-increment
+        (module docstring, Fallbacks)."""
         if self.committed is None:
             raise RuntimeError("set the initial state first (set_isotropic)")
         strain = np.asarray(strain, dtype=float)
