@@ -14,6 +14,7 @@ ratio (a step where that cell fails is skipped, as the FE solver would cut
 it).
 
     python benchmarks/cell3d_robustness.py [--before FILE] [amp ...]   (default 0.1 0.4 1.0 2.0)
+    python benchmarks/cell3d_robustness.py [--before FILE] --batch   (µs/point of 2000 virgin points)
 """
 import importlib.util
 import sys
@@ -63,14 +64,19 @@ def run(cls, amp, seed, n_el=100, steps=30, **kw):
     return out
 
 
+def _load(path):
+    """The cell class of another revision's sc_array_3d.py."""
+    spec = importlib.util.spec_from_file_location("sc_array_3d_before", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["sc_array_3d_before"] = mod
+    spec.loader.exec_module(mod)
+    return mod.ArrayElementMaterial3D
+
+
 def main(amps, before=None):
     cells = {"after": ArrayElementMaterial3D}
     if before:
-        spec = importlib.util.spec_from_file_location("sc_array_3d_before", before)
-        mod = importlib.util.module_from_spec(spec)
-        sys.modules["sc_array_3d_before"] = mod
-        spec.loader.exec_module(mod)
-        cells = {"before": mod.ArrayElementMaterial3D, **cells}
+        cells = {"before": _load(before), **cells}
     for cls in cells.values():
         run(cls, 0.1, 0, n_el=4, steps=2)                 # compile / warm up
     for amp in amps:
@@ -95,9 +101,54 @@ def main(amps, before=None):
         print(line, flush=True)
 
 
+def batch_timing(cells, n_el=250, n_qp=8, reps=3):
+    """µs/point of one integrate of n_el·n_qp virgin points (random array
+    rotations) under random shear increments, the cells back to back (best of
+    reps); a cell whose solve fails there is reported as failed."""
+    rng = np.random.default_rng(0)
+    Q = Rotation.random(n_el, random_state=4).as_matrix()
+    made = {k: c(Q, n_qp, material=QUARTZ_1964) for k, c in cells.items()}
+    e0 = {k: c.set_isotropic(1.0) for k, c in made.items()}[next(iter(made))]
+    for c in made.values():                                   # warm up
+        d = np.zeros_like(e0)
+        d[3:] = rng.normal(size=(3, n_el, n_qp)) * 0.01 * GT
+        c.integrate(e0 + d)
+        c.revert()
+    n = n_el * n_qp
+    for name, amp in (("0.01 γt (stick)", 0.01), ("0.2 γt (partial slip)", 0.2), ("1 γt (sliding)", 1.0)):
+        dd = np.zeros_like(e0)
+        dd[3:] = rng.normal(size=(3, n_el, n_qp)) * amp * GT
+        res = {}
+        for _ in range(reps):
+            for k, c in made.items():
+                t0 = time.perf_counter()
+                try:
+                    c.integrate(e0 + dd)
+                except (RuntimeError, np.linalg.LinAlgError) as ex:
+                    res[k] = str(ex)[:60]
+                    continue
+                t = time.perf_counter() - t0
+                c.revert()
+                if not isinstance(res.get(k), str) and (k not in res or t < res[k][0]):
+                    res[k] = (t, c.last_iterations, getattr(c, "last_failed_plain", 0))
+        line = f"{n} points, {name}: "
+        for k, r in res.items():
+            line += (f"{k}: failed ({r}) " if isinstance(r, str) else
+                     f"{k} {1e6 * r[0] / n:.0f} µs/point ({r[1]} iterations, plain failures {r[2]})  ")
+        if all(not isinstance(r, str) for r in res.values()) and len(res) == 2:
+            line += f"ratio after/before {res['after'][0] / res['before'][0]:.2f}"
+        print(line, flush=True)
+
+
 if __name__ == "__main__":
     args = sys.argv[1:]
     before = None
     if args[:1] == ["--before"]:
         before, args = args[1], args[2:]
-    main([float(x) for x in args] or [0.1, 0.4, 1.0, 2.0], before)
+    if args[:1] == ["--batch"]:
+        cells = {"after": ArrayElementMaterial3D}
+        if before:
+            cells = {"before": _load(before), **cells}
+        batch_timing(cells)
+    else:
+        main([float(x) for x in args] or [0.1, 0.4, 1.0, 2.0], before)

@@ -150,8 +150,6 @@ RHO_BAND = 1.0 - 1e-6
 WIDE_BANDS = (1e-4, 1e-3)
 #: largest step of the shears per point iteration, relative to f·max σ_ii
 TRUST = 0.25
-#: iterations after which a contact on its cap whose step runs along it joins S
-STALL = 20
 _H = 1e-30                      # complex step
 
 
@@ -427,11 +425,12 @@ class ArrayElementMaterial3D:
         complex-step derivatives; 7–10× slower per point).
     tol : relative tolerance of the point solve (default 1e-12);
         max_iterations : its iteration cap (default 30; the fallbacks of the
-        module docstring beyond it: a point still cycling after 30 iterations
-        rarely converges by 60, and each fallback costs a solve); max_subdivisions : the smallest sub-increment
-        of a step is 2^−max_subdivisions of it (integer in [0, 20], default
-        10; 0: no sub-increments, RuntimeError where the plain and
-        widened-band solves fail).
+        module docstring beyond it: a point still cycling after 30
+        iterations rarely converges by 60, and each fallback costs a solve);
+        max_subdivisions : the smallest sub-increment of a step is
+        2^−max_subdivisions of it (integer in [0, 20], default 10; 0: no
+        sub-increments, RuntimeError where the plain and widened-band solves
+        fail).
 
     Implements the cell protocol :class:`skfem_granular.fe.cells.protocol.Cell`
     (``n_voigt = 6``; ``initial_strain`` is NaN until :meth:`set_isotropic`).
@@ -665,8 +664,7 @@ class ArrayElementMaterial3D:
             # whose λ (with its tied partners') falls below λ_min leaves S
             on = ~ai & ~tied & ~oi & (pn >= ci * (1 - 1e-10))
             push = np.sum(p * q, axis=2) / np.where(pn > 0, pn, 1.0)
-            thr = self.tol if it <= STALL else -self.tol
-            cand = on & (push > thr * tau_scale[idx, None]) & ~tabu[idx]
+            cand = on & (push > self.tol * tau_scale[idx, None]) & ~tabu[idx]
             join, blocked = _joiners(cand, ai, p, pn, N[idx])
             new_tie = _partners(blocked, ai | join, p, pn)
             lsum = li + dl
@@ -848,8 +846,8 @@ class ArrayElementMaterial3D:
         2^−max_subdivisions), one that converges is committed and the next
         one doubled (up to what is left).  Returns (stress, tangent of the
         last sub-increment, trial state, sub-increments (m,), the widest band
-        used (m,)); RuntimeError
-        if a point fails at the smallest sub-increment."""
+        used (m,)); RuntimeError if a point fails at the smallest
+        sub-increment."""
         m = e0.shape[0]
         sax = np.zeros((m, 6))
         Dax = np.zeros((m, 6, 6))
