@@ -35,7 +35,8 @@ def run(cls, amp, seed, n_el=100, steps=30, **kw):
     cell = cls(Rotation.random(n_el, random_state=11).as_matrix(), 1, material=QUARTZ_1964, **kw)
     e0 = cell.set_isotropic(1.0)
     eps = e0.copy()
-    out = dict(points=0, newton_failed=0, widened=0, subdivided=0, failed=0, time=0.0, iters=0, subinc=0, kmax=1)
+    out = {"points": 0, "newton_failed": 0, "widened": 0, "subdivided": 0, "failed": 0, "time": 0.0, "iters": 0,
+           "subinc": 0, "kmax": 1}
     for _ in range(steps):
         d = np.zeros_like(eps)
         d[3:] = rng.normal(size=(3, n_el, 1)) * amp * GT
@@ -82,7 +83,8 @@ def main(amps, before=None):
     for amp in amps:
         tot = {}
         for name, cls in cells.items():
-            acc = dict(points=0, newton_failed=0, widened=0, subdivided=0, failed=0, time=0.0, iters=0, subinc=0, kmax=1)
+            acc = {"points": 0, "newton_failed": 0, "widened": 0, "subdivided": 0, "failed": 0, "time": 0.0, "iters": 0,
+           "subinc": 0, "kmax": 1}
             for seed in range(3):
                 o = run(cls, amp, seed)
                 for k in acc:

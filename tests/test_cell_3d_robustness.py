@@ -4,6 +4,8 @@ histories converges (plain Newton, then a widened band, then bisected
 sub-increments of the proportional strain path), the stresses stay
 admissible (|T_i| ≤ f N_i, Eq. 9), and the work done over closed strain
 cycles is non-negative (the law dissipates, report Eqs. 9–17)."""
+import itertools
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -96,7 +98,7 @@ def test_closed_strain_cycles_dissipate(amp):
     b[:3] = rng.normal(size=(3, n_el, 1)) * 0.05 * abs(e0[0, 0, 0])
     corners = [e0, e0 + a, e0 + a + b, e0 + b, e0]         # a closed quadrilateral in strain space
     m = 24
-    path = [c0 + s * (c1 - c0) for c0, c1 in zip(corners[:-1], corners[1:]) for s in np.arange(1, m + 1) / m]
+    path = [c0 + s * (c1 - c0) for c0, c1 in itertools.pairwise(corners) for s in np.arange(1, m + 1) / m]
     sig_prev, _ = cell.integrate(e0)
     cell.commit()
     eps_prev = e0

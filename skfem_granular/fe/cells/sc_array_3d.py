@@ -753,7 +753,7 @@ class ArrayElementMaterial3D:
         Returns (converged (m,) bool, stress (m, 6), tangent (m, 6, 6) in the
         array's axes, trial state of the converged points (the others keep
         their committed state), iterations); kgf/cm²."""
-        m, R, A = ea.shape[0], self.R, self.area
+        m, R = ea.shape[0], self.R
         alpha = 2 * R * (-ea[:, :3])                                        # approaches (m, 3)
         N = hertz.force(alpha, self.material, R)
         k = hertz.stiffness(alpha, self.material, R)
