@@ -15,6 +15,7 @@ it).
 
     python benchmarks/cell3d_robustness.py [--before FILE] [amp ...]   (default 0.1 0.4 1.0 2.0)
     python benchmarks/cell3d_robustness.py [--before FILE] --batch   (µs/point of 2000 virgin points)
+    python benchmarks/cell3d_robustness.py --fe [amp ...]   (2000 points × 10 steps: the fallbacks' share)
 """
 import importlib.util
 import sys
@@ -142,12 +143,56 @@ def batch_timing(cells, n_el=250, n_qp=8, reps=3):
         print(line, flush=True)
 
 
+def fe_batch(amps, n_el=2000, steps=10):
+    """A mesh-sized batch (n_el points, one random history, `steps` steps of
+    amp·γ_t): plain failures, fallbacks and the share of the integrate time
+    spent in them (every solve after the first of a step)."""
+    for amp in amps:
+        cell = ArrayElementMaterial3D(Rotation.random(n_el, random_state=11).as_matrix(), 1, material=QUARTZ_1964)
+        orig = cell._step
+        acc = {"first": 0.0, "calls": 0}
+
+        def step(c, ea, rb, orig=orig, acc=acc):
+            t0 = time.perf_counter()
+            out = orig(c, ea, rb)
+            if acc["calls"] == 0:
+                acc["first"] += time.perf_counter() - t0
+            acc["calls"] += 1
+            return out
+
+        cell._step = step
+        e0 = cell.set_isotropic(1.0)
+        eps = e0.copy()
+        rng = np.random.default_rng(0)
+        tot, fp, sub, wid, its = 0.0, 0, 0, 0, 0
+        for _ in range(steps):
+            d = np.zeros_like(eps)
+            d[3:] = rng.normal(size=(3, n_el, 1)) * amp * GT
+            d[:3] = rng.normal(size=(3, n_el, 1)) * 0.05 * abs(e0[0, 0, 0])
+            acc["calls"] = 0
+            i0 = cell.iterations_total
+            t0 = time.perf_counter()
+            cell.integrate(eps + d)
+            tot += time.perf_counter() - t0
+            its += cell.iterations_total - i0
+            fp, sub, wid = fp + cell.last_failed_plain, sub + cell.last_subdivided, wid + cell.last_widened
+            cell.commit()
+            eps = eps + d
+        n = steps * n_el
+        print(f"{amp:g} γt, {n_el} points × {steps} steps: plain failures {fp} ({fp / n:.2%}), widened band {wid}, "
+              f"sub-incremented {sub}; {1e6 * tot / n:.0f} µs/point, time ratio total/plain solve "
+              f"{tot / acc['first']:.2f}; "
+              f"{its / n:.1f} point-iterations/point", flush=True)
+
+
 if __name__ == "__main__":
     args = sys.argv[1:]
     before = None
     if args[:1] == ["--before"]:
         before, args = args[1], args[2:]
-    if args[:1] == ["--batch"]:
+    if args[:1] == ["--fe"]:
+        fe_batch([float(x) for x in args[1:]] or [0.4, 1.0])
+    elif args[:1] == ["--batch"]:
         cells = {"after": ArrayElementMaterial3D}
         if before:
             cells = {"before": _load(before), **cells}

@@ -598,8 +598,11 @@ class ArrayElementMaterial3D:
         free = ~(opn[:, PAIR[:, 0]] | opn[:, PAIR[:, 1]])
         cap = rb[:, None] * f * np.where(opn, 0.0, N) / A                    # inside: |P_i τ| ≤ cap_i
         tau = np.where(free, comm.tau, 0.0)
-        act = comm.limit & ~opn & (comm.tie < 0)
-        tie = np.where(~opn & (comm.tie >= 0), comm.tie, -1)
+        # a contact whose two shears are both fixed by open contacts carries no
+        # shear and cannot slide: it starts outside S
+        can = ~opn & free[:, SHEARS_OF].any(axis=2)
+        act = comm.limit & can & (comm.tie < 0)
+        tie = np.where(can & (comm.tie >= 0), comm.tie, -1)
         tie = np.where((tie >= 0) & act[r3[:, None], np.maximum(tie, 0)], tie, -1)
         act, tie, _ = _weakest_in_series(act, tie, N)
         a = tau[:, SHEARS_OF]
