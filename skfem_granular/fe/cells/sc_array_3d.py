@@ -822,21 +822,30 @@ class ArrayElementMaterial3D:
     def _robust_step(self, comm, ea):
         """:meth:`_step` with the band ρ_band = 1 − 10⁻⁶; the points that do
         not converge are solved again with the wider bands of WIDE_BANDS
-        (module docstring).  Returns (converged, stress, tangent, trial
-        state, iterations, band 1 − ρ_band used (m,))."""
+        (module docstring), all at once; the narrowest that converges is
+        taken.  Returns (converged, stress, tangent, trial state,
+        iterations, band 1 − ρ_band used (m,))."""
         m = ea.shape[0]
         ok, sax, Dax, trial, it = self._step(comm, ea, np.full(m, RHO_BAND))
         band = np.full(m, 1.0 - RHO_BAND)
-        for b in WIDE_BANDS:
-            if np.all(ok):
-                break
-            w = np.flatnonzero(~ok)
-            ok_w, s_w, D_w, t_w, _ = self._step(self._take(comm, w), ea[w], np.full(w.size, 1.0 - b))
-            g = np.flatnonzero(ok_w)
-            if g.size:
-                sax[w[g]], Dax[w[g]], band[w[g]] = s_w[g], D_w[g], b
-                self._put(trial, w[g], self._take(t_w, g))
-                ok[w[g]] = True
+        if np.all(ok):
+            return ok, sax, Dax, trial, it, band
+        # every widened band at once (one batch of the failing points per band:
+        # the iterations' cost hardly grows with the batch), the narrowest wins
+        w = np.flatnonzero(~ok)
+        nb = len(WIDE_BANDS)
+        ww = np.tile(w, nb)
+        rb = np.repeat(1.0 - np.asarray(WIDE_BANDS), w.size)
+        ok_w, s_w, D_w, t_w, _ = self._step(self._take(comm, ww), ea[ww], rb)
+        ok_w = ok_w.reshape(nb, w.size)
+        pick = np.argmax(ok_w, axis=0)                  # the first (narrowest) band that converged
+        got = ok_w[pick, np.arange(w.size)]
+        src = pick * w.size + np.arange(w.size)
+        g, sg = w[got], src[got]
+        if g.size:
+            sax[g], Dax[g], band[g] = s_w[sg], D_w[sg], np.asarray(WIDE_BANDS)[pick[got]]
+            self._put(trial, g, self._take(t_w, sg))
+            ok[g] = True
         return ok, sax, Dax, trial, it, band
 
     def _subdivided(self, comm, e0, e1):
