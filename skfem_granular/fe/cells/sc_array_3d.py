@@ -72,15 +72,19 @@ compatibility equations it enters (its δ takes the kinematics, as in the
 
 Ties: of two contacts in series the weaker (smaller N) is the one in S and
 the stronger is tied to it (its cylinder is then implied); when N changes
-in a step so that a tied contact becomes the weaker, the two swap.
+in a step so that a tied contact becomes the weaker, the two swap.  A
+contact whose two shears are both fixed by open contacts carries no shear
+and starts a step outside S.
 
-Fallbacks (points where Newton does not converge in ``max_iterations``:
-0.1–1 % of random mixed-shear increments of 0.1–2 γ_t from random
+Fallbacks (points where Newton does not converge in ``max_iterations`` = 30:
+0.2–1.2 % of random mixed-shear increments of 0.1–4 γ_t from random
 histories, mostly Newton cycling with a contact a hair inside its cap,
-where the law's compliance is unbounded, and active-set cycling):
+where the law's compliance is unbounded, and active-set cycling; with
+them no point of that benchmark, benchmarks/cell3d_robustness.py, fails):
 
-1. the point is solved again with a wider band, 1 − ρ_band = 10⁻⁴, then
-   10⁻³ (``WIDE_BANDS``): a contact within the band of its limit is
+1. the point is solved again with a wider band, 1 − ρ_band = 10⁻⁴ and
+   10⁻³ (``WIDE_BANDS``, the narrower kept if both converge; ~90 % of the
+   failing points end here): a contact within the band of its limit is
    modelled on it (T = ρ f N n, displacement continuous), so its force is
    off by at most 10⁻⁴ (10⁻³) fN; the first sliding threshold stays exact;
 2. a point still failing is solved in sub-increments of its step, sized by
