@@ -70,11 +70,40 @@ floor.  An open contact fixes its two shears to zero and drops the two
 compatibility equations it enters (its δ takes the kinematics, as in the
 2-D element).
 
-Known limit: on random mixed-shear increments of 0.1 (0.4) γ_t from random
-histories, 0.16 % (0.8 %) of the point solves do not converge in 60 iterations
-(mostly 2-cycles of the active set, and Newton cycling at kinks of the law's
-δ(T), e.g. |ΔT| = f ΔN where an elastic leg turns into a drag); integrate
-then raises RuntimeError (the FE solver cuts the step).
+Ties: of two contacts in series the weaker (smaller N) is the one in S and
+the stronger is tied to it (its cylinder is then implied); when N changes
+in a step so that a tied contact becomes the weaker, the two swap.  A
+contact whose two shears are both fixed by open contacts carries no shear
+and starts a step outside S.
+
+Fallbacks (points where Newton does not converge in ``max_iterations`` = 30:
+0.2–1.2 % of random mixed-shear increments of 0.1–4 γ_t from random
+histories, mostly Newton cycling with a contact a hair inside its cap,
+where the law's compliance is unbounded, and active-set cycling; with
+them no point of that benchmark, benchmarks/cell3d_robustness.py, fails):
+
+1. the point is solved again with a wider band, 1 − ρ_band = 10⁻⁴ and
+   10⁻³ (``WIDE_BANDS``, the narrower kept if both converge; ~90 % of the
+   failing points end here): a contact within the band of its limit is
+   modelled on it (T = ρ f N n, displacement continuous), so its force is
+   off by at most 10⁻⁴ (10⁻³) fN; the first sliding threshold stays exact;
+2. a point still failing is solved in sub-increments of its step, sized by
+   bisection (down to 2^−max_subdivisions of the step).  A sub-increment is
+   a load step of the law along the proportional strain path from the
+   committed strain to the target, e(s) = e0 + s (e1 − e0) (the FE step's
+   own path): every contact follows one straight force leg per
+   sub-increment instead of one per step.  The law is path dependent, so
+   the result depends on the partition: it converges to the continuous
+   strain path's as the sub-increments shrink (first order; on random
+   0.3 γ_t steps the single step differs from the K = 16 partition by up
+   to 8 % fσ, median 0.2 %), i.e. the sub-incremented point is the more
+   accurate one.  Its tangent is the consistent tangent of the last
+   sub-increment (from the state at its start), not the derivative of the
+   whole partitioned step.
+
+The counters ``last_failed_plain``, ``last_widened``, ``last_subdivided``
+and ``last_subincrements`` of the last integrate report their use; a point
+that fails at the smallest sub-increment raises RuntimeError.
 
 Consistent tangent: with x = (τ, λ_S) and the converged Jacobian J = ∂(R, φ)/∂x,
 dx = J⁻¹ (2R dγ − ∂(R, φ)/∂N dN), dN_i = −k_i 2R dε_ii (FE signs): the
@@ -120,6 +149,9 @@ RHO = 1.0 - 2e-13
 #: failure circle the law's complex-step derivatives lose accuracy; the band
 #: between is modelled as on the limit, T = ρ f N n, with λ ≥ λ_min < 0
 RHO_BAND = 1.0 - 1e-6
+#: wider bands 1 − ρ_band for the points whose solve does not converge with
+#: the default (the force of a contact in the band is off by at most this·fN)
+WIDE_BANDS = (1e-4, 1e-3)
 #: largest step of the shears per point iteration, relative to f·max σ_ii
 TRUST = 0.25
 _H = 1e-30                      # complex step
@@ -258,6 +290,10 @@ class ElementState3D:
     lam: np.ndarray
 
 
+#: the per-point fields of :class:`ElementState3D` (n, 3)
+_POINT_FIELDS = ("N", "tau", "slip", "limit", "tie", "open", "lam")
+
+
 def check_rotations(rotations, tol=1e-10):
     """(n_el, 3, 3) float array of proper rotations (rows: the array's axes
     in global components); ValueError naming ``rotations`` otherwise."""
@@ -279,12 +315,15 @@ def check_rotations(rotations, tol=1e-10):
 
 
 def _solve6(J, R):
-    """x with J x = R for (m, 6, 6), (m, 6); least squares (pseudo-inverse)
-    where J is singular."""
+    """x with J x = R for (m, 6, 6) and R (m, 6) or (m, 6, k); least squares
+    (pseudo-inverse) where J is singular."""
+    vec = R.ndim == 2
+    Rm = R[..., None] if vec else R
     try:
-        return np.linalg.solve(J, R[..., None])[..., 0]
+        x = np.linalg.solve(J, Rm)
     except np.linalg.LinAlgError:
-        return np.einsum("mij,mj->mi", np.linalg.pinv(J), R)
+        x = np.linalg.pinv(J) @ Rm
+    return x[..., 0] if vec else x
 
 
 def _slip_columns(p, pn):
@@ -347,6 +386,32 @@ def _partners(blocked, S, p, pn):
     return out
 
 
+def _weakest_in_series(act, tie, N):
+    """Of two contacts in series along one shear (a contact tied to one of
+    S), the one with the smaller normal force carries the constraint: its
+    cylinder |T| ≤ fN is the smaller, the other's is then implied.  Where a
+    tied contact is weaker than its partner the two swap (the partner's other
+    tied contacts follow).  Returns (act, tie, swapped (m,) bool)."""
+    act, tie = act.copy(), tie.copy()
+    swapped = np.zeros(act.shape[0], dtype=bool)
+    r = np.arange(act.shape[0])
+    for j in range(3):
+        i = tie[:, j]
+        w = (i >= 0) & (N[:, j] < N[r, np.maximum(i, 0)])
+        if not np.any(w):
+            continue
+        rw, iw = r[w], i[w]
+        act[rw, iw] = False
+        act[rw, j] = True
+        for k in range(3):
+            follow = tie[rw, k] == iw
+            tie[rw[follow], k] = j
+        tie[rw, iw] = j
+        tie[rw, j] = -1
+        swapped |= w
+    return act, tie, swapped
+
+
 class ArrayElementMaterial3D:
     """sc-array material (3-D) at every quadrature point of a mesh.
 
@@ -363,7 +428,13 @@ class ArrayElementMaterial3D:
         bounded history) or "numpy" (the reference: unbounded history,
         complex-step derivatives; 7–10× slower per point).
     tol : relative tolerance of the point solve (default 1e-12);
-        max_iterations : its iteration cap (RuntimeError beyond it).
+        max_iterations : its iteration cap (default 30; the fallbacks of the
+        module docstring beyond it: a point still cycling after 30
+        iterations rarely converges by 60, and each fallback costs a solve);
+        max_subdivisions : the smallest sub-increment of a step is
+        2^−max_subdivisions of it (integer in [0, 20], default 10; 0: no
+        sub-increments, RuntimeError where the plain and widened-band solves
+        fail).
 
     Implements the cell protocol :class:`skfem_granular.fe.cells.protocol.Cell`
     (``n_voigt = 6``; ``initial_strain`` is NaN until :meth:`set_isotropic`).
@@ -373,7 +444,7 @@ class ArrayElementMaterial3D:
     initial_strain = float("nan")
 
     def __init__(self, rotations, n_qp, material: Material = QUARTZ_1964, radius=1.0, law_options=None,
-                 tol=1e-12, max_iterations=60):
+                 tol=1e-12, max_iterations=30, max_subdivisions=10):
         Q = check_rotations(rotations)
         if isinstance(n_qp, bool) or not isinstance(n_qp, (int, np.integer)) or n_qp < 1:
             raise ValueError(f"n_qp must be an integer >= 1, got {n_qp!r}")
@@ -382,6 +453,9 @@ class ArrayElementMaterial3D:
         if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)) \
                 or not 1 <= max_iterations <= 10000:
             raise ValueError(f"max_iterations must be an integer in [1, 10000], got {max_iterations!r}")
+        if isinstance(max_subdivisions, bool) or not isinstance(max_subdivisions, (int, np.integer)) \
+                or not 0 <= max_subdivisions <= 20:
+            raise ValueError(f"max_subdivisions must be an integer in [0, 20], got {max_subdivisions!r}")
         self.n_el = Q.shape[0]
         self.n_qp = int(n_qp)
         self.n = self.n_el * self.n_qp
@@ -390,6 +464,7 @@ class ArrayElementMaterial3D:
         self.area = 4.0 * self.R * self.R
         self.tol = float(tol)
         self.max_iterations = int(max_iterations)
+        self.max_subdivisions = int(max_subdivisions)
         opts = {"substeps": 1, "backend": "kernel", **(law_options or {})}
         self.legs = ConeLegs(make_law("yield-cone", material=material, radius=self.R, **opts))
         self.f = self.legs.f
@@ -400,6 +475,11 @@ class ArrayElementMaterial3D:
         self.trial: ElementState3D | None = None
         self.last_iterations = 0
         self.iterations_total = 0
+        self.last_subdivided = 0            # points of the last integrate solved in sub-increments
+        self.last_subincrements = 1         # the largest number of sub-increments a point took
+        self.last_widened = 0               # points of the last integrate solved with a widened band
+        self.last_failed_plain = 0          # points of the last integrate whose plain solve failed
+        self.subincrements_total = 0        # point sub-increments solved so far
 
     # ------------------------------------------------------------- state
     def set_isotropic(self, sigma0):
@@ -432,11 +512,12 @@ class ArrayElementMaterial3D:
         self.trial = None
 
     # ------------------------------------------------------- point problem
-    def _contacts_of(self, idx):
-        """Indices of the 3 contacts of the points idx in the contact-major state."""
-        return np.concatenate([idx, idx + self.n, idx + 2 * self.n])
+    def _contacts_of(self, idx, n):
+        """Indices of the 3 contacts of the points idx in the contact-major
+        state of n points."""
+        return np.concatenate([idx, idx + n, idx + 2 * n])
 
-    def _system(self, cs, N, tau, act, lam, gam, free, opn, tie):
+    def _system(self, cs, N, tau, act, lam, gam, free, opn, tie, rb):
         """Residual (m, 6) and Jacobian (m, 6, 6) of the point problem in
         x = (τ, λ) at m points, with dR/dN (m, 6, 3) and the contact legs.
         Frozen unknowns (shears of open contacts, λ of contacts not in S)
@@ -466,7 +547,7 @@ class ArrayElementMaterial3D:
             w = np.flatnonzero(sl)
             nvf = nv.transpose(1, 0, 2).reshape(3 * m, 2)
             d_s, dth_s, dN_s, lmin_s, st_s = self.legs.slide_leg(self.legs.take(cs, w), Nl.T.ravel()[w],
-                                                                 nvf[w], RHO, RHO_BAND)
+                                                                 nvf[w], RHO, np.tile(rb, 3)[w])
             states = self.legs.put(states, w, st_s)
             ci, pi = np.divmod(w, m)
             lam_min[pi, ci] = lmin_s
@@ -511,21 +592,26 @@ class ArrayElementMaterial3D:
         dRdN = np.where(frozen[:, :, None], 0.0, dRdN)
         return R, J, dRdN, delta, states, nv, lam_min
 
-    def _solve(self, comm, N, gam):
-        """Newton with active set on (τ, λ) at every point (module docstring).
-        Returns (τ, λ, S, tie, open, free)."""
-        n, A, f = self.n, self.area, self.f
+    def _solve(self, comm, N, gam, rb):
+        """Newton with active set on (τ, λ) at every point of ``comm`` (module
+        docstring).  Returns (τ, λ, S, tie, open, free, converged (n,) bool,
+        iterations)."""
+        n, A, f = N.shape[0], self.area, self.f
         r3 = np.arange(n)
         opn = N <= 0
         free = ~(opn[:, PAIR[:, 0]] | opn[:, PAIR[:, 1]])
-        cap = RHO_BAND * f * np.where(opn, 0.0, N) / A                    # inside: |P_i τ| ≤ cap_i
+        cap = rb[:, None] * f * np.where(opn, 0.0, N) / A                    # inside: |P_i τ| ≤ cap_i
         tau = np.where(free, comm.tau, 0.0)
-        act = comm.limit & ~opn & (comm.tie < 0)
-        tie = np.where(~opn & (comm.tie >= 0), comm.tie, -1)
+        # a contact whose two shears are both fixed by open contacts carries no
+        # shear and cannot slide: it starts outside S
+        can = ~opn & free[:, SHEARS_OF].any(axis=2)
+        act = comm.limit & can & (comm.tie < 0)
+        tie = np.where(can & (comm.tie >= 0), comm.tie, -1)
         tie = np.where((tie >= 0) & act[r3[:, None], np.maximum(tie, 0)], tie, -1)
+        act, tie, _ = _weakest_in_series(act, tie, N)
         a = tau[:, SHEARS_OF]
         an = np.sqrt(np.sum(a * a, axis=2))
-        lim = np.where(act | (tie >= 0), cap * (RHO / RHO_BAND), cap)
+        lim = np.where(act | (tie >= 0), RHO * f * np.where(opn, 0.0, N) / A, cap)
         over = np.where(~opn & (an > lim), lim / np.where(an > 0, an, 1.0), 1.0)
         tau = tau * over.min(axis=1)[:, None]
         lam = np.zeros((n, 3))
@@ -548,10 +634,10 @@ class ArrayElementMaterial3D:
             m = idx.size
             r = np.arange(m)
             self.iterations_total += m
-            cs = self.legs.take(comm.contacts, self._contacts_of(idx))
+            cs = self.legs.take(comm.contacts, self._contacts_of(idx, n))
             ti, li, ai, oi, fi, ci = tau[idx], lam[idx], act[idx], opn[idx], free[idx], cap[idx]
             tj = tie[idx]
-            R, J, _, _, _, _, lmin = self._system(cs, N[idx], ti, ai, li, gam[idx], fi, oi, tj)
+            R, J, _, _, _, _, lmin = self._system(cs, N[idx], ti, ai, li, gam[idx], fi, oi, tj, rb[idx])
             # backtracking: a plain step that did not reduce the compatibility
             # residual is halved (up to 6 times) from its base; the law's δ(T)
             # has kinks (a circle just touched), where Newton alone can cycle
@@ -637,6 +723,8 @@ class ArrayElementMaterial3D:
             tn_ = np.where(new_tie >= 0, new_tie, tn_)
             ln = np.where(join | (new_tie >= 0), 0.0, ln)
             lam[idx] = np.where(an_ | (tn_ >= 0), ln, 0.0)
+            an_, tn_, swap = _weakest_in_series(an_, tn_, N[idx])
+            change |= swap
             act[idx] = an_
             tie[idx] = tn_
             tabu[idx] = leave                  # no rejoining in the next iteration
@@ -649,42 +737,58 @@ class ArrayElementMaterial3D:
             floor = (err <= 1e4 * self.tol) & (err >= 0.5 * prev[idx])
             prev[idx] = np.where(change, np.inf, err)
             conv[idx] = ~change & (s == 1.0) & ((err <= self.tol) | floor)
-        if not np.all(conv):
-            bad = np.flatnonzero(~conv)
-            i = int(bad[0])
-            raise RuntimeError(f"sc-array 3-D point solve did not converge in {self.max_iterations} iterations "
-                               f"at {bad.size} of {n} points (first: point {i}, element {i // self.n_qp})")
-        self.last_iterations = it
-        return tau, lam, act, tie, opn, free
+        return tau, lam, act, tie, opn, free, conv, it
 
     # ----------------------------------------------------------- integrate
-    def integrate(self, strain):
-        """Stress and consistent tangent for the total FE strain
-        (6, n_el, n_qp).  Returns (stress (6, n_el, n_qp) kgf/cm²,
-        D (6, 6, n_el, n_qp)) in global axes, tension positive; stores the
-        trial state."""
-        if self.committed is None:
-            raise RuntimeError("set the initial state first (set_isotropic)")
-        strain = np.asarray(strain, dtype=float)
-        if strain.shape != (6, self.n_el, self.n_qp):
-            raise ValueError(f"strain must have shape (6, {self.n_el}, {self.n_qp}), got {strain.shape}")
-        if not np.all(np.isfinite(strain)):
-            raise ValueError("strain must be finite")
-        n, R, A = self.n, self.R, self.area
-        eg = np.moveaxis(strain, 0, -1).reshape(n, 6)
-        ea = np.einsum("nij,nj->ni", self.Tr, eg)
-        alpha = 2 * R * (-ea[:, :3])                                        # approaches (n, 3)
+    def _take(self, st, idx):
+        """The state of the points idx (n points in ``st``); strain dropped."""
+        n = st.N.shape[0]
+        return ElementState3D(contacts=self.legs.take(st.contacts, self._contacts_of(idx, n)), strain=None,
+                              **{k: getattr(st, k)[idx].copy() for k in _POINT_FIELDS})
+
+    def _put(self, st, idx, sub):
+        """``st`` with the points idx replaced by those of ``sub``.  In place."""
+        n = st.N.shape[0]
+        st.contacts = self.legs.put(st.contacts, self._contacts_of(idx, n), sub.contacts)
+        for k in _POINT_FIELDS:
+            getattr(st, k)[idx] = getattr(sub, k)
+        return st
+
+    def _step(self, comm, ea, rb):
+        """One load step of m points from their state ``comm`` to the axes
+        strain ea (m, 6) (FE signs, Voigt order of the module docstring).
+        Returns (converged (m,) bool, stress (m, 6), tangent (m, 6, 6) in the
+        array's axes, trial state of the converged points (the others keep
+        their committed state), iterations); kgf/cm²."""
+        m, R = ea.shape[0], self.R
+        alpha = 2 * R * (-ea[:, :3])                                        # approaches (m, 3)
         N = hertz.force(alpha, self.material, R)
         k = hertz.stiffness(alpha, self.material, R)
         gam = ea[:, VOIGT_OF_SHEAR]                                        # γ12, γ13, γ23
-        comm = self.committed
-        tau, lam, act, tie, opn, free = self._solve(comm, N, gam)
-        # the converged point: legs, states and tangent
-        Rs, J, dRdN, delta, states, nv, _ = self._system(comm.contacts, N, tau, act, lam, gam, free, opn, tie)
+        tau, lam, act, tie, opn, free, ok, it = self._solve(comm, N, gam, rb)
+        sax = np.zeros((m, 6))
+        Dax = np.zeros((m, 6, 6))
+        if np.all(ok):
+            g, cs = slice(None), comm.contacts
+        else:
+            g = np.flatnonzero(ok)
+            cs = self.legs.take(comm.contacts, self._contacts_of(g, m))
+        out = self._finish(cs, N[g], k[g], gam[g], tau[g], lam[g], act[g], tie[g], opn[g], free[g], rb[g])
+        sax[g], Dax[g] = out[0], out[1]
+        if np.all(ok):
+            return ok, sax, Dax, out[2], it
+        trial = self._take(comm, np.arange(m))
+        return ok, sax, Dax, self._put(trial, g, out[2]), it
+
+    def _finish(self, cs, N, k, gam, tau, lam, act, tie, opn, free, rb):
+        """Stress (m, 6), consistent tangent (m, 6, 6) (array's axes, FE
+        signs) and trial state at m converged points (module docstring)."""
+        n, R, A = N.shape[0], self.R, self.area
+        Rs, J, dRdN, delta, states, nv, _ = self._system(cs, N, tau, act, lam, gam, free, opn, tie, rb)
         rhs = np.zeros((n, 6, 6))
         rhs[:, :3, :3] = np.where(free[:, :, None], 2 * R * np.eye(3), 0.0)     # −∂R/∂γ
         rhs[:, :, 3:] = -dRdN
-        sol = np.linalg.solve(J, rhs)                                           # dx/d(γ, N)
+        sol = _solve6(J, rhs)                                                   # dx/d(γ, N)
         dtau_dgam = sol[:, :3, :3]
         dtau_dN = sol[:, :3, 3:]
         # contact states: gross slip on S, kinematics of the open contacts
@@ -707,7 +811,6 @@ class ArrayElementMaterial3D:
                     b = int(np.flatnonzero(SHEARS_OF[j] == kk)[0])
                     d_all[:, i, a] = np.where(opn[:, i], 2 * R * gam[:, kk] - d_all[:, j, b], d_all[:, i, a])
             states = self.legs.set_delta(states, opn.T.ravel(), d_all.transpose(1, 0, 2).reshape(3 * n, 2))
-        # stress and tangent in the array's axes (FE signs), then global
         sax = np.zeros((n, 6))
         sax[:, :3] = -Nl / A
         sax[:, VOIGT_OF_SHEAR] = tau
@@ -716,12 +819,133 @@ class ArrayElementMaterial3D:
         V = VOIGT_OF_SHEAR
         Dax[:, V[:, None], V[None, :]] = dtau_dgam
         Dax[:, V[:, None], np.arange(3)[None, :]] = dtau_dN * (-k * 2 * R)[:, None, :]
+        trial = ElementState3D(contacts=states, strain=None, N=Nl, tau=tau, slip=slip, limit=lim, tie=tie,
+                               open=opn, lam=np.where(lim, lam, 0.0))
+        return sax, Dax, trial
+
+    def _robust_step(self, comm, ea):
+        """:meth:`_step` with the band ρ_band = 1 − 10⁻⁶; the points that do
+        not converge are solved again with the wider bands of WIDE_BANDS
+        (module docstring), all at once; the narrowest that converges is
+        taken.  Returns (converged, stress, tangent, trial state,
+        iterations, band 1 − ρ_band used (m,))."""
+        m = ea.shape[0]
+        ok, sax, Dax, trial, it = self._step(comm, ea, np.full(m, RHO_BAND))
+        band = np.full(m, 1.0 - RHO_BAND)
+        if np.all(ok):
+            return ok, sax, Dax, trial, it, band
+        # every widened band at once (one batch of the failing points per band:
+        # the iterations' cost hardly grows with the batch), the narrowest wins
+        w = np.flatnonzero(~ok)
+        nb = len(WIDE_BANDS)
+        ww = np.tile(w, nb)
+        rb = np.repeat(1.0 - np.asarray(WIDE_BANDS), w.size)
+        ok_w, s_w, D_w, t_w, _ = self._step(self._take(comm, ww), ea[ww], rb)
+        ok_w = ok_w.reshape(nb, w.size)
+        pick = np.argmax(ok_w, axis=0)                  # the first (narrowest) band that converged
+        got = ok_w[pick, np.arange(w.size)]
+        src = pick * w.size + np.arange(w.size)
+        g, sg = w[got], src[got]
+        if g.size:
+            sax[g], Dax[g], band[g] = s_w[sg], D_w[sg], np.asarray(WIDE_BANDS)[pick[got]]
+            self._put(trial, g, self._take(t_w, sg))
+            ok[g] = True
+        return ok, sax, Dax, trial, it, band
+
+    def _subdivided(self, comm, e0, e1):
+        """The load step of m points from their state ``comm`` at the axes
+        strain e0 (m, 6) to e1 along the proportional strain path
+        e(s) = e0 + s (e1 − e0), s ∈ [0, 1], in sub-increments (each a load
+        step of the law: one straight force leg per contact from the state
+        at the previous sub-increment's end), sized by bisection: a
+        sub-increment whose solve fails is halved (down to
+        2^−max_subdivisions), one that converges is committed and the next
+        one doubled (up to what is left).  Returns (stress, tangent of the
+        last sub-increment, trial state, sub-increments (m,), the widest band
+        used (m,)); RuntimeError if a point fails at the smallest
+        sub-increment."""
+        m = e0.shape[0]
+        sax = np.zeros((m, 6))
+        Dax = np.zeros((m, 6, 6))
+        st = self._take(comm, np.arange(m))
+        done = np.zeros(m)                          # s reached
+        h = np.full(m, 0.5)                         # the plain step (h = 1) has failed
+        count = np.zeros(m, dtype=int)
+        band = np.zeros(m)
+        hmin = 0.5 ** self.max_subdivisions
+        while True:
+            w = np.flatnonzero(done < 1.0)
+            if w.size == 0:
+                return sax, Dax, st, count, band
+            s1 = np.minimum(done[w] + h[w], 1.0)
+            s1 = np.where(1.0 - s1 < 1e-12, 1.0, s1)
+            ej = e0[w] + s1[:, None] * (e1[w] - e0[w])
+            sub = self._take(st, w)
+            ok, s_j, D_j, t_j, _, b_j = self._robust_step(sub, ej)
+            self.subincrements_total += w.size
+            band[w] = np.maximum(band[w], b_j)
+            g = w[ok]
+            if g.size:
+                self._put(st, g, self._take(t_j, np.flatnonzero(ok)))
+                sax[g], Dax[g] = s_j[ok], D_j[ok]
+                done[g] = s1[ok]
+                count[g] += 1
+                h[g] = np.minimum(2 * h[g], 1.0)
+            f = w[~ok]
+            h[f] *= 0.5
+            if np.any(h[f] < hmin):
+                raise RuntimeError(f"sc-array 3-D point solve did not converge in {self.max_iterations} "
+                                   f"iterations, nor in sub-increments of 2^-{self.max_subdivisions} of the "
+                                   f"step, at {int(np.sum(h[f] < hmin))} points")
+
+    def integrate(self, strain):
+        """Stress and consistent tangent for the total FE strain
+        (6, n_el, n_qp).  Returns (stress (6, n_el, n_qp) kgf/cm²,
+        D (6, 6, n_el, n_qp)) in global axes, tension positive; stores the
+        trial state.
+
+        A point whose solve does not converge in ``max_iterations`` is solved
+        again with a widened band (:meth:`_robust_step`), then in bisected
+        sub-increments of its step (:meth:`_subdivided`: the proportional
+        strain path from the committed strain, the FE step's own path); its
+        tangent is then the consistent tangent of the last sub-increment
+        (module docstring, Fallbacks)."""
+        if self.committed is None:
+            raise RuntimeError("set the initial state first (set_isotropic)")
+        strain = np.asarray(strain, dtype=float)
+        if strain.shape != (6, self.n_el, self.n_qp):
+            raise ValueError(f"strain must have shape (6, {self.n_el}, {self.n_qp}), got {strain.shape}")
+        if not np.all(np.isfinite(strain)):
+            raise ValueError("strain must be finite")
+        n = self.n
+        comm = self.committed
+        eg = np.moveaxis(strain, 0, -1).reshape(n, 6)
+        ea = np.einsum("nij,nj->ni", self.Tr, eg)
+        ok, sax, Dax, trial, it, band = self._robust_step(comm, ea)
+        self.last_iterations = it
+        self.last_failed_plain = int(np.sum(~ok | (band > 1.0 - RHO_BAND)))
+        self.last_subdivided = int(np.sum(~ok))
+        if not np.all(ok):
+            bad = np.flatnonzero(~ok)
+            if self.max_subdivisions == 0:
+                i = int(bad[0])
+                raise RuntimeError(f"sc-array 3-D point solve did not converge in {self.max_iterations} "
+                                   f"iterations at {bad.size} of {n} points (first: point {i}, "
+                                   f"element {i // self.n_qp})")
+            e0 = np.einsum("nij,nj->ni", self.Tr[bad], np.moveaxis(comm.strain, 0, -1).reshape(n, 6)[bad])
+            s_b, D_b, t_b, K, band[bad] = self._subdivided(self._take(comm, bad), e0, ea[bad])
+            sax[bad], Dax[bad] = s_b, D_b
+            self._put(trial, bad, t_b)
+            self.last_subincrements = int(K.max())
+        else:
+            self.last_subincrements = 1
+        self.last_widened = int(np.sum(band > 1.0 - RHO_BAND))
         sg = np.einsum("nji,nj->ni", self.Tr, sax)
         Dg = np.einsum("nki,nkl,nlj->nij", self.Tr, Dax, self.Tr)
         stress = np.moveaxis(sg.reshape(self.n_el, self.n_qp, 6), -1, 0)
         D = np.transpose(Dg.reshape(self.n_el, self.n_qp, 6, 6), (2, 3, 0, 1))
-        self.trial = ElementState3D(contacts=states, strain=strain.copy(), N=Nl, tau=tau, slip=slip,
-                                    limit=lim, tie=tie, open=opn, lam=np.where(lim, lam, 0.0))
+        trial.strain = strain.copy()
+        self.trial = trial
         return stress, D
 
     # -------------------------------------------------------- accessor
