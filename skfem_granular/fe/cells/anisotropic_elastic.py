@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from skfem_granular.fe import voigt
-from skfem_granular.fe.cells.protocol import empty_history
+from skfem_granular.fe.cells.linear_elastic import ElasticCell
 
 __all__ = ["AnisotropicElasticCell", "oriented_stiffness"]
 
@@ -25,7 +25,7 @@ def oriented_stiffness(D_axes, Q):
     return np.moveaxis(voigt.rotate_stiffness(D_axes, Q), 0, -1)
 
 
-class AnisotropicElasticCell:
+class AnisotropicElasticCell(ElasticCell):
     """σ = D ε with a fixed, symmetric positive definite D per point.
 
     Parameters
@@ -96,31 +96,3 @@ class AnisotropicElasticCell:
         self.initial_strain = float(ref[0, 0, 0])
         return strain.copy()
 
-    def integrate(self, strain):
-        """σ = D ε and D for the total FE strain (n_v, n_el, n_qp)."""
-        strain = np.asarray(strain, dtype=float)
-        want = (self.n_voigt, self.n_el, self.n_qp)
-        if strain.shape != want:
-            raise ValueError(f"strain must have shape {want}, got {strain.shape}")
-        stress = np.einsum("abeq,beq->aeq", self.D, strain)
-        self.trial = (strain.copy(), stress)
-        return stress.copy(), self.D.copy()
-
-    def commit(self):
-        if self.trial is None:
-            raise RuntimeError("commit() without a trial state: call integrate() first")
-        self.committed, self.trial = self.trial, None
-
-    def revert(self):
-        self.trial = None
-
-    def fields(self, which="committed"):
-        """strain, stress (n_v, n_el, n_qp) of the committed (or trial) state."""
-        st = self.committed if which == "committed" else self.trial
-        if st is None:
-            raise RuntimeError(f"no {which} state (integrate first)")
-        return dict(strain=st[0].copy(), stress=st[1].copy())
-
-    def history(self, which="committed"):
-        """No bounded history: zeros."""
-        return empty_history()

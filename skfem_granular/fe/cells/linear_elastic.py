@@ -40,7 +40,44 @@ def isotropic_stiffness(E, nu, dim):
     return D
 
 
-class LinearElasticCell:
+class ElasticCell:
+    """The protocol of a cell with a fixed tangent D (n_v, n_v, n_el, n_qp)
+    per point, σ = D ε (no history): :meth:`integrate`, :meth:`commit`,
+    :meth:`revert`, :meth:`fields`, :meth:`history`.  Subclasses set
+    ``D``, ``n_voigt``, ``n_el``, ``n_qp``, ``dim``, ``committed`` and
+    ``trial`` and their own :meth:`set_isotropic`."""
+
+    def integrate(self, strain):
+        """σ = D ε and D for the total FE strain (n_v, n_el, n_qp)."""
+        strain = np.asarray(strain, dtype=float)
+        want = (self.n_voigt, self.n_el, self.n_qp)
+        if strain.shape != want:
+            raise ValueError(f"strain must have shape {want}, got {strain.shape}")
+        stress = np.einsum("abeq,beq->aeq", self.D, strain)
+        self.trial = (strain.copy(), stress)
+        return stress.copy(), self.D.copy()
+
+    def commit(self):
+        if self.trial is None:
+            raise RuntimeError("commit() without a trial state: call integrate() first")
+        self.committed, self.trial = self.trial, None
+
+    def revert(self):
+        self.trial = None
+
+    def fields(self, which="committed"):
+        """strain, stress (n_v, n_el, n_qp) of the committed (or trial) state."""
+        st = self.committed if which == "committed" else self.trial
+        if st is None:
+            raise RuntimeError(f"no {which} state (integrate first)")
+        return dict(strain=st[0].copy(), stress=st[1].copy())
+
+    def history(self, which="committed"):
+        """No bounded history: zeros."""
+        return empty_history()
+
+
+class LinearElasticCell(ElasticCell):
     """Isotropic linear elastic cell (plane strain in 2-D).
 
     Parameters
@@ -101,31 +138,3 @@ class LinearElasticCell:
         self.initial_strain = float(e.flat[0]) if np.all(e == e.flat[0]) else float(np.mean(e))
         return strain.copy()
 
-    def integrate(self, strain):
-        """σ = D ε and D for the total FE strain (n_v, n_el, n_qp)."""
-        strain = np.asarray(strain, dtype=float)
-        want = (self.n_voigt, self.n_el, self.n_qp)
-        if strain.shape != want:
-            raise ValueError(f"strain must have shape {want}, got {strain.shape}")
-        stress = np.einsum("abeq,beq->aeq", self.D, strain)
-        self.trial = (strain.copy(), stress)
-        return stress.copy(), self.D.copy()
-
-    def commit(self):
-        if self.trial is None:
-            raise RuntimeError("commit() without a trial state: call integrate() first")
-        self.committed, self.trial = self.trial, None
-
-    def revert(self):
-        self.trial = None
-
-    def fields(self, which="committed"):
-        """strain, stress (n_v, n_el, n_qp) of the committed (or trial) state."""
-        st = self.committed if which == "committed" else self.trial
-        if st is None:
-            raise RuntimeError(f"no {which} state (integrate first)")
-        return dict(strain=st[0].copy(), stress=st[1].copy())
-
-    def history(self, which="committed"):
-        """No bounded history: zeros."""
-        return empty_history()
