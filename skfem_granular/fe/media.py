@@ -379,8 +379,39 @@ def _check_L(L) -> float:
     return float(L)
 
 
+class MeshBasis:
+    """What a discretised medium (:class:`MediumMesh`, 2-D, and
+    :class:`skfem_granular.fe.media3d.MediumMesh3D`) offers the run: its
+    element count and its ``skfem.Basis`` with the report's reduced or the
+    full Gauss rule (``intorder`` 3: 2 points per direction, 5: 3)."""
+
+    _REDUCED = 3  # 2 Gauss points per direction
+    _FULL = 5     # 3
+
+    @property
+    def n_elements(self) -> int:
+        return self.mesh.nelements
+
+    def basis(self, intorder: int | None = None, reduced: bool = True):
+        """A ``skfem.Basis`` of :attr:`element` on :attr:`mesh`.
+
+        ``intorder=None`` chooses the rule from ``reduced``: 2 Gauss points
+        per direction (``intorder=3``, the report's reduced integration: 2 × 2
+        on quads, 2 × 2 × 2 on hexahedra) or 3 (``intorder=5``, full).  An
+        explicit ``intorder`` (integer >= 1) overrides ``reduced`` (ceil((intorder + 1)/2)
+        points per direction).
+        """
+        from skfem import Basis           # third-party, lazy: see fe.assembly
+
+        if intorder is None:
+            intorder = self._REDUCED if reduced else self._FULL
+        elif not (_is_int(intorder) and intorder >= 1):
+            raise ValueError(f"intorder must be an integer >= 1 or None, got {intorder!r}")
+        return Basis(self.mesh, self.element, intorder=int(intorder))
+
+
 @dataclass
-class MediumMesh:
+class MediumMesh(MeshBasis):
     """A medium discretised by scikit-fem.
 
     Attributes
@@ -410,28 +441,6 @@ class MediumMesh:
     L: float
     medium: Medium
     subdivide: int = 1
-    _REDUCED = 3  # 2 × 2 Gauss points on quads
-    _FULL = 5     # 3 × 3
-
-    @property
-    def n_elements(self) -> int:
-        return self.mesh.nelements
-
-    def basis(self, intorder: int | None = None, reduced: bool = True):
-        """A ``skfem.Basis`` of :attr:`element` on :attr:`mesh`.
-
-        ``intorder=None`` chooses the rule from ``reduced``: 2 × 2 Gauss points
-        per element (``intorder=3``, the report's reduced integration) or 3 × 3
-        (``intorder=5``, full).  An explicit ``intorder`` overrides ``reduced``
-        (quads get ceil((intorder + 1)/2) points per direction).
-        """
-        from skfem import Basis
-
-        if intorder is None:
-            intorder = self._REDUCED if reduced else self._FULL
-        elif not (_is_int(intorder) and intorder >= 1):
-            raise ValueError(f"intorder must be an integer >= 1 or None, got {intorder!r}")
-        return Basis(self.mesh, self.element, intorder=int(intorder))
 
     def __repr__(self) -> str:
         return (f"MediumMesh(medium={self.medium.name!r}, element={self.element_type!r}, "

@@ -38,6 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from skfem_granular.fe.media import MeshBasis, _is_int
 from skfem_granular.fe.orientations import ORIENTATION_SAMPLERS, sample_orientations
 
 # scikit-fem is imported where a mesh or basis is built (as in fe.assembly):
@@ -48,10 +49,6 @@ __all__ = ["Medium3D", "MediumMesh3D", "random_medium_3d", "build_mesh_3d", "BOX
 #: Named boundaries of :func:`build_mesh_3d`: name → (axis, side 0 or 1).
 BOX_BOUNDARIES = {"left": (0, 0), "right": (0, 1), "bottom": (1, 0), "top": (1, 1),
                   "back": (2, 0), "front": (2, 1)}
-
-
-def _is_int(x) -> bool:
-    return isinstance(x, numbers.Integral) and not isinstance(x, bool)
 
 
 def _check_cells_3d(cells) -> tuple[int, int, int]:
@@ -170,7 +167,7 @@ def random_medium_3d(cells=(4, 4, 4), seed: int = 0, orientations: str = "random
 
 
 @dataclass
-class MediumMesh3D:
+class MediumMesh3D(MeshBasis):
     """A 3-D medium discretised by scikit-fem.
 
     Attributes
@@ -192,23 +189,6 @@ class MediumMesh3D:
     L: float
     medium: Medium3D
     subdivide: int = 1
-    _REDUCED = 3  # 2 × 2 × 2 Gauss points
-    _FULL = 5     # 3 × 3 × 3
-
-    @property
-    def n_elements(self) -> int:
-        return self.mesh.nelements
-
-    def basis(self, intorder: int | None = None, reduced: bool = True):
-        """``skfem.Basis`` of :attr:`element`: 2 × 2 × 2 points (``reduced``,
-        ``intorder=3``) or 3 × 3 × 3 (``intorder=5``); an explicit
-        ``intorder`` (integer >= 1) overrides ``reduced``."""
-        if intorder is None:
-            intorder = self._REDUCED if reduced else self._FULL
-        elif not (_is_int(intorder) and intorder >= 1):
-            raise ValueError(f"intorder must be an integer >= 1 or None, got {intorder!r}")
-        from skfem import Basis           # third-party, lazy: see the imports above
-        return Basis(self.mesh, self.element, intorder=int(intorder))
 
     def __repr__(self) -> str:
         return (f"MediumMesh3D(medium={self.medium.name!r}, element='hex20', n_elements={self.n_elements}, "
