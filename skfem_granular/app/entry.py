@@ -1,10 +1,72 @@
-"""The summary entry every run has (2-D and 3-D runs alike,
-:mod:`skfem_granular.app.run`, :mod:`skfem_granular.app.run3d`): the run's
+"""What every run has, 2-D and 3-D alike (:mod:`skfem_granular.app.run`,
+:mod:`skfem_granular.app.run3d`): the files it writes as it goes
+(:class:`RunFiles`) and its summary entry (:func:`run_entry`: the run's
 parameters, outcome and failure record, the solver's counters and the
-committed tangential history.  Units: kgf/cm², cm."""
+committed tangential history).  Units: kgf/cm², cm."""
 from __future__ import annotations
 
-__all__ = ["run_entry"]
+from pathlib import Path
+
+from skfem_granular.io.results import HistoryWriter, clear_run_dir
+from skfem_granular.io.vtk import SolutionWriter
+
+__all__ = ["run_entry", "RunFiles"]
+
+
+class RunFiles:
+    """The files of one run under ``<out_dir>/<run.label>/`` (none without
+    ``out_dir``), written as the run goes so an interrupted run keeps what
+    it computed: ``history.csv`` (``columns``, ``units``: the sidecar) and,
+    with ``[output] vtu``, the PVD series of ``basis`` at the path's clock.
+    A previous run's files there are removed first (``clear_run_dir``).
+
+    ``vtu_fields(solver)``: the cell data of a VTU file; ``row0(sigma0)``:
+    the history row of the consolidated state (step 0), written once per run
+    when the solver reports it (:attr:`on_isotropic`); ``progress(label,
+    row)``: called at every step."""
+
+    def __init__(self, run, out_dir, basis, columns, units, clock, vtu_fields, row0, progress=None):
+        self.label, self.clock, self.vtu_fields, self.row0 = run.label, clock, vtu_fields, row0
+        self.progress = progress
+        self.rdir = self.writer = self.pvd = None
+        self._started = False
+        if out_dir is not None:
+            self.rdir = Path(out_dir) / run.label
+            self.rdir.mkdir(parents=True, exist_ok=True)
+            clear_run_dir(self.rdir, basename="solution")      # a rerun replaces its files, keeps others
+            self.writer = HistoryWriter(self.rdir / "history.csv", columns=columns, units=units)
+            if run.output.vtu:
+                self.pvd = SolutionWriter(self.rdir, basis, basename="solution", every=run.output.every)
+
+    def write(self, row, solver):
+        if self.writer is not None:
+            self.writer.write(row)
+        if self.pvd is not None:
+            self.pvd.write(row["step"], self.clock(row), lambda: self.vtu_fields(solver), solver.u)
+
+    def on_step(self, row, solver):
+        self.write(row, solver)
+        if self.progress is not None:
+            self.progress(self.label, row)
+
+    def attach(self, solver):
+        """Write step 0 when ``solver`` sets the consolidated state (once per
+        run, even if a path sets it again); nothing without files."""
+        if self.rdir is None:
+            return
+
+        def on_isotropic(sigma0):
+            if self._started:
+                return
+            self._started = True
+            self.write(self.row0(sigma0), solver)
+        solver.on_isotropic = on_isotropic
+
+    def close(self):
+        if self.writer is not None:
+            self.writer.close()
+        if self.pvd is not None:
+            self.pvd.close()
 
 
 def run_entry(run, ctx, res, status, reason, wall):

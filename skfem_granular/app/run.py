@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from skfem_granular.app.entry import run_entry
+from skfem_granular.app.entry import RunFiles, run_entry
 from skfem_granular.app.run3d import run_one_3d
 from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
 from skfem_granular.fe.newton import Solver
@@ -33,8 +33,7 @@ from skfem_granular.loading.history import HISTORY_COLUMNS, HISTORY_UNITS, obser
 from skfem_granular.fe.media import build_mesh, check_mesh_memory, load_medium, random_medium
 from skfem_granular.scene.schema import load_scene
 from skfem_granular.figures.stress_map import stress_map_png, stress_ratio_fields
-from skfem_granular.io.results import HistoryWriter, clear_run_dir, write_summary
-from skfem_granular.io.vtk import SolutionWriter
+from skfem_granular.io.results import write_summary
 from skfem_granular.scene.schema import default_scene
 
 _FE = "FE signs: tension positive"
@@ -125,51 +124,23 @@ def run_one(run, out_dir=None, progress=None):
     solver = Solver(basis, mat, mm.L, tol=ld.tol, max_iterations=ld.max_iterations,
                     linear_solver=ld.linear_solver)
     ctl = StepControl.of(ld)
-    writer = pvd = None
-    rdir = None
-    if out_dir is not None:
-        rdir = Path(out_dir) / run.label
-        rdir.mkdir(parents=True, exist_ok=True)
-        clear_run_dir(rdir, basename="solution")      # a rerun replaces its files, keeps others
-        writer = HistoryWriter(rdir / "history.csv", columns=HISTORY_COLUMNS, units=HISTORY_UNITS)
-        if run.output.vtu:
-            pvd = SolutionWriter(rdir, basis, basename="solution", every=run.output.every)
-            clock = path.clock(run) if path.clock is not None else (lambda row: float(row["step"]))
+    clock = path.clock(run) if path.clock is not None else (lambda row: float(row["step"]))
 
-    def write_files(row, solver_):
-        if writer is not None:
-            writer.write(row)
-        if pvd is not None:
-            pvd.write(row["step"], clock(row), lambda: _vtu_fields(solver_, mm)[0], solver_.u)
+    def row0(sigma0):
+        # step 0 of the files: the consolidated state the path has just set (committed)
+        return observer(solver, run.alpha or 0.0)(0, 0.0, np.array([-sigma0, -sigma0, 0.0]),
+                                                  {"iterations": 0, "residuals": [0.0]})[0]
 
-    def on_step(row, solver_):
-        write_files(row, solver_)
-        if progress is not None:
-            progress(run.label, row)
-
-    started = []
-
-    def on_isotropic(sigma0):
-        # step 0 of the files: the consolidated state the path has just set
-        # (committed), once per run even if a path sets it again
-        if started:
-            return
-        started.append(sigma0)
-        row, _ = observer(solver, run.alpha or 0.0)(0, 0.0, np.array([-sigma0, -sigma0, 0.0]),
-                                                      {"iterations": 0, "residuals": [0.0]})
-        write_files(row, solver)
-
-    if rdir is not None:
-        solver.on_isotropic = on_isotropic
+    files = RunFiles(run, out_dir, basis, HISTORY_COLUMNS, HISTORY_UNITS, clock,
+                     lambda solver_: _vtu_fields(solver_, mm)[0], row0, progress)
+    files.attach(solver)
+    rdir, on_step = files.rdir, files.on_step
 
     ctx = paths.PathContext(run=run, solver=solver, ctl=ctl, on_step=on_step, mesh=mm)
     try:
         res = path.run(ctx)
     finally:
-        if writer is not None:
-            writer.close()
-        if pvd is not None:
-            pvd.close()
+        files.close()
     hist = {c: res.array(c) for c in HISTORY_COLUMNS} if res.rows else {c: np.zeros(0) for c in HISTORY_COLUMNS}
     wall = time.perf_counter() - t0                  # the computation; the stress map's render apart
     if rdir is not None and run.output.stress_map and res.rows:

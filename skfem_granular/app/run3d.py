@@ -14,17 +14,15 @@ kgf, cm, kgf/cm².
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
 import numpy as np
 
-from skfem_granular.app.entry import run_entry
+from skfem_granular.app.entry import RunFiles, run_entry
 from skfem_granular.fe.cells.sc_array_3d import ArrayElementMaterial3D
 from skfem_granular.fe.media3d import build_mesh_3d, random_medium_3d
 from skfem_granular.fe.newton import Solver
 from skfem_granular.fe.stepping import StepControl
-from skfem_granular.io.results import HistoryWriter, clear_run_dir
-from skfem_granular.io.vtk import SolutionWriter, orientation_cell_data, voigt_cell_data
+from skfem_granular.io.vtk import orientation_cell_data, voigt_cell_data
 from skfem_granular.loading import registry as paths
 from skfem_granular.loading.history3d import HISTORY3D_COLUMNS, HISTORY3D_UNITS, isotropic_stress, observer_3d
 
@@ -78,47 +76,21 @@ def run_one_3d(run, out_dir=None, progress=None):
     solver = Solver(basis, mat, mm.L, tol=ld.tol, max_iterations=ld.max_iterations,
                     linear_solver=ld.linear_solver)
     ctl = StepControl.of(ld)
-    writer = pvd = rdir = None
     clock = path.clock(run) if path.clock is not None else (lambda row: float(row["step"]))
-    if out_dir is not None:
-        rdir = Path(out_dir) / run.label
-        rdir.mkdir(parents=True, exist_ok=True)
-        clear_run_dir(rdir, basename="solution")
-        writer = HistoryWriter(rdir / "history.csv", columns=HISTORY3D_COLUMNS, units=HISTORY3D_UNITS)
-        if run.output.vtu:
-            pvd = SolutionWriter(rdir, basis, basename="solution", every=run.output.every)
 
-    def write_files(row, solver_):
-        if writer is not None:
-            writer.write(row)
-        if pvd is not None:
-            pvd.write(row["step"], clock(row), lambda: _vtu_fields(solver_, mm), solver_.u)
+    def row0(sigma0):
+        # step 0 of the files: the consolidated state
+        return observer_3d(solver)(0, 0.0, isotropic_stress(sigma0), {"iterations": 0, "residuals": [0.0]})[0]
 
-    def on_step(row, solver_):
-        write_files(row, solver_)
-        if progress is not None:
-            progress(run.label, row)
-
-    started = []
-
-    def on_isotropic(sigma0):
-        # step 0 of the files: the consolidated state, once per run
-        if started:
-            return
-        started.append(sigma0)
-        row, _ = observer_3d(solver)(0, 0.0, isotropic_stress(sigma0), {"iterations": 0, "residuals": [0.0]})
-        write_files(row, solver)
-
-    if rdir is not None:
-        solver.on_isotropic = on_isotropic
+    files = RunFiles(run, out_dir, basis, HISTORY3D_COLUMNS, HISTORY3D_UNITS, clock,
+                     lambda solver_: _vtu_fields(solver_, mm), row0, progress)
+    files.attach(solver)
+    rdir, on_step = files.rdir, files.on_step
     ctx = paths.PathContext(run=run, solver=solver, ctl=ctl, on_step=on_step, mesh=mm, dim=3)
     try:
         res = path.run(ctx)
     finally:
-        if writer is not None:
-            writer.close()
-        if pvd is not None:
-            pvd.close()
+        files.close()
     hist = {c: (res.array(c) if res.rows else np.zeros(0)) for c in HISTORY3D_COLUMNS}
     wall = time.perf_counter() - t0
     status, reason = path.outcome(ctx, res)
