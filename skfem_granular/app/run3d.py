@@ -4,7 +4,8 @@ cell (:mod:`skfem_granular.fe.cells.sc_array_3d`, report §5.1, Eqs. 18–21)
 and the one Solver, following a path registered for 3-D (``LoadPath.dims``).
 
 Files as a 2-D run's (:mod:`skfem_granular.app.run`): ``history.csv`` with
-the 3-D columns of :mod:`skfem_granular.loading.history3d` and its units
+the 3-D columns of :mod:`skfem_granular.loading.history3d` (the path's
+``rows3d``: the axisymmetric rows or those along principal axes) and its units
 sidecar, step 0 the consolidated isotropic start; with ``[output] vtu``, a
 PVD of hex20 VTU files whose cell data are :data:`VTU_CELL_FIELDS_3D`.  The
 summary entry adds ``G_max`` and ``K_max`` (kgf/cm², the small-strain
@@ -24,7 +25,7 @@ from skfem_granular.fe.newton import Solver
 from skfem_granular.fe.stepping import StepControl
 from skfem_granular.io.vtk import orientation_cell_data, voigt_cell_data
 from skfem_granular.loading import registry as paths
-from skfem_granular.loading.history3d import HISTORY3D_COLUMNS, HISTORY3D_UNITS, isotropic_stress, observer_3d
+from skfem_granular.loading.history3d import AXISYMMETRIC_ROWS, isotropic_stress
 
 __all__ = ["run_one_3d", "VTU_CELL_FIELDS_3D", "medium_3d"]
 
@@ -77,12 +78,13 @@ def run_one_3d(run, out_dir=None, progress=None):
                     linear_solver=ld.linear_solver)
     ctl = StepControl.of(ld)
     clock = path.clock(run) if path.clock is not None else (lambda row: float(row["step"]))
+    rows = path.rows3d(run) if path.rows3d is not None else AXISYMMETRIC_ROWS
 
     def row0(sigma0):
         # step 0 of the files: the consolidated state
-        return observer_3d(solver)(0, 0.0, isotropic_stress(sigma0), {"iterations": 0, "residuals": [0.0]})[0]
+        return rows.observer(solver)(0, 0.0, isotropic_stress(sigma0), {"iterations": 0, "residuals": [0.0]})[0]
 
-    files = RunFiles(run, out_dir, basis, HISTORY3D_COLUMNS, HISTORY3D_UNITS, clock,
+    files = RunFiles(run, out_dir, basis, rows.columns, rows.units, clock,
                      lambda solver_: _vtu_fields(solver_, mm), row0, progress)
     files.attach(solver)
     rdir, on_step = files.rdir, files.on_step
@@ -91,7 +93,7 @@ def run_one_3d(run, out_dir=None, progress=None):
         res = path.run(ctx)
     finally:
         files.close()
-    hist = {c: (res.array(c) if res.rows else np.zeros(0)) for c in HISTORY3D_COLUMNS}
+    hist = {c: (res.array(c) if res.rows else np.zeros(0)) for c in rows.columns}
     wall = time.perf_counter() - t0
     status, reason = path.outcome(ctx, res)
     entry = run_entry(run, ctx, res, status, reason, wall)

@@ -40,12 +40,14 @@ def _failure_point(f):
     return float(g), float(q)
 
 
-def plot_shear_curves(path, runs, title: str | None = None, dpi: int = DPI) -> Path:
+def plot_shear_curves(path, runs, title: str | None = None, dpi: int = DPI, xlabel: str = "γ = ε1 − ε2",
+                      ylabel: str = "σ1 − σ2 (kgf/cm²)") -> Path:
     """(σ1 − σ2) against γ = ε1 − ε2 for every run, like the report's Fig. 50.
 
     runs : list of dicts with ``label``, ``gamma`` (array), ``q`` (array,
         σ1 − σ2 in kgf/cm²) and optionally ``failure`` (dict with gamma and q
         or tau, or a (γ, q) pair) marked with a cross.
+    xlabel, ylabel : the axis labels (a 3-D path: γ = ε1 − ε3, σ1 − σ3).
     Returns ``Path(path)``.
     """
     fig, ax = new_figure(size=(6.4, 4.8), layout="fixed")
@@ -61,8 +63,8 @@ def plot_shear_curves(path, runs, title: str | None = None, dpi: int = DPI) -> P
             ax.plot([fp[0]], [fp[1]], "x", color=line.get_color(), ms=8, mew=1.5,
                     label=None if markers_done else "failure")
             markers_done = True
-    ax.set_xlabel("γ = ε1 − ε2")
-    ax.set_ylabel("σ1 − σ2 (kgf/cm²)")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
     ax.set_xlim(left=0)
     ax.set_ylim(bottom=0)
     ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 3))

@@ -10,18 +10,27 @@ eps_z, eps_vol, eps_q compression positive (p = σ_kk/3 of the applied
 stress, q = |σz − (σx + σy)/2| of the axisymmetric paths, eps_z = −ε_zz,
 eps_vol = −ε_kk, eps_q = (2/3)|ε_z − (ε_x + ε_y)/2|, all from the unloaded
 spheres: the Hertz strain of the consolidation included).
+
+The rows of a path along principal axes at α (:mod:`skfem_granular.loading.axes3d`:
+σ1 at α from z in the x–z plane, σ2 along y, σ3 along d3; the 3-D pure
+shear) add :data:`PRINCIPAL3D_COLUMNS`: sigma1, sigma2, sigma3 and eps1,
+eps2, eps3 along d1, d2, d3, τ = (σ1 − σ3)/2 and γ = ε1 − ε3 (compression
+positive).  A path states which rows it writes with :class:`Rows3D`.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
 from skfem_granular.fe import voigt
 from skfem_granular.fe.newton import NewtonFailure
 from skfem_granular.fe.stepping import LoadHistory
+from skfem_granular.loading.axes3d import directions_3d, principal_strains_3d
 
-__all__ = ["HISTORY3D_COLUMNS", "HISTORY3D_UNITS", "History3D", "observer_3d", "small_strain_moduli_3d",
+__all__ = ["HISTORY3D_COLUMNS", "HISTORY3D_UNITS", "PRINCIPAL3D_COLUMNS", "PRINCIPAL3D_UNITS", "Rows3D",
+           "AXISYMMETRIC_ROWS", "principal_rows_3d", "History3D", "observer_3d", "small_strain_moduli_3d",
            "isotropic_stress", "MODULUS_PROBE"]
 
 HISTORY3D_COLUMNS = ["step", "p", "q", "sxx", "syy", "szz", "syz", "sxz", "sxy",
@@ -51,6 +60,29 @@ HISTORY3D_UNITS = {
     "residual": dict(unit="-", sign="", description="last relative Newton residual of the step (0 at step 0)"),
 }
 
+_CPA = "compression positive, along the path's axes at α"
+#: The columns a path along principal axes at α adds (after :data:`HISTORY3D_COLUMNS`).
+PRINCIPAL3D_COLUMNS = ["tau", "gamma", "sigma1", "sigma2", "sigma3", "eps1", "eps2", "eps3"]
+PRINCIPAL3D_UNITS = {
+    "tau": dict(unit="kgf/cm²", sign="", description="τ = (σ1 − σ3)/2 of the applied load"),
+    "gamma": dict(unit="-", sign=_CPA, description="γ = eps1 − eps3"),
+    **{f"sigma{i}": dict(unit="kgf/cm²", sign=_CPA, description=f"applied stress along d{i} (σ{i}; "
+                         + ("at α from z in the x–z plane" if i == 1 else "y" if i == 2 else "d3 = d1 × y") + ")")
+       for i in (1, 2, 3)},
+    **{f"eps{i}": dict(unit="-", sign=_CPA, description=f"volume-averaged strain along d{i}") for i in (1, 2, 3)},
+}
+
+
+@dataclass(frozen=True)
+class Rows3D:
+    """What a 3-D path's history rows are: ``columns`` (history.csv),
+    ``units`` (its sidecar) and ``observer(solver)``, the ``observe``
+    callback of :func:`skfem_granular.fe.stepping.march` making them."""
+    columns: list
+    units: dict
+    observer: Callable
+
+
 #: The probe of :func:`small_strain_moduli_3d`, relative to the mean stress.
 MODULUS_PROBE = 1e-4
 
@@ -69,10 +101,12 @@ def isotropic_stress(p):
     return 0.0 - float(p) * voigt.kronecker(3)         # +0.0 shears
 
 
-def observer_3d(solver):
+def observer_3d(solver, alpha=None):
     """The ``observe`` callback of :func:`skfem_granular.fe.stepping.march`
-    for a 3-D box: the row of the committed state (:data:`HISTORY3D_COLUMNS`)
-    and the elements with a sliding contact."""
+    for a 3-D box: the row of the committed state (:data:`HISTORY3D_COLUMNS`;
+    with ``alpha``, degrees, also :data:`PRINCIPAL3D_COLUMNS` along the axes
+    at α) and the elements with a sliding contact."""
+    dirs = None if alpha is None else directions_3d(alpha)
 
     def observe(step, tau, sig_fe, rec):
         s = np.asarray(sig_fe, dtype=float)
@@ -86,9 +120,26 @@ def observer_3d(solver):
                    eps_z=ez, eps_vol=ex + ey + ez, eps_q=abs(2.0 / 3.0 * (ez - 0.5 * (ex + ey))),
                    slid_fraction=float(slip_el.mean()), open_fraction=float(open_el.mean()),
                    iterations=rec["iterations"], residual=max(rec["residuals"][-1], 0.0))
+        if dirs is not None:
+            S = voigt.voigt_to_stress(s)
+            s1, s2, s3 = (-float(d @ S @ d) for d in dirs)
+            e1, e2, e3 = principal_strains_3d(em, alpha)
+            row.update(tau=0.5 * (s1 - s3), gamma=e1 - e3, sigma1=s1, sigma2=s2, sigma3=s3, eps1=e1, eps2=e2,
+                       eps3=e3)
         return row, slip_el
 
     return observe
+
+
+#: The rows of the axisymmetric paths (isotropic, triaxial).
+AXISYMMETRIC_ROWS = Rows3D(HISTORY3D_COLUMNS, HISTORY3D_UNITS, observer_3d)
+
+
+def principal_rows_3d(alpha):
+    """The rows of a path along principal axes at α (degrees): the
+    axisymmetric columns and :data:`PRINCIPAL3D_COLUMNS`."""
+    return Rows3D(HISTORY3D_COLUMNS + PRINCIPAL3D_COLUMNS, {**HISTORY3D_UNITS, **PRINCIPAL3D_UNITS},
+                  lambda solver: observer_3d(solver, alpha))
 
 
 def _probe(solver, base, d):

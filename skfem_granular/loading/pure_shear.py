@@ -7,6 +7,12 @@ with σ1 at α from the vertical.  Under stress control τ is prescribed and
 failure is where no step converges (bracketed to ``failure_resolution``);
 under strain control γ = ε1 − ε2 is prescribed and the path runs through
 and past the peak of τ.  Stress kgf/cm², compression positive.
+
+On a 3-D medium (``[medium] cells = [nx, ny, nz]``) the path is the 3-D
+pure shear of :mod:`skfem_granular.loading.pure_shear_3d` (τ = (σ1 − σ3)/2
+at constant p, σ1 at α from z, the intermediate stress set by the key
+``b``, one run per value, default 0.5; stress or strain control); ``b`` is
+refused on a 2-D medium, ``control = "arc-length"`` on a 3-D one.
 """
 from __future__ import annotations
 
@@ -22,6 +28,7 @@ from skfem_granular.io.vtk import LoadClock, tau_of_row
 from skfem_granular.loading.axes import first_slip_prediction, principal_to_fe
 from skfem_granular.loading.history import ShearHistory, small_strain_shear_modulus
 from skfem_granular.loading.legs import shear_under_strain, stress_leg
+from skfem_granular.loading.pure_shear_3d import B_DEFAULT, figures_3d, rows_3d, run_3d, summary_3d
 from skfem_granular.loading.registry import Alpha, Controlled, LoadPath, Sigma0, register
 from skfem_granular.key_types import boolean, key_error, real, values
 
@@ -44,6 +51,10 @@ class PureShearLoading(Controlled):
                                                   "failure_resolution); false: stop at the last target")
     targets: values(real(gt=0.0, lt=1.0, unit="τ/σ0; τ/σ0 >= 1 makes σ2 tensile"), increasing=True) | None = \
         Field(None, description="τ/σ0 levels the stepper lands on exactly; required when to_failure = false")
+    b: values(real(ge=0.0, le=1.0, unit="b = (σ2 − σ3)/(σ1 − σ3)"), unique=True, what="one run per value") | None = \
+        Field(None, description="3-D media only: the intermediate-stress parameter b = (σ2 − σ3)/(σ1 − σ3), "
+                                "held at constant mean stress (0: axisymmetric compression, 0.5: σ2 = σ0, 1: "
+                                "axisymmetric extension); absent on a 3-D medium: [0.5]")
 
     @model_validator(mode="after")
     def _targets_needed(self):
@@ -98,7 +109,25 @@ def strain_controlled_pure_shear(solver, sigma0, alpha, ctl: StepControl, gamma_
     return r.as_(ShearHistory, G_max=Gmax)
 
 
+def _for_medium(ld, dim):
+    """The keys by dimension: ``b`` only on a 3-D medium (default
+    :data:`~skfem_granular.loading.pure_shear_3d.B_DEFAULT` there),
+    arc-length control only on a 2-D one."""
+    if dim == 2:
+        if ld.b is not None:
+            raise key_error("loading.b", f"applies only to a 3-D medium (medium.cells = [nx, ny, nz]), got "
+                            f"b = {list(ld.b)!r} on a 2-D medium (2-D pure shear has σ1, σ2 only)",
+                            "absent in 2-D; in 3-D numbers in [0, 1]")
+        return ld
+    if ld.control == "arc-length":
+        raise key_error("loading.control", "the 3-D pure-shear path runs under 'stress' or 'strain' control, got "
+                        "'arc-length'", "'stress' | 'strain' in 3-D")
+    return ld if ld.b is not None else ld.model_copy(update={"b": list(B_DEFAULT)})
+
+
 def _run(ctx):
+    if ctx.dim == 3:
+        return run_3d(ctx)
     r, ld = ctx.run, ctx.run.loading
     if ld.control != "stress":
         return strain_controlled_pure_shear(ctx.solver, r.sigma0, r.alpha, ctx.ctl, gamma_max=ld.gamma_max,
@@ -110,6 +139,8 @@ def _run(ctx):
 
 
 def _summary(ctx, res, hist):
+    if ctx.dim == 3:
+        return summary_3d(ctx, res, hist)
     r = ctx.run
     out = dict(G_max=res.G_max, first_slip_tau_ratio=None, first_slip_uniform_prediction=None)
     if res.rows:
@@ -125,7 +156,10 @@ def _figures(out, entries, hists):
     failure marked.  The secant G/G_max of a monotonic run is not drawn here
     (it is the cyclic paths' dynamic_properties.png); from Python it is
     :func:`skfem_granular.figures.dynamic.plot_dynamic` on the history's
-    ``tau / gamma / G_max``."""
+    ``tau / gamma / G_max``.  3-D runs: the figures of
+    :func:`~skfem_granular.loading.pure_shear_3d.figures_3d` (the b-sweep)."""
+    if entries and entries[0].get("dimension") == 3:
+        return figures_3d(out, entries, hists)
     out = Path(out)
     curves = []
     for e in entries:
@@ -141,4 +175,5 @@ def _figures(out, entries, hists):
 register(LoadPath(PureShearLoading, _run,
                   summary_fields=("G_max", "first_slip_tau_ratio", "first_slip_uniform_prediction"),
                   summary=_summary, figures=_figures, clock=lambda run: LoadClock(tau_of_row, run.sigma0),
-                  doc="pure shear at constant mean stress (Figs. 50–54)"))
+                  expand=(("sigma0", "s"), ("alpha", "a"), ("b", "b")), dims=(2, 3), for_medium=_for_medium,
+                  rows3d=rows_3d, doc="pure shear at constant mean stress (Figs. 50–54; in 3-D with b)"))

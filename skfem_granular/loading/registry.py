@@ -27,7 +27,15 @@ clock, and registers one entry (:class:`LoadPath`):
   label prefix of each; ``shear`` — whether elements carry tangential
   history (False: the path never shears); ``dims`` — the dimensions of
   the media the path runs on ((2,): 2-D only; a 3-D medium, ``[medium]
-  cells = [nx, ny, nz]``, needs 3 in it).
+  cells = [nx, ny, nz]``, needs 3 in it);
+* ``for_medium`` — ``for_medium(loading, dim) -> loading``: the [loading]
+  table on a medium of dimension ``dim`` (a key that applies on one
+  dimension only refused on the other, with a key error naming
+  ``loading.<key>``; a default that depends on the dimension filled in);
+  None: the table as it is;
+* ``rows3d`` — ``rows3d(run) ->``
+  :class:`~skfem_granular.loading.history3d.Rows3D`: the history rows of a
+  3-D run (columns, units, observer); None: the axisymmetric rows.
 
 Adding a path is adding one module with one :func:`register` call (listed
 in :data:`BUILTIN`, or from outside: :func:`register` rebuilds the scene
@@ -150,6 +158,8 @@ class LoadPath:
     shear: bool = True
     doc: str = ""
     dims: tuple = (2,)                       # the medium dimensions the path runs on (2-D, 3-D)
+    for_medium: Callable | None = None       # for_medium(loading, dim) -> loading (dimension-dependent keys)
+    rows3d: Callable | None = None           # rows3d(run) -> Rows3D of a 3-D run; None: the axisymmetric rows
 
     @property
     def name(self) -> str:

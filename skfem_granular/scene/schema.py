@@ -374,6 +374,8 @@ class Scene(Table):
             raise key_error("loading.path", f"the {entry.name!r} path runs on a "
                             f"{' or '.join(f'{d}-D' for d in entry.dims)} medium, and medium.cells = "
                             f"{list(self.medium.cells)} is {dim}-D", " | ".join(map(repr, ok)))
+        if entry.for_medium is not None:
+            object.__setattr__(self, "loading", entry.for_medium(self.loading, dim))
         if dim == 3 and self.contact.law != _laws.name_of(YieldConeLaw):
             raise key_error("contact.law", f"a 3-D medium's arrays follow the {_laws.name_of(YieldConeLaw)!r} "
                             f"law only, got {self.contact.law!r}", repr(_laws.name_of(YieldConeLaw)))
@@ -430,7 +432,7 @@ def loading_to_dict(ld) -> dict:
     numbers, absent keys left out."""
     d = ld.model_dump(exclude_none=True)
     d = {"path": d.pop("path"), **d}
-    for k in ("sigma0", "alpha"):
+    for k in ("sigma0", "alpha", "b"):
         if k in d and len(d[k]) == 1:
             d[k] = d[k][0]
     return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}

@@ -134,6 +134,7 @@ import numpy as np
 
 from skfem_granular.materials import Material, QUARTZ_1964, check_radius
 from skfem_granular.contact import hertz
+from skfem_granular.contact.law import COULOMB_TOL
 from skfem_granular.contact.law_registry import make_law
 from skfem_granular.fe import voigt
 
@@ -625,9 +626,21 @@ class ArrayElementMaterial3D:
         fac = np.ones(n)
         base_rn = np.full(n, np.inf)
         base_t, base_dt, base_l, base_dl = (np.zeros((n, 3)) for _ in range(4))
+        dead = np.zeros(n, dtype=bool)
         it = 0
         for it in range(1, self.max_iterations + 1):
-            idx = np.flatnonzero(~conv)
+            idx = np.flatnonzero(~conv & ~dead)
+            # a point whose iterate put a contact outside S beyond its Coulomb
+            # limit (Eq. 9) has no force leg (the law refuses the target): its
+            # solve fails here, and is retried with a wider band, then in
+            # sub-increments (integrate)
+            tv = tau[idx][:, SHEARS_OF]
+            off = ~(act[idx] | (tie[idx] >= 0)) & ~opn[idx]
+            beyond = off & (A * np.sqrt(np.sum(tv * tv, axis=2)) > f * N[idx] * (1.0 + COULOMB_TOL) + 1e-300)
+            if np.any(beyond):
+                gone = beyond.any(axis=1)
+                dead[idx[gone]] = True
+                idx = idx[~gone]
             if idx.size == 0:
                 it -= 1
                 break
