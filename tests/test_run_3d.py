@@ -160,8 +160,8 @@ def test_bad_keys_name_the_key():
     _bad({"medium": dict(BOX, angles=[10, 20])}, "medium.angles")
     _bad({"medium": dict(BOX, orientations="cubic")}, "medium.orientations")
     _bad({"medium": {"name": "random", "cells": [2, 2, 2, 2]}}, "medium.cells")
-    msg = _bad({"medium": BOX, "loading": {"path": "pure-shear", "sigma0": 1.0, "alpha": 0.0}}, "loading.path")
-    assert "'triaxial'" in msg and "'isotropic'" in msg
+    msg = _bad({"medium": BOX, "loading": {"path": "biaxial", "sigma0": 1.0}}, "loading.path")
+    assert "'triaxial'" in msg and "'isotropic'" in msg and "'pure-shear'" in msg
     _bad({"medium": {"name": "random", "cells": [2, 2]}, "loading": {"path": "triaxial", "sigma0": 1.0}},
          "loading.path")
     _bad({"medium": BOX, "loading": {"path": "triaxial", "sigma0": 1.0, "mode": "shear"}}, "loading.mode")

@@ -190,13 +190,34 @@ def _run_table_3d(entries):
           "small-strain moduli at moduli_p (docs/runs3d.md)")
 
 
+def _run_table_shear_3d(entries):
+    """The result table of 3-D pure-shear runs: b, τ_f/σ0, φ at failure,
+    σ1, σ2, σ3 there, G_max, steps, Newton iterations, residual, time."""
+    print(f"{'run':<28} {'b':>5} {'tau_f/s0':>9} {'phi_f':>6} {'sigma1':>8} {'sigma2':>8} {'sigma3':>8} "
+          f"{'G_max':>9} {'steps':>5} {'newton':>6} {'max res':>8} {'time s':>7}")
+    num = lambda v, w, fmt: f"{v:{w}{fmt}}" if v is not None else f"{'—':>{w}}"      # noqa: E731
+    for e in entries:
+        f = e.get("failure") or {}
+        print(f"{e['label']:<28} {num(f.get('b'), 5, '.2f')} {num(f.get('ratio'), 9, '.4f')} "
+              f"{num(f.get('phi'), 6, '.2f')} {num(f.get('sigma1'), 8, '.4f')} {num(f.get('sigma2'), 8, '.4f')} "
+              f"{num(f.get('sigma3'), 8, '.4f')} {num(e.get('G_max'), 9, '.1f')} {e['steps']:5d} "
+              f"{e['newton_iterations']:6d} {e['max_residual']:8.1e} {e['wall_time_s']:7.2f}")
+        if e.get("message"):
+            print(f"  {e['message']}")
+    print("  tau_f = (sigma1 - sigma3)/2 at failure, at constant p = sigma0; sigma in kgf/cm²; phi_f: mobilised "
+          "friction angle, degrees (docs/runs3d.md)")
+
+
 def _run_table(summary):
     """The result table of a run: one line per run (τ_f/σ0, τ_f, γ_f, steps,
     Newton iterations, residual, merge error, computation time); 3-D runs in
     their own table (:func:`_run_table_3d`)."""
-    runs3 = [e for e in summary["runs"] if e.get("dimension") == 3]
+    runs3 = [e for e in summary["runs"] if e.get("dimension") == 3 and e["parameters"]["path"] != "pure-shear"]
     if runs3:
         _run_table_3d(runs3)
+    shear3 = [e for e in summary["runs"] if e.get("dimension") == 3 and e["parameters"]["path"] == "pure-shear"]
+    if shear3:
+        _run_table_shear_3d(shear3)
     runs2 = [e for e in summary["runs"] if e.get("dimension") != 3]
     if runs2:
         _run_table_2d(runs2)
@@ -247,8 +268,8 @@ def cmd_run(args, parser, t_start=None):
         now = time.perf_counter()
         if now - last["t"] > 2.0:
             last["t"] = now
-            load = (f"q {row['q']:.4f}, eps_z {row['eps_z']:.3e}" if "q" in row      # a 3-D row
-                    else f"tau {row['tau']:.4f}, gamma {row['gamma']:.3e}")
+            load = (f"tau {row['tau']:.4f}, gamma {row['gamma']:.3e}" if "tau" in row   # 2-D, 3-D principal rows
+                    else f"q {row['q']:.4f}, eps_z {row['eps_z']:.3e}")                 # 3-D axisymmetric rows
             print(f"  {label}: step {row['step']}, {load}, slid {row['slid_fraction']:.2f}",
                   file=sys.stderr, flush=True)
 
