@@ -157,3 +157,39 @@ def test_scene_keys_of_the_3d_pure_shear():
     sc2 = validate_scene({"loading": PS})
     assert sc2.loading.b is None and [r.label for r in sc2.runs()] == ["pure-shear_s1_a0"]
     assert "b" not in sc2.to_dict()["loading"]
+
+
+def test_b_sweep_scene_writes_the_rows_the_failures_and_the_figure(tmp_path):
+    """A b-sweep from a scene (one random array, b = 0 and 1): the history
+    rows along the principal axes from step 0, the failure record of each b
+    at the uniform-stress first slip, and b_sweep.png with MC and MN
+    through the b = 0 failure (MN and MC meet at b = 1)."""
+    sc = {"medium": {"name": "random", "cells": [1, 1, 1], "seed": 4},
+          "loading": dict(PS, b=[0, 1], initial_step=0.05, max_step=0.1), "output": {"plots": True}}
+    summary, hists = run_scene(sc, out=tmp_path)
+    es = summary["runs"]
+    assert [e["label"] for e in es] == ["pure-shear_s1_a0_b0", "pure-shear_s1_a0_b1"]
+    cols = HISTORY3D_COLUMNS + PRINCIPAL3D_COLUMNS
+    for e, b in zip(es, (0.0, 1.0)):
+        assert e["status"] == "ok" and e["dimension"] == 3 and e["G_max"] > 0 and e["K_max"] > 0
+        f = e["failure"]
+        assert f["b"] == b and f["control"] == "stress" and f["lode_angle"] == lode_angle(b)
+        lo, hi = f["bracket"]
+        # one array: the failure is the uniform-stress first slip (statics, Eq. 9)
+        assert lo <= e["first_slip_uniform_prediction"] * 1.0 <= hi * (1 + 1e-12)
+        rows = np.genfromtxt(tmp_path / e["label"] / "history.csv", delimiter=",", names=True)
+        assert list(rows.dtype.names) == cols and rows["step"][0] == 0
+        assert rows["tau"][0] == 0 and rows["gamma"][0] == 0 and rows["sigma2"][0] == 1.0
+        np.testing.assert_allclose(rows["p"], 1.0, rtol=1e-12)
+        np.testing.assert_allclose(rows["tau"][1:], hists[e["label"]]["tau"], rtol=1e-12)
+        units = json.loads((tmp_path / e["label"] / "history_units.json").read_text())["columns"]
+        assert set(units) == set(cols)
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["runs"][1]["failure"]["sigma1"] == es[1]["failure"]["sigma1"]
+    assert {n.rsplit("/", 1)[-1] for n in s["figures"]} == {"shear_curves.png", "b_sweep.png"}
+    assert (tmp_path / "b_sweep.png").stat().st_size > 0
+    (g,) = b_sweep(es)
+    assert list(g["b"]) == [0.0, 1.0] and g["phi_tc"] == es[0]["failure"]["phi"]
+    np.testing.assert_allclose(g["mc_ratio"][0], es[0]["failure"]["ratio"], rtol=1e-12)   # through b = 0
+    np.testing.assert_allclose(g["mn_ratio"], g["mc_ratio"], rtol=1e-12)                   # MN meets MC at b = 0, 1
+    np.testing.assert_allclose(g["mn_phi"], g["phi_tc"], rtol=1e-12)

@@ -57,7 +57,7 @@ def plot_b_sweep(path, series, title: str | None = None, dpi: int = DPI) -> Path
     ax2.set_xlabel("(σ2 − σ3)/(√2 σ0)")
     ax2.set_ylabel("(2σ1 − σ2 − σ3)/(√6 σ0)")
     ax2.set_title("π-plane", fontsize="medium")
-    ax2.legend(fontsize="small", loc="lower right")
+    ax2.legend(fontsize="small", loc="upper left")
     if title:
         fig.suptitle(title)
     return save(fig, path, dpi=dpi)

@@ -6,8 +6,8 @@ registry they enter (:mod:`.registry`), the legs they are made of
 
 The functions scripts call are importable from here: ``pure_shear``,
 ``biaxial``, ``isotropic``, ``cyclic_isotropic``, ``cyclic_shear``,
-``cyclic_shear_strain``, ``moduli``, ``modulus_reduction``, the strain-controlled variants, and
-``StepControl``.
+``cyclic_shear_strain``, ``moduli``, ``modulus_reduction``, the strain-controlled variants, the 3-D
+pure shear ``pure_shear_3d`` and ``strain_controlled_pure_shear_3d``, and ``StepControl``.
 """
 from skfem_granular.fe.stepping import LoadHistory, StepControl
 from skfem_granular.loading import registry
@@ -25,11 +25,12 @@ from skfem_granular.loading.legs import shear_under_strain, straight_leg, stress
 from skfem_granular.loading.moduli import moduli, uniform_stress_moduli
 from skfem_granular.loading.modulus_reduction import modulus_reduction
 from skfem_granular.loading.pure_shear import pure_shear, strain_controlled_pure_shear
+from skfem_granular.loading.pure_shear_3d import pure_shear_3d, strain_controlled_pure_shear_3d
 
 __all__ = ["registry", "StepControl", "LoadHistory", "HISTORY_COLUMNS", "ShearHistory", "BiaxialHistory",
            "CyclicIsotropicHistory", "CyclicShearHistory", "ModuliHistory", "directions", "principal_to_fe",
            "principal_strains", "gamma_weights", "strain_vector", "first_slip_prediction", "isotropic",
-           "pure_shear", "strain_controlled_pure_shear", "biaxial", "strain_controlled_biaxial", "poisson_along",
+           "pure_shear", "strain_controlled_pure_shear", "pure_shear_3d", "strain_controlled_pure_shear_3d", "biaxial", "strain_controlled_biaxial", "poisson_along",
            "cyclic_isotropic", "cyclic_shear", "cyclic_shear_strain", "loop_measures", "moduli",
            "uniform_stress_moduli", "modulus_reduction", "classify", "hertz_strain", "small_strain_shear_modulus", "stress_leg",
            "straight_leg", "shear_under_strain", "strain_leg"]

@@ -124,7 +124,8 @@ def strain_controlled_pure_shear_3d(solver, sigma0, alpha, b, ctl: StepControl, 
         k = int(np.argmax([row["tau"] for row in r.rows]))
         fail = dict(fail, **{k_: v for k_, v in _failure(sigma0, b, fail["tau"], r.rows[k]).items()
                              if k_ not in fail}, control="strain",
-                    reason=r.message or "path followed past the peak of τ")
+                    reason=r.message or ("path followed past the peak of τ" if fail["peak_passed"]
+                                         else "path followed to its end"))
     r.failure = fail
     return r.as_(History3D, G_max=G, K_max=K, moduli_p=sigma0)
 
