@@ -21,13 +21,14 @@ from scipy.spatial.transform import Rotation
 
 from skfem_granular.app.run import run_scene
 from skfem_granular.fe.cells.sc_array_3d import ArrayElementMaterial3D
-from skfem_granular.fe.media3d import Medium3D, build_mesh_3d
+from skfem_granular.fe.media3d import Medium3D, build_mesh_3d, random_medium_3d
 from skfem_granular.fe.newton import Solver
 from skfem_granular.fe.stepping import StepControl
 from skfem_granular.loading.axes3d import lode_angle, lode_stresses
 from skfem_granular.loading.failure_criteria import mohr_coulomb_tau
 from skfem_granular.loading.history3d import HISTORY3D_COLUMNS, PRINCIPAL3D_COLUMNS
-from skfem_granular.loading.pure_shear_3d import b_sweep, first_slip_prediction_3d, pure_shear_3d
+from skfem_granular.loading.pure_shear_3d import (b_sweep, first_slip_prediction_3d, pure_shear_3d,
+                                                  strain_controlled_pure_shear_3d)
 from skfem_granular.loading.triaxial import triaxial
 from skfem_granular.materials import QUARTZ_1964
 from skfem_granular.scene import SceneError, validate_scene
@@ -89,6 +90,18 @@ def _one_array(seed):
     return Solver(basis, ArrayElementMaterial3D(mm.rotations, basis.X.shape[1], material=MAT), mm.L), mm
 
 
+def _random_box(cells, seed=1):
+    """A box of randomly oriented arrays (as a scene's [medium] random)."""
+    mm = build_mesh_3d(random_medium_3d(cells=cells, seed=seed, orientations="random"))
+    basis = mm.basis()
+    return Solver(basis, ArrayElementMaterial3D(mm.rotations, basis.X.shape[1], material=MAT), mm.L), mm
+
+
+#: the smallest random box found to pass a peak of τ under strain control, and its steps
+STRAIN_BOX = (2, 2, 1)          # (2, 1, 1) hardens to γ = 10⁻³ without a peak
+STRAIN_STEPS = StepControl()
+
+
 #: fewer, larger steps than the default (the bracket is still cut to failure_resolution)
 FAST = StepControl(initial_step=0.05, max_step=0.1)
 
@@ -125,6 +138,27 @@ def test_b0_and_b1_fail_at_the_triaxial_stress_ratio(b, alpha, mode):
     assert abs(ps["sigma1"] / ps["sigma3"] - tx["sigma1"] / tx["sigma3"]) <= 4 * res * R
     two_tau = 3 * s0 * (R - 1) / (R + 2) if b == 0.0 else 3 * s0 * (R - 1) / (2 * R + 1)
     assert abs(2 * ps["tau"] - two_tau) <= 2 * res * two_tau and abs(q_f / two_tau - 1) > 0.1
+
+
+def test_strain_control_passes_the_peak_of_a_random_box():
+    """γ = ε1 − ε3 prescribed (b = 0.5): τ rises, turns down at the peak and
+    the path stops at twice γ at the peak; the failure record is the peak
+    of τ with b, σ1–σ3 at constant p and φ there; γ grows by the prescribed
+    steps (monotonic) and p stays σ0."""
+    s0, b = 1.0, 0.5
+    solver, mm = _random_box(STRAIN_BOX)
+    r = strain_controlled_pure_shear_3d(solver, s0, 0.0, b, STRAIN_STEPS)
+    tau, gam = r.array("tau"), r.array("gamma")
+    f = r.failure
+    k = int(np.argmax(tau))
+    assert f["peak_passed"] and 0 < k < tau.size - 1 and tau[-1] < tau[k]
+    assert f["tau"] == tau[k] and f["gamma"] == gam[k] and f["control"] == "strain" and f["b"] == b
+    assert gam[-1] >= 2 * gam[k] * (1 - 1e-9) and np.all(np.diff(gam) > 0)
+    assert f["stress_control_limit"] is not None and f["stress_control_limit"]["tau"] <= f["tau"]
+    s1, s2, s3 = f["sigma1"], f["sigma2"], f["sigma3"]
+    assert abs(s1 - s3 - 2 * f["tau"]) <= 1e-12 and abs(s2 - s0) <= 1e-12
+    assert abs(f["sin_phi"] - (s1 - s3) / (s1 + s3)) <= 1e-14
+    np.testing.assert_allclose(r.array("p"), s0, rtol=1e-12)
 
 
 def _bad(sc, key):
