@@ -140,3 +140,18 @@ def test_memory_estimate_is_above_the_measured_peaks():
     assert check_mesh_memory((4, 4), 1, available=2**30) < 2**30
     with pytest.raises(ValueError, match=r"medium\.cells = \[64, 64\] with medium\.subdivide = 4"):
         check_mesh_memory((64, 64), 4, available=2**30)
+
+
+def test_closed_pipe_is_not_a_traceback():
+    """``skfem-granular schema | head -c 10``: the reader closes the pipe after
+    10 bytes of a 70 kB schema; the command stops quietly with 141 (128 +
+    SIGPIPE), not a BrokenPipeError traceback."""
+    p = subprocess.Popen([sys.executable, "-m", "skfem_granular", "schema"], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE)
+    head = p.stdout.read(10)
+    p.stdout.close()
+    err = p.stderr.read().decode()
+    rc = p.wait(timeout=60)
+    assert head.startswith(b"{")
+    assert "Traceback" not in err and "BrokenPipe" not in err
+    assert rc == 141

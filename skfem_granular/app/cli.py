@@ -397,9 +397,17 @@ def main(argv=None):
     if not getattr(args, "command", None):
         parser.print_help()
         return 2
-    if args.func is cmd_run:
-        return cmd_run(args, subs[args.command], t_start=t_start)
-    return args.func(args, subs[args.command])
+    try:
+        if args.func is cmd_run:
+            return cmd_run(args, subs[args.command], t_start=t_start)
+        return args.func(args, subs[args.command])
+    except BrokenPipeError:
+        # the reader went away (``skfem-granular schema | head``): not an
+        # error of ours; stop writing, and exit as a process killed by
+        # SIGPIPE would (128 + 13), as Ctrl-C exits with 130
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":
