@@ -10,6 +10,13 @@ eps_z, eps_vol, eps_q compression positive (p = σ_kk/3 of the applied
 stress, q = |σz − (σx + σy)/2| of the axisymmetric paths, eps_z = −ε_zz,
 eps_vol = −ε_kk, eps_q = (2/3)|ε_z − (ε_x + ε_y)/2|, all from the unloaded
 spheres: the Hertz strain of the consolidation included).
+
+A path whose principal axes are those of
+:mod:`skfem_granular.loading.axes3d` (σ1 along d1 at α from z in the x–z
+plane, σ2 along y, σ3 along d3) appends :data:`AXES3D_COLUMNS` to its rows
+(:func:`observer_3d_axes`): τ = (σ1 − σ3)/2 of the applied load, γ = ε1 − ε3,
+σ1, σ2, σ3 and ε1, ε2, ε3, compression positive along d1, d2, d3; its shear
+modulus at α is probed by :func:`shear_modulus_3d`.
 """
 from __future__ import annotations
 
@@ -20,9 +27,12 @@ import numpy as np
 from skfem_granular.fe import voigt
 from skfem_granular.fe.newton import NewtonFailure
 from skfem_granular.fe.stepping import LoadHistory
+from skfem_granular.loading.axes3d import directions_3d, gamma_weights_3d, lode_stresses, principal_strains_3d, principal_to_fe_3d
+from skfem_granular.loading.history import CyclicShearHistory
 
 __all__ = ["HISTORY3D_COLUMNS", "HISTORY3D_UNITS", "History3D", "observer_3d", "small_strain_moduli_3d",
-           "isotropic_stress", "MODULUS_PROBE"]
+           "isotropic_stress", "MODULUS_PROBE", "AXES3D_COLUMNS", "AXES3D_UNITS", "observer_3d_axes",
+           "shear_modulus_3d", "CyclicShearHistory3D"]
 
 HISTORY3D_COLUMNS = ["step", "p", "q", "sxx", "syy", "szz", "syz", "sxz", "sxy",
                      "exx", "eyy", "ezz", "gyz", "gxz", "gxy", "eps_z", "eps_vol", "eps_q",
@@ -51,6 +61,18 @@ HISTORY3D_UNITS = {
     "residual": dict(unit="-", sign="", description="last relative Newton residual of the step (0 at step 0)"),
 }
 
+_AX = "compression positive, along the path's axes d1, d2, d3 at α"
+#: The columns a path along the axes at α appends to :data:`HISTORY3D_COLUMNS` (:func:`observer_3d_axes`).
+AXES3D_COLUMNS = ["tau", "gamma", "sigma1", "sigma2", "sigma3", "eps1", "eps2", "eps3"]
+#: Unit, sign and meaning of :data:`AXES3D_COLUMNS`.
+AXES3D_UNITS = {
+    "tau": dict(unit="kgf/cm²", sign="", description="τ = (σ1 − σ3)/2 of the applied load"),
+    "gamma": dict(unit="-", sign=_AX, description="γ = eps1 − eps3"),
+    **{f"sigma{i}": dict(unit="kgf/cm²", sign=_AX, description=f"applied stress along d{i} (σ{i})")
+       for i in (1, 2, 3)},
+    **{f"eps{i}": dict(unit="-", sign=_AX, description=f"volume-averaged strain along d{i}") for i in (1, 2, 3)},
+}
+
 #: The probe of :func:`small_strain_moduli_3d`, relative to the mean stress.
 MODULUS_PROBE = 1e-4
 
@@ -60,6 +82,16 @@ class History3D(LoadHistory):
     """A 3-D path's history and the small-strain moduli of the box (kgf/cm²;
     None if a probe did not converge) at the mean stress ``moduli_p``."""
     G_max: float | None = None
+    K_max: float | None = None
+    moduli_p: float | None = None
+
+
+@dataclass
+class CyclicShearHistory3D(CyclicShearHistory):
+    """Cyclic shear of a 3-D box: the loop measures of
+    :class:`~skfem_granular.loading.history.CyclicShearHistory` (G_max the
+    shear modulus at α, :func:`shear_modulus_3d`), and K_max (kgf/cm²) at
+    the mean stress ``moduli_p``."""
     K_max: float | None = None
     moduli_p: float | None = None
 
@@ -132,3 +164,43 @@ def small_strain_moduli_3d(solver, p, probe=MODULUS_PROBE):
             continue
         out.append(2.0 * d / (measure(ep) - measure(em)))
     return out[0], out[1]
+
+
+def observer_3d_axes(solver, alpha):
+    """:func:`observer_3d` with :data:`AXES3D_COLUMNS` appended: τ as the
+    control passes it (τ = (σ1 − σ3)/2 of the applied load), σ1, σ2, σ3
+    of the applied stress along d1, d2, d3 at α, ε1, ε2, ε3 of the
+    volume-averaged strain and γ = ε1 − ε3 (compression positive)."""
+    base = observer_3d(solver)
+    d = directions_3d(alpha)
+
+    def observe(step, tau, sig_fe, rec):
+        row, slip_el = base(step, tau, sig_fe, rec)
+        S = -voigt.voigt_to_stress(np.asarray(sig_fe, dtype=float))
+        e1, e2, e3 = principal_strains_3d(solver.mean_strain(), alpha)
+        row.update(tau=float(tau), gamma=e1 - e3, **{f"sigma{i + 1}": float(di @ S @ di) for i, di in enumerate(d)},
+                   eps1=e1, eps2=e2, eps3=e3)
+        return row, slip_el
+
+    return observe
+
+
+def shear_modulus_3d(solver, p, alpha, probe=MODULUS_PROBE):
+    """G_max = τ/γ (kgf/cm²) of the committed isotropic state p at the axes
+    of α: central differences of the trial increments ±τ, τ = probe·p, of
+    the pure shear σ1 = p + τ (along d1), σ2 = p, σ3 = p − τ (the Lode
+    stresses at b = 1/2, :func:`~skfem_granular.loading.axes3d.lode_stresses`),
+    each reverted; γ = ε1 − ε3 (:func:`~skfem_granular.loading.axes3d.gamma_weights_3d`):
+    G_max = 2τ / (γ(+τ) − γ(−τ)).  At α = 0 it is the G_max of
+    :func:`small_strain_moduli_3d`; the secant of the virgin tangential curve
+    as there.  None if a probe does not converge."""
+    tau = probe * float(p)
+    w = gamma_weights_3d(alpha)
+    base = isotropic_stress(p)
+    try:
+        ep = w @ _probe(solver, base, principal_to_fe_3d(*lode_stresses(p, tau, 0.5), alpha) - base)
+        em = w @ _probe(solver, base, principal_to_fe_3d(*lode_stresses(p, -tau, 0.5), alpha) - base)
+    except NewtonFailure:
+        solver.revert()
+        return None
+    return 2.0 * tau / (ep - em)

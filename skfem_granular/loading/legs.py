@@ -39,15 +39,16 @@ def stress_leg(solver, stress_of, lam_end, ctl: StepControl, scale, alpha, on_st
 
 
 def straight_leg(solver, s_from, s_to, ctl, alpha, steps=None, on_step=None, tau_from=0.0, tau_to=0.0,
-                 label="leg", to_failure=False, step0=0):
+                 label="leg", to_failure=False, step0=0, observe=None):
     """A straight leg in FE stress from s_from to s_to (λ ∈ [0, 1]); with
-    ``steps`` the leg is taken in that many equal steps (cut when needed)."""
+    ``steps`` the leg is taken in that many equal steps (cut when needed).
+    ``observe``: the history rows, as :func:`stress_leg`."""
     s_from = np.asarray(s_from, dtype=float)
     s_to = np.asarray(s_to, dtype=float)
     c = ctl if steps is None else ctl.fixed(steps)
     return stress_leg(solver, lambda lam: s_from + lam * (s_to - s_from), 1.0, c, 1.0, alpha, on_step=on_step,
                       label=label, tau_of=lambda lam: tau_from + lam * (tau_to - tau_from),
-                      to_failure=to_failure, step0=step0)
+                      to_failure=to_failure, step0=step0, observe=observe)
 
 
 def shear_start(solver, sigma0, alpha):
@@ -80,12 +81,15 @@ def shear_under_strain(solver, sigma0, alpha, ctl, g_dir, tau_of, gamma_max=None
     return r, Gmax, fail
 
 
-def strain_leg(solver, control_from, gamma_to, steps, ctl, alpha, on_step=None, step0=0, label="cyclic-shear"):
+def strain_leg(solver, control_from, gamma_to, steps, ctl, alpha, on_step=None, step0=0, label="cyclic-shear",
+               observe=None):
     """A strain-controlled leg of the pure-shear load direction to γ = gamma_to
     in ``steps`` equal steps, continuing ``control_from`` (a StrainControl:
-    its λ and stability scale carry over).  Returns (history, the leg's control)."""
+    its λ and stability scale carry over).  ``observe``: the history rows, as
+    :func:`stress_leg`.  Returns (history, the leg's control)."""
     c = control_from
     control = StrainControl(solver, c.s_base, c.g_fe, c.c, c.scale, tau_of=c.tau_of, lam0=c.lam, gamma_to=gamma_to,
                             fixed_steps=steps, eig_every=c.eig_every, label=label)
     control.K0_scale = c.K0_scale
-    return march(control, ctl, observer(solver, alpha), on_step=on_step, step0=step0, label=label), control
+    obs = observer(solver, alpha) if observe is None else observe
+    return march(control, ctl, obs, on_step=on_step, step0=step0, label=label), control

@@ -27,7 +27,10 @@ clock, and registers one entry (:class:`LoadPath`):
   label prefix of each; ``shear`` — whether elements carry tangential
   history (False: the path never shears); ``dims`` — the dimensions of
   the media the path runs on ((2,): 2-D only; a 3-D medium, ``[medium]
-  cells = [nx, ny, nz]``, needs 3 in it).
+  cells = [nx, ny, nz]``, needs 3 in it); ``columns_3d`` — the history
+  columns a 3-D run of the path appends to the 3-D rows (names of
+  :data:`~skfem_granular.loading.history3d.AXES3D_COLUMNS`: the path's
+  principal axes at α).
 
 Adding a path is adding one module with one :func:`register` call (listed
 in :data:`BUILTIN`, or from outside: :func:`register` rebuilds the scene
@@ -150,6 +153,7 @@ class LoadPath:
     shear: bool = True
     doc: str = ""
     dims: tuple = (2,)                       # the medium dimensions the path runs on (2-D, 3-D)
+    columns_3d: tuple = ()                   # history columns a 3-D run appends (history3d.AXES3D_COLUMNS)
 
     @property
     def name(self) -> str:
