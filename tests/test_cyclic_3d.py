@@ -33,7 +33,7 @@ from skfem_granular.fe.orientations import cubic_bounds
 from skfem_granular.fe.stepping import StepControl
 from skfem_granular.figures.stress_histogram import UniformityRecorder, element_mean_stress, uniformity
 from skfem_granular.loading.axes3d import gamma_weights_3d, principal_to_fe_3d
-from skfem_granular.loading.cyclic_shear import cyclic_shear, cyclic_shear_strain
+from skfem_granular.loading.cyclic_shear import cyclic_shear
 from skfem_granular.loading.history3d import AXES3D_COLUMNS, HISTORY3D_COLUMNS, MODULUS_PROBE, shear_modulus_3d
 from skfem_granular.materials import QUARTZ_1964
 from skfem_granular.packings import regular_arrays as ra

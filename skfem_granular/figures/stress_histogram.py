@@ -69,7 +69,7 @@ def applied_axes(applied):
     (eigenvectors of the largest and smallest principal values)."""
     S = np.asarray(applied, dtype=float)
     if abs(S[0, 1]) + abs(S[1, 2]) > 1e-12 * max(np.abs(S).max(), 1e-300):
-        w, v = np.linalg.eigh(S)
+        v = np.linalg.eigh(S)[1]
         d1, d3 = v[:, 2], v[:, 0]
         alpha = math.degrees(math.acos(min(abs(d1[2]), 1.0)))
     else:
@@ -87,7 +87,7 @@ def element_ratios(element_stress_fe, applied_fe):
     (n_el, 6) against the applied stress (6,), both FE Voigt (tension
     positive), with the applied axes: (ratios dict, α, σ1, τ)."""
     Se = -_tensor(element_stress_fe)
-    alpha, d1, d3, s1, s3, tau = applied_axes(-_tensor(applied_fe))
+    alpha, d1, d3, s1, _, tau = applied_axes(-_tensor(applied_fe))
     e1 = np.einsum("i,eij,j->e", d1, Se, d1)
     e3 = np.einsum("i,eij,j->e", d3, Se, d3)
     r = dict(sigma1=e1 / s1, tau=(0.5 * (e1 - e3) / tau) if tau > 1e-12 * abs(s1) else None)
