@@ -294,8 +294,8 @@ def test_homogeneous_box_has_ratio_one_everywhere():
             assert max(abs(u[k]["min"] - 1), abs(u[k]["max"] - 1)) <= 1e-10 and u[k]["std"] <= 1e-10
     s = rec.summary()
     assert s["peak"]["tau_applied"] == pytest.approx(0.2, rel=1e-12) and s["last"]["step"] == r.steps
-    # σ1 of the peak at α (τ = +τ_c) or at α + 90° (τ = −τ_c): the largest |τ| of the path
-    assert min(abs(s["peak"]["alpha"] - 60.0), abs(s["peak"]["alpha"] - 150.0)) <= 1e-9
+    # the first peak of |τ| (+τ_c at the end of the first quarter, σ1 at α; the later ±τ_c peaks are equal)
+    assert s["peak"]["step"] == 2 and abs(s["peak"]["alpha"] - 60.0) <= 1e-9
 
 
 def test_volume_average_of_element_stress_is_the_applied_stress(tmp_path):

@@ -24,9 +24,9 @@ content.
 
 :func:`uniformity` computes the statistics of one step;
 :class:`UniformityRecorder` keeps the element stresses of the last step and
-of the step of the largest load (largest τ, then largest mean stress p)
-while a run goes; :func:`stress_histogram_png` draws the histograms with
-the applied value marked.  Stress kgf/cm²; FE stresses (tension positive)
+of the step of the largest load (largest τ, then largest mean stress p; the
+first of equal ones) while a run goes; :func:`stress_histogram_png` draws
+the histograms with the applied value marked.  Stress kgf/cm²; FE stresses (tension positive)
 are passed in and negated here.
 """
 from __future__ import annotations
@@ -131,8 +131,17 @@ class UniformityRecorder:
         key = (abs(tau), float(np.trace(S)) / 3.0)
         rec = dict(step=int(step), applied=applied_fe.copy(), element_stress=se, volumes=vol, key=key)
         self.last = rec
-        if self.peak is None or key > self.peak["key"]:
+        if self.peak is None or self._larger(key, self.peak["key"]):
             self.peak = rec
+
+    @staticmethod
+    def _larger(key, than, rel=1e-9):
+        """A larger load: τ larger, or τ equal and p larger, beyond ``rel`` ×
+        (τ + p) (the peaks of a cycle equal to round-off keep the first)."""
+        eps = rel * (abs(than[0]) + abs(than[1]))
+        if key[0] > than[0] + eps:
+            return True
+        return key[0] >= than[0] - eps and key[1] > than[1] + eps
 
     def samples(self):
         """[(name, record)]: the peak step and the last step (one entry when

@@ -23,7 +23,7 @@ ValueError) whose message is one line per problem,
   (three entries) is a 3-D box of cubic arrays on hex20 elements
   (:mod:`skfem_granular.fe.media3d`) with ``orientations`` "random" or
   "icosahedral"; a 3-D medium runs only the paths registered for it
-  (``LoadPath.dims``: "isotropic", "triaxial").
+  (``LoadPath.dims``: "isotropic", "triaxial", "cyclic-shear").
 
 Conventions: stress in kgf/cm², compression positive; α is the angle
 between σ1 and the vertical axis, degrees; pure shear at constant mean
