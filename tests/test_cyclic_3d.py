@@ -214,9 +214,11 @@ def test_strain_control_at_the_reached_gamma_gives_the_stress_amplitude(small, t
     """The scene path with control = 'strain' on the 3-D box at the γ the
     stress-controlled run reached at its first peak: the first quarter ends
     at τ_c (the same proportional stress path, steps of equal Δγ instead of
-    Δτ); the cycles ±γ_c give τ_c to within the stress run's first-cycle
-    ratchet |Δγ|/γ_c (a stress-controlled loop may drift in γ, a strain-
-    controlled one cannot), and the same G_sec and damping within 1 %.
+    Δτ: the contact force paths of a heterogeneous box are not straight, so
+    the end state depends on the steps, at O(Δ²); 1e-6); the cycles ±γ_c
+    give τ_c to within the stress run's first-cycle ratchet |Δγ|/γ_c (a
+    stress-controlled loop may drift in γ, a strain-controlled one cannot),
+    and the same G_sec and damping within 1 % (as in 2-D, test_control).
     The files: history.csv with the 3-D columns and τ, γ; summary G_max at
     α and K_max (the cubic bulk modulus: isotropic Hertz in any orientation)."""
     ref = small[0.04]
@@ -231,7 +233,7 @@ def test_strain_control_at_the_reached_gamma_gives_the_stress_amplitude(small, t
     e = summary["runs"][0]
     h = hists[e["label"]]
     assert e["status"] == "ok" and e["dimension"] == 3
-    assert h["tau"][q - 1] == pytest.approx(0.04, rel=1e-5)
+    assert h["tau"][q - 1] == pytest.approx(0.04, rel=1e-6)          # measured 8e-8
     assert h["gamma"][q - 1] == pytest.approx(g_peak, rel=1e-9)
     got, want = e["cycles"][-1], ref.cycles[-1]
     ratchet = abs(ref.cycles[0]["gamma_drift"]) / ref.cycles[0]["gamma_amplitude"]

@@ -247,8 +247,8 @@ def cmd_run(args, parser, t_start=None):
         now = time.perf_counter()
         if now - last["t"] > 2.0:
             last["t"] = now
-            load = (f"q {row['q']:.4f}, eps_z {row['eps_z']:.3e}" if "q" in row      # a 3-D row
-                    else f"tau {row['tau']:.4f}, gamma {row['gamma']:.3e}")
+            load = (f"tau {row['tau']:.4f}, gamma {row['gamma']:.3e}" if "tau" in row   # 2-D; 3-D cyclic shear
+                    else f"q {row['q']:.4f}, eps_z {row['eps_z']:.3e}")
             print(f"  {label}: step {row['step']}, {load}, slid {row['slid_fraction']:.2f}",
                   file=sys.stderr, flush=True)
 
