@@ -26,7 +26,7 @@ from skfem_granular.fe.newton import Solver
 from skfem_granular.fe.stepping import StepControl
 from skfem_granular.loading.axes3d import lode_angle, lode_stresses
 from skfem_granular.loading.failure_criteria import mohr_coulomb_tau
-from skfem_granular.loading.history3d import HISTORY3D_COLUMNS, PRINCIPAL3D_COLUMNS
+from skfem_granular.loading.history3d import AXES3D_COLUMNS, HISTORY3D_COLUMNS
 from skfem_granular.loading.pure_shear_3d import (b_sweep, first_slip_prediction_3d, pure_shear_3d,
                                                   strain_controlled_pure_shear_3d)
 from skfem_granular.loading.triaxial import triaxial
@@ -67,7 +67,7 @@ def test_rotated_box_fails_at_sin_phi_f_for_every_b(b):
     # the uniform-stress first slip: contacts 1, 3 reach f at once (the box is uniform)
     assert abs(first_slip_prediction_3d(mm.rotations, 0.0, b, f) - tau_f / s0) <= 1e-12
     # the path: σ1 = σz, σ2 = σy, σ3 = σx, no shear; p = σ0 and b held; τ, γ columns
-    h = {c: r.array(c) for c in HISTORY3D_COLUMNS + PRINCIPAL3D_COLUMNS}
+    h = {c: r.array(c) for c in HISTORY3D_COLUMNS + AXES3D_COLUMNS}
     np.testing.assert_allclose(h["p"], s0, rtol=1e-14)
     np.testing.assert_allclose(-h["szz"], h["sigma1"], rtol=1e-14)
     np.testing.assert_allclose(-h["syy"], h["sigma2"], rtol=1e-14)
@@ -203,7 +203,7 @@ def test_b_sweep_scene_writes_the_rows_the_failures_and_the_figure(tmp_path):
     summary, hists = run_scene(sc, out=tmp_path)
     es = summary["runs"]
     assert [e["label"] for e in es] == ["pure-shear_s1_a0_b0", "pure-shear_s1_a0_b1"]
-    cols = HISTORY3D_COLUMNS + PRINCIPAL3D_COLUMNS
+    cols = HISTORY3D_COLUMNS + AXES3D_COLUMNS
     for e, b in zip(es, (0.0, 1.0)):
         assert e["status"] == "ok" and e["dimension"] == 3 and e["G_max"] > 0 and e["K_max"] > 0
         f = e["failure"]

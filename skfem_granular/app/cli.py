@@ -268,8 +268,8 @@ def cmd_run(args, parser, t_start=None):
         now = time.perf_counter()
         if now - last["t"] > 2.0:
             last["t"] = now
-            load = (f"tau {row['tau']:.4f}, gamma {row['gamma']:.3e}" if "tau" in row   # 2-D, 3-D principal rows
-                    else f"q {row['q']:.4f}, eps_z {row['eps_z']:.3e}")                 # 3-D axisymmetric rows
+            load = (f"tau {row['tau']:.4f}, gamma {row['gamma']:.3e}" if "tau" in row   # 2-D; 3-D cyclic shear
+                    else f"q {row['q']:.4f}, eps_z {row['eps_z']:.3e}")
             print(f"  {label}: step {row['step']}, {load}, slid {row['slid_fraction']:.2f}",
                   file=sys.stderr, flush=True)
 
@@ -418,9 +418,17 @@ def main(argv=None):
     if not getattr(args, "command", None):
         parser.print_help()
         return 2
-    if args.func is cmd_run:
-        return cmd_run(args, subs[args.command], t_start=t_start)
-    return args.func(args, subs[args.command])
+    try:
+        if args.func is cmd_run:
+            return cmd_run(args, subs[args.command], t_start=t_start)
+        return args.func(args, subs[args.command])
+    except BrokenPipeError:
+        # the reader went away (``skfem-granular schema | head``): not an
+        # error of ours; stop writing, and exit as a process killed by
+        # SIGPIPE would (128 + 13), as Ctrl-C exits with 130
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":

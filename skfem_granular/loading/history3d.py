@@ -11,27 +11,28 @@ stress, q = |σz − (σx + σy)/2| of the axisymmetric paths, eps_z = −ε_zz,
 eps_vol = −ε_kk, eps_q = (2/3)|ε_z − (ε_x + ε_y)/2|, all from the unloaded
 spheres: the Hertz strain of the consolidation included).
 
-The rows of a path along principal axes at α (:mod:`skfem_granular.loading.axes3d`:
-σ1 at α from z in the x–z plane, σ2 along y, σ3 along d3; the 3-D pure
-shear) add :data:`PRINCIPAL3D_COLUMNS`: sigma1, sigma2, sigma3 and eps1,
-eps2, eps3 along d1, d2, d3, τ = (σ1 − σ3)/2 and γ = ε1 − ε3 (compression
-positive).  A path states which rows it writes with :class:`Rows3D`.
+A path whose principal axes are those of
+:mod:`skfem_granular.loading.axes3d` (σ1 along d1 at α from z in the x–z
+plane, σ2 along y, σ3 along d3) appends :data:`AXES3D_COLUMNS` to its rows
+(:func:`observer_3d_axes`): τ = (σ1 − σ3)/2 of the applied load, γ = ε1 − ε3,
+σ1, σ2, σ3 and ε1, ε2, ε3, compression positive along d1, d2, d3; its shear
+modulus at α is probed by :func:`shear_modulus_3d`.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
 from skfem_granular.fe import voigt
 from skfem_granular.fe.newton import NewtonFailure
 from skfem_granular.fe.stepping import LoadHistory
-from skfem_granular.loading.axes3d import directions_3d, principal_strains_3d
+from skfem_granular.loading.axes3d import directions_3d, gamma_weights_3d, lode_stresses, principal_strains_3d, principal_to_fe_3d
+from skfem_granular.loading.history import CyclicShearHistory
 
-__all__ = ["HISTORY3D_COLUMNS", "HISTORY3D_UNITS", "PRINCIPAL3D_COLUMNS", "PRINCIPAL3D_UNITS", "Rows3D",
-           "AXISYMMETRIC_ROWS", "principal_rows_3d", "History3D", "observer_3d", "small_strain_moduli_3d",
-           "isotropic_stress", "MODULUS_PROBE"]
+__all__ = ["HISTORY3D_COLUMNS", "HISTORY3D_UNITS", "History3D", "observer_3d", "small_strain_moduli_3d",
+           "isotropic_stress", "MODULUS_PROBE", "AXES3D_COLUMNS", "AXES3D_UNITS", "observer_3d_axes",
+           "shear_modulus_3d", "CyclicShearHistory3D"]
 
 HISTORY3D_COLUMNS = ["step", "p", "q", "sxx", "syy", "szz", "syz", "sxz", "sxy",
                      "exx", "eyy", "ezz", "gyz", "gxz", "gxy", "eps_z", "eps_vol", "eps_q",
@@ -60,28 +61,17 @@ HISTORY3D_UNITS = {
     "residual": dict(unit="-", sign="", description="last relative Newton residual of the step (0 at step 0)"),
 }
 
-_CPA = "compression positive, along the path's axes at α"
-#: The columns a path along principal axes at α adds (after :data:`HISTORY3D_COLUMNS`).
-PRINCIPAL3D_COLUMNS = ["tau", "gamma", "sigma1", "sigma2", "sigma3", "eps1", "eps2", "eps3"]
-PRINCIPAL3D_UNITS = {
+_AX = "compression positive, along the path's axes d1, d2, d3 at α"
+#: The columns a path along the axes at α appends to :data:`HISTORY3D_COLUMNS` (:func:`observer_3d_axes`).
+AXES3D_COLUMNS = ["tau", "gamma", "sigma1", "sigma2", "sigma3", "eps1", "eps2", "eps3"]
+#: Unit, sign and meaning of :data:`AXES3D_COLUMNS`.
+AXES3D_UNITS = {
     "tau": dict(unit="kgf/cm²", sign="", description="τ = (σ1 − σ3)/2 of the applied load"),
-    "gamma": dict(unit="-", sign=_CPA, description="γ = eps1 − eps3"),
-    **{f"sigma{i}": dict(unit="kgf/cm²", sign=_CPA, description=f"applied stress along d{i} (σ{i}; "
-                         + ("at α from z in the x–z plane" if i == 1 else "y" if i == 2 else "d3 = d1 × y") + ")")
+    "gamma": dict(unit="-", sign=_AX, description="γ = eps1 − eps3"),
+    **{f"sigma{i}": dict(unit="kgf/cm²", sign=_AX, description=f"applied stress along d{i} (σ{i})")
        for i in (1, 2, 3)},
-    **{f"eps{i}": dict(unit="-", sign=_CPA, description=f"volume-averaged strain along d{i}") for i in (1, 2, 3)},
+    **{f"eps{i}": dict(unit="-", sign=_AX, description=f"volume-averaged strain along d{i}") for i in (1, 2, 3)},
 }
-
-
-@dataclass(frozen=True)
-class Rows3D:
-    """What a 3-D path's history rows are: ``columns`` (history.csv),
-    ``units`` (its sidecar) and ``observer(solver)``, the ``observe``
-    callback of :func:`skfem_granular.fe.stepping.march` making them."""
-    columns: list
-    units: dict
-    observer: Callable
-
 
 #: The probe of :func:`small_strain_moduli_3d`, relative to the mean stress.
 MODULUS_PROBE = 1e-4
@@ -96,17 +86,25 @@ class History3D(LoadHistory):
     moduli_p: float | None = None
 
 
+@dataclass
+class CyclicShearHistory3D(CyclicShearHistory):
+    """Cyclic shear of a 3-D box: the loop measures of
+    :class:`~skfem_granular.loading.history.CyclicShearHistory` (G_max the
+    shear modulus at α, :func:`shear_modulus_3d`), and K_max (kgf/cm²) at
+    the mean stress ``moduli_p``."""
+    K_max: float | None = None
+    moduli_p: float | None = None
+
+
 def isotropic_stress(p):
     """FE stress (6,) of the isotropic compression p (kgf/cm², > 0)."""
     return 0.0 - float(p) * voigt.kronecker(3)         # +0.0 shears
 
 
-def observer_3d(solver, alpha=None):
+def observer_3d(solver):
     """The ``observe`` callback of :func:`skfem_granular.fe.stepping.march`
-    for a 3-D box: the row of the committed state (:data:`HISTORY3D_COLUMNS`;
-    with ``alpha``, degrees, also :data:`PRINCIPAL3D_COLUMNS` along the axes
-    at α) and the elements with a sliding contact."""
-    dirs = None if alpha is None else directions_3d(alpha)
+    for a 3-D box: the row of the committed state (:data:`HISTORY3D_COLUMNS`)
+    and the elements with a sliding contact."""
 
     def observe(step, tau, sig_fe, rec):
         s = np.asarray(sig_fe, dtype=float)
@@ -120,26 +118,9 @@ def observer_3d(solver, alpha=None):
                    eps_z=ez, eps_vol=ex + ey + ez, eps_q=abs(2.0 / 3.0 * (ez - 0.5 * (ex + ey))),
                    slid_fraction=float(slip_el.mean()), open_fraction=float(open_el.mean()),
                    iterations=rec["iterations"], residual=max(rec["residuals"][-1], 0.0))
-        if dirs is not None:
-            S = voigt.voigt_to_stress(s)
-            s1, s2, s3 = (-float(d @ S @ d) for d in dirs)
-            e1, e2, e3 = principal_strains_3d(em, alpha)
-            row.update(tau=0.5 * (s1 - s3), gamma=e1 - e3, sigma1=s1, sigma2=s2, sigma3=s3, eps1=e1, eps2=e2,
-                       eps3=e3)
         return row, slip_el
 
     return observe
-
-
-#: The rows of the axisymmetric paths (isotropic, triaxial).
-AXISYMMETRIC_ROWS = Rows3D(HISTORY3D_COLUMNS, HISTORY3D_UNITS, observer_3d)
-
-
-def principal_rows_3d(alpha):
-    """The rows of a path along principal axes at α (degrees): the
-    axisymmetric columns and :data:`PRINCIPAL3D_COLUMNS`."""
-    return Rows3D(HISTORY3D_COLUMNS + PRINCIPAL3D_COLUMNS, {**HISTORY3D_UNITS, **PRINCIPAL3D_UNITS},
-                  lambda solver: observer_3d(solver, alpha))
 
 
 def _probe(solver, base, d):
@@ -183,3 +164,43 @@ def small_strain_moduli_3d(solver, p, probe=MODULUS_PROBE):
             continue
         out.append(2.0 * d / (measure(ep) - measure(em)))
     return out[0], out[1]
+
+
+def observer_3d_axes(solver, alpha):
+    """:func:`observer_3d` with :data:`AXES3D_COLUMNS` appended: τ as the
+    control passes it (τ = (σ1 − σ3)/2 of the applied load), σ1, σ2, σ3
+    of the applied stress along d1, d2, d3 at α, ε1, ε2, ε3 of the
+    volume-averaged strain and γ = ε1 − ε3 (compression positive)."""
+    base = observer_3d(solver)
+    d = directions_3d(alpha)
+
+    def observe(step, tau, sig_fe, rec):
+        row, slip_el = base(step, tau, sig_fe, rec)
+        S = -voigt.voigt_to_stress(np.asarray(sig_fe, dtype=float))
+        e1, e2, e3 = principal_strains_3d(solver.mean_strain(), alpha)
+        row.update(tau=float(tau), gamma=e1 - e3, **{f"sigma{i + 1}": float(di @ S @ di) for i, di in enumerate(d)},
+                   eps1=e1, eps2=e2, eps3=e3)
+        return row, slip_el
+
+    return observe
+
+
+def shear_modulus_3d(solver, p, alpha, probe=MODULUS_PROBE):
+    """G_max = τ/γ (kgf/cm²) of the committed isotropic state p at the axes
+    of α: central differences of the trial increments ±τ, τ = probe·p, of
+    the pure shear σ1 = p + τ (along d1), σ2 = p, σ3 = p − τ (the Lode
+    stresses at b = 1/2, :func:`~skfem_granular.loading.axes3d.lode_stresses`),
+    each reverted; γ = ε1 − ε3 (:func:`~skfem_granular.loading.axes3d.gamma_weights_3d`):
+    G_max = 2τ / (γ(+τ) − γ(−τ)).  At α = 0 it is the G_max of
+    :func:`small_strain_moduli_3d`; the secant of the virgin tangential curve
+    as there.  None if a probe does not converge."""
+    tau = probe * float(p)
+    w = gamma_weights_3d(alpha)
+    base = isotropic_stress(p)
+    try:
+        ep = w @ _probe(solver, base, principal_to_fe_3d(*lode_stresses(p, tau, 0.5), alpha) - base)
+        em = w @ _probe(solver, base, principal_to_fe_3d(*lode_stresses(p, -tau, 0.5), alpha) - base)
+    except NewtonFailure:
+        solver.revert()
+        return None
+    return 2.0 * tau / (ep - em)

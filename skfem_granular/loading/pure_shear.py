@@ -28,7 +28,8 @@ from skfem_granular.io.vtk import LoadClock, tau_of_row
 from skfem_granular.loading.axes import first_slip_prediction, principal_to_fe
 from skfem_granular.loading.history import ShearHistory, small_strain_shear_modulus
 from skfem_granular.loading.legs import shear_under_strain, stress_leg
-from skfem_granular.loading.pure_shear_3d import B_DEFAULT, figures_3d, rows_3d, run_3d, summary_3d
+from skfem_granular.loading.history3d import AXES3D_COLUMNS
+from skfem_granular.loading.pure_shear_3d import B_DEFAULT, figures_3d, run_3d, summary_3d
 from skfem_granular.loading.registry import Alpha, Controlled, LoadPath, Sigma0, register
 from skfem_granular.key_types import boolean, key_error, real, values
 
@@ -176,4 +177,4 @@ register(LoadPath(PureShearLoading, _run,
                   summary_fields=("G_max", "first_slip_tau_ratio", "first_slip_uniform_prediction"),
                   summary=_summary, figures=_figures, clock=lambda run: LoadClock(tau_of_row, run.sigma0),
                   expand=(("sigma0", "s"), ("alpha", "a"), ("b", "b")), dims=(2, 3), for_medium=_for_medium,
-                  rows3d=rows_3d, doc="pure shear at constant mean stress (Figs. 50–54; in 3-D with b)"))
+                  columns_3d=tuple(AXES3D_COLUMNS), doc="pure shear at constant mean stress (Figs. 50–54; in 3-D with b)"))

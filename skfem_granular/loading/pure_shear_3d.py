@@ -53,12 +53,12 @@ from skfem_granular.loading.axes3d import gamma_weights_3d, lode_angle, lode_str
 from skfem_granular.loading.failure import classify
 from skfem_granular.loading.failure_criteria import (matsuoka_nakai_tau, mohr_coulomb_tau, phi_of, pi_plane,
                                                      pi_plane_curve, principal_stresses)
-from skfem_granular.loading.history3d import (History3D, isotropic_stress, observer_3d, principal_rows_3d,
+from skfem_granular.loading.history3d import (History3D, isotropic_stress, observer_3d_axes, shear_modulus_3d,
                                               small_strain_moduli_3d)
 from skfem_granular.loading.legs import stress_leg
 
 __all__ = ["B_DEFAULT", "lode_load", "pure_shear_3d", "strain_controlled_pure_shear_3d", "first_slip_prediction_3d",
-           "run_3d", "summary_3d", "figures_3d", "rows_3d", "b_sweep"]
+           "run_3d", "summary_3d", "figures_3d", "b_sweep"]
 
 #: b of a 3-D pure-shear run when the scene gives none: σ2 = σ0.
 B_DEFAULT = (0.5,)
@@ -69,6 +69,14 @@ def lode_load(sigma0, alpha, b):
     positive, kgf/cm²) of the path at constant mean stress σ0 with σ1 at α
     (degrees) from z and the intermediate-stress parameter b."""
     return isotropic_stress(sigma0), principal_to_fe_3d(*lode_stresses(0.0, 1.0, b), alpha)
+
+
+def _moduli(solver, sigma0, alpha):
+    """(G_max, K_max) at the isotropic σ0: the shear modulus at the path's
+    axes (:func:`~skfem_granular.loading.history3d.shear_modulus_3d`, at
+    α = 0 the G_max of the other 3-D paths) and the bulk modulus
+    (:func:`~skfem_granular.loading.history3d.small_strain_moduli_3d`)."""
+    return shear_modulus_3d(solver, sigma0, alpha), small_strain_moduli_3d(solver, sigma0)[1]
 
 
 def _failure(sigma0, b, tau, row):
@@ -90,10 +98,10 @@ def pure_shear_3d(solver, sigma0, alpha, b, ctl: StepControl, tau_max=None, to_f
     sigma0 = float(sigma0)
     s_base, g = lode_load(sigma0, alpha, b)
     solver.set_isotropic(sigma0)
-    G, K = small_strain_moduli_3d(solver, sigma0)
+    G, K = _moduli(solver, sigma0, alpha)
     r = stress_leg(solver, lambda t: s_base + t * g, tau_max if tau_max is not None else np.inf, ctl, sigma0,
                    alpha, on_step=on_step, to_failure=to_failure and tau_max is None, label="pure-shear",
-                   tau_of=lambda t: t, observe=observer_3d(solver, alpha))
+                   tau_of=lambda t: t, observe=observer_3d_axes(solver, alpha))
     if r.failure is not None:
         last = r.rows[-1] if r.rows else {}
         r.failure = dict(_failure(sigma0, b, float(r.failure["lam"]), last), control="stress",
@@ -113,12 +121,12 @@ def strain_controlled_pure_shear_3d(solver, sigma0, alpha, b, ctl: StepControl, 
     sigma0 = float(sigma0)
     s_base, g = lode_load(sigma0, alpha, b)
     solver.set_isotropic(sigma0)
-    G, K = small_strain_moduli_3d(solver, sigma0)
+    G, K = _moduli(solver, sigma0, alpha)
     c = strain_vector(solver, gamma_weights_3d(alpha))
     control = StrainControl(solver, s_base, g, c, sigma0 / (G if G else 1e3 * sigma0), tau_of=lambda lam: lam,
                             gamma_end=gamma_max, stop_after_peak=stop_after_peak, eig_every=0, label="pure-shear",
                             origin=float(c @ solver.u))
-    r = march(control, ctl, observer_3d(solver, alpha), on_step=on_step, label="pure-shear")
+    r = march(control, ctl, observer_3d_axes(solver, alpha), on_step=on_step, label="pure-shear")
     fail = classify(r.stability, r.rows, sigma0)
     if fail is not None:
         k = int(np.argmax([row["tau"] for row in r.rows]))
@@ -150,12 +158,6 @@ def first_slip_prediction_3d(rotations, alpha, b, f):
         r = np.where(den > 1e-12 * (np.abs(h) + 1.0), f / np.where(den > 0, den, 1.0), np.inf)
     m = float(r.min())
     return m if math.isfinite(m) else None
-
-
-def rows_3d(run):
-    """The history rows of a 3-D pure-shear run: the axisymmetric columns
-    and τ, γ, σ1–σ3, ε1–ε3 along the axes at the run's α."""
-    return principal_rows_3d(run.alpha)
 
 
 def _b_of(run):
