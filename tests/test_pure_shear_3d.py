@@ -146,7 +146,7 @@ def test_strain_control_passes_the_peak_of_a_random_box():
     of τ with b, σ1–σ3 at constant p and φ there; γ grows by the prescribed
     steps (monotonic) and p stays σ0."""
     s0, b = 1.0, 0.5
-    solver, mm = _random_box(STRAIN_BOX)
+    solver, _ = _random_box(STRAIN_BOX)
     r = strain_controlled_pure_shear_3d(solver, s0, 0.0, b, STRAIN_STEPS)
     tau, gam = r.array("tau"), r.array("gamma")
     f = r.failure

@@ -253,8 +253,8 @@ def figures_3d(out, entries, hists):
                 mn = matsuoka_nakai_tau(g["phi_tc"], bb)
                 s = principal_stresses(1.0, mn, bb)
                 ref = dict(phi_tc=g["phi_tc"], b=bb, mn_phi=phi_of(s[0], s[2]),
-                           mc_pi=pi_plane_curve(lambda b_: mohr_coulomb_tau(g["phi_tc"], b_)),
-                           mn_pi=pi_plane_curve(lambda b_: matsuoka_nakai_tau(g["phi_tc"], b_)))
+                           mc_pi=pi_plane_curve(lambda b_, phi=g["phi_tc"]: mohr_coulomb_tau(phi, b_)),
+                           mn_pi=pi_plane_curve(lambda b_, phi=g["phi_tc"]: matsuoka_nakai_tau(phi, b_)))
             series.append(dict(label=f"σ0 = {g['sigma0']:g}, α = {g['alpha']:g}°", b=g["b"], phi=g["phi"],
                                pi=(x, y), reference=ref))
         p2 = out / "b_sweep.png"
