@@ -30,7 +30,11 @@ clock, and registers one entry (:class:`LoadPath`):
   cells = [nx, ny, nz]``, needs 3 in it); ``columns_3d`` — the history
   columns a 3-D run of the path appends to the 3-D rows (names of
   :data:`~skfem_granular.loading.history3d.AXES3D_COLUMNS`: the path's
-  principal axes at α).
+  principal axes at α); ``for_medium`` — ``for_medium(loading, dim) ->
+  loading``: the [loading] table on a medium of dimension ``dim`` (a key
+  that applies on one dimension only refused on the other, with a key error
+  naming ``loading.<key>``; a default that depends on the dimension filled
+  in); None: the table as it is.
 
 Adding a path is adding one module with one :func:`register` call (listed
 in :data:`BUILTIN`, or from outside: :func:`register` rebuilds the scene
@@ -154,6 +158,7 @@ class LoadPath:
     doc: str = ""
     dims: tuple = (2,)                       # the medium dimensions the path runs on (2-D, 3-D)
     columns_3d: tuple = ()                   # history columns a 3-D run appends (history3d.AXES3D_COLUMNS)
+    for_medium: Callable | None = None       # for_medium(loading, dim) -> loading (dimension-dependent keys)
 
     @property
     def name(self) -> str:
