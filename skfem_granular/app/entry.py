@@ -79,9 +79,11 @@ def run_entry(run, ctx, res, status, reason, wall):
                 steps=res.steps, newton_iterations=res.newton_iterations, cut_steps=res.cut_steps,
                 line_search_cuts=res.line_search_cuts, linear_solver=solver.linear_solver,
                 # stick–slip corners (fe.newton): iterations in which some point changed
-                # state, steps solved with the regularised cap and its largest error
+                # state, steps solved with the regularised cap and its largest error, those
+                # of them polished to the report's cap and those that needed the continuation
                 corner_iterations=res.corner_iterations, corner_retries=res.corner_retries,
                 retry_failed_iterations=res.retry_failed_iterations, cap_error=res.cap_error,
+                retries_polished=res.retries_polished, retries_continued=res.retries_continued,
                 max_residual=res.max_residual, message=res.message, n_elements=mm.n_elements,
                 element_first_slip=res.element_first_slip.tolist() if res.element_first_slip is not None else None,
                 newton_residuals=res.residual_log,

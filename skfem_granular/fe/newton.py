@@ -61,7 +61,8 @@ from skfem_granular.fe.corners import StateWatch, state_codes
 from skfem_granular.fe.linear_solve import LinearSolver, SingularTangent
 
 __all__ = ["NewtonFailure", "Solver", "LoadControl", "LinearConstraint", "ArcLength", "LINE_SEARCH_CUTS",
-           "CAP_REGULARISATION", "CAP_ERROR_MAX", "CORNER_RETRY_ITERATIONS"]
+           "CAP_REGULARISATION", "CAP_ERROR_MAX", "CORNER_RETRY_ITERATIONS", "CAP_CONTINUATION", "CAP_STEP_DOWN",
+           "CAP_STEP_DOWN_MIN", "CAP_STEP_DOWN_LEVELS"]
 
 #: Halvings of a Newton increment that does not lower the merit (stress,
 #: strain and arc-length control); the last trial is taken.
@@ -86,6 +87,25 @@ CAP_ERROR_MAX = 1e-3
 
 #: The corner retry may take this many times ``max_iterations``.
 CORNER_RETRY_ITERATIONS = 2
+
+#: Continuation in ε_c of the corner retry: when no ε_c of
+#: :data:`CAP_REGULARISATION` gives an equilibrium within the cap error
+#: bound, these larger ε_c are tried from the step's start until one
+#: converges (dimensionless, each in (0, 0.1]) …
+CAP_CONTINUATION = (3e-2, 1e-1)
+
+#: … and ε_c is then lowered, each solve from the previous regularised
+#: equilibrium, until the cap error is within the bound: to the ε_c at which
+#: the cap error (nearly ∝ ε_c) would be 0.9 × the bound, but by at most this
+#: factor; a step that fails is retried from the same equilibrium with the
+#: square root of its factor …
+CAP_STEP_DOWN = 3.0
+
+#: … down to this factor …
+CAP_STEP_DOWN_MIN = 1.1
+
+#: … in at most this many solves.
+CAP_STEP_DOWN_LEVELS = 8
 
 
 class NewtonFailure(RuntimeError):
@@ -176,6 +196,15 @@ class ArcLength:
         return a + best * b, best
 
 
+def _chained(prev, rec):
+    """The record of a regularised solve ``rec`` started from the
+    regularised equilibrium ``prev`` (continuation in ε_c): the iterations,
+    corner iterations and line-search cuts of both."""
+    for k in ("iterations", "corner_iterations", "line_search_cuts"):
+        rec[k] += prev[k]
+    return rec
+
+
 def _two_columns(linear, r, g, rtol):
     """a = K⁻¹(−r), b = K⁻¹g from the factorisation already taken."""
     ab = linear.solve(np.column_stack([-r, g]), rtol=rtol)
@@ -209,12 +238,15 @@ class Solver:
     the regularised cap (module docstring), for cells that have one
     (attribute ``cap_regularisation``); ``cap_regularisation``: the ε_c tried
     in turn, each in (0, 0.1]; ``cap_error_max`` in (0, 0.1]: the largest
-    accepted cap error.
+    accepted cap error; ``cap_continuation``: the larger ε_c (each in
+    (0, 0.1]) from which the continuation in ε_c starts when none of
+    ``cap_regularisation`` gives an equilibrium within the bound (empty: no
+    continuation).
     """
 
     def __init__(self, basis, material, L, tol=1e-8, tol_u=1e-8, max_iterations=25,
                  linear_solver="auto", stall_window=5, corner_retry=True, cap_regularisation=CAP_REGULARISATION,
-                 cap_error_max=CAP_ERROR_MAX):
+                 cap_error_max=CAP_ERROR_MAX, cap_continuation=CAP_CONTINUATION):
         self.asm = Assembler(basis)
         self.material = material
         self.L = float(L)
@@ -238,7 +270,9 @@ class Solver:
         self.stall_window = stall_window
         self.on_isotropic = None                    # callback(σ0) after set_isotropic (a run's step 0)
         regs = (cap_regularisation,) if isinstance(cap_regularisation, (int, float)) else tuple(cap_regularisation)
-        for name, v in [("cap_regularisation", r) for r in regs] + [("cap_error_max", cap_error_max)]:
+        cont = (cap_continuation,) if isinstance(cap_continuation, (int, float)) else tuple(cap_continuation)
+        for name, v in ([("cap_regularisation", r) for r in regs] + [("cap_continuation", r) for r in cont]
+                        + [("cap_error_max", cap_error_max)]):
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (0.0 < v <= 0.1):
                 raise ValueError(f"{name} must be a number (or a sequence of numbers) in (0, 0.1], got {v!r}")
         if not regs:
@@ -246,6 +280,7 @@ class Solver:
         self.corner_retry = bool(corner_retry)
         self.cap_regularisation = tuple(float(r) for r in regs)
         self.cap_error_max = float(cap_error_max)
+        self.cap_continuation = tuple(float(r) for r in cont)
 
     def set_isotropic(self, sigma0):
         """Exact initial state under isotropic compression σ0 (kgf/cm²):
@@ -278,67 +313,168 @@ class Solver:
         lam, iterations, residuals (merit per iteration), du (relative
         increments), line_search_cuts, corner_iterations (iterations in which
         some point changed stick/slip/open state), corner_retries (0 or 1:
-        solved by the regularised retry), cap_error (0 unless retried),
-        failed_iterations (of the attempts before the one that converged),
-        linear (solver counters), u, D.  ``iterations`` are those of the
-        converged solve; a retried step's corner iterations include the
-        failed attempts'."""
+        solved by the regularised retry), cap_error (0 unless retried and
+        not polished), eps_c (the ε_c of an accepted regularised solution, 0
+        otherwise), polished (0 or 1: a retried step polished to an
+        equilibrium of the report's cap), continued (0 or 1: the retry
+        needed the continuation in ε_c), failed_iterations (of the attempts
+        that did not lead to the accepted solution), linear (solver
+        counters), u, D.  ``iterations`` are those of the solves that lead
+        to the accepted solution (a retried step: the regularised solves of
+        its continuation and the polish); a retried step's corner iterations
+        include the failed attempts'."""
         try:
             return self._solve(f0, g, lam, constraint, line_search, u0, self.max_iterations)
         except NewtonFailure as exc:
             if not (exc.retryable and self.corner_retry and hasattr(self.material, "cap_regularisation")):
                 raise
             first = exc
-        mat = self.material
-        spent, corners, why = first.iterations, first.corner_iterations, []
-        for eps_c in self.cap_regularisation:
-            mat.cap_regularisation = eps_c
-            try:
-                rec = self._solve(f0, g, lam, constraint, line_search, u0,
-                                  CORNER_RETRY_ITERATIONS * self.max_iterations)
-                rec["cap_error"] = float(mat.cap_error("trial"))
-                if rec["cap_error"] > self.cap_error_max:
-                    mat.revert()
-                    raise NewtonFailure(f"cap error {rec['cap_error']:.2e} > {self.cap_error_max:.0e}",
-                                        iterations=rec["iterations"], corner_iterations=rec["corner_iterations"])
-            except NewtonFailure as exc:
-                spent += exc.iterations
-                corners += exc.corner_iterations
-                why.append(f"ε_c = {eps_c:g}: {exc}")
-                continue
-            finally:
-                mat.cap_regularisation = 0.0
-            if constraint.exact_limit:
-                rec = self._polish(f0, g, constraint, line_search, rec, spent, corners)
-            rec["failed_iterations"] = spent
-            rec["corner_iterations"] += corners
-            rec["corner_retries"] = 1
-            return rec
-        raise NewtonFailure(f"{first} (then with the regularised cap, {'; '.join(why)})", iterations=spent,
-                            corner_iterations=corners)
+        return self._corner_retry(f0, g, lam, constraint, line_search, u0, first)
 
-    def _polish(self, f0, g, constraint, line_search, rec, spent, corners):
+    def _regularised(self, eps_c, f0, g, lam, constraint, line_search, u0):
+        """One solve with the cells' cap regularised by ``eps_c``, from ``u0``
+        (None: the committed state) and ``lam``: its record with ``cap_error``
+        and ``eps_c``, or NewtonFailure."""
+        mat = self.material
+        mat.cap_regularisation = eps_c
+        try:
+            rec = self._solve(f0, g, lam, constraint, line_search, u0, CORNER_RETRY_ITERATIONS * self.max_iterations)
+            rec["cap_error"] = float(mat.cap_error("trial"))
+        finally:
+            mat.cap_regularisation = 0.0
+        rec["eps_c"] = eps_c
+        return rec
+
+    def _corner_retry(self, f0, g, lam, constraint, line_search, u0, first):
+        """The corner retry of a step whose plain Newton solve ``first``
+        failed (module docstring): the ε_c of ``cap_regularisation`` in turn
+        from the step's start, then — when none converges within the bound,
+        under strain and arc-length control (λ an unknown) — the
+        continuation in ε_c: the larger ε_c of ``cap_continuation`` from
+        the start until one converges, then ε_c lowered by at most
+        :data:`CAP_STEP_DOWN` at a time (shorter steps after a failed one),
+        each solve from the previous regularised equilibrium, until the cap
+        error is at most ``cap_error_max``.  The solution is then
+        polished by plain Newton (:meth:`_polish`): an equilibrium of the
+        report's cap (cap error 0) when that converges; otherwise, under
+        stress control the step fails, under strain and arc-length control
+        the regularised equilibrium is accepted with its cap error (≤ the
+        bound)."""
+        spent, corners, why = first.iterations, first.corner_iterations, []
+        args = (f0, g, lam, constraint, line_search, u0)
+
+        def failed(eps_c, exc):
+            nonlocal spent, corners
+            spent += exc.iterations
+            corners += exc.corner_iterations
+            why.append(f"ε_c = {eps_c:g}: {exc}")
+
+        rec, over, continued = None, None, 0
+        for eps_c in self.cap_regularisation:
+            try:
+                rec = self._regularised(eps_c, *args)
+            except NewtonFailure as exc:
+                failed(eps_c, exc)
+                continue
+            if rec["cap_error"] <= self.cap_error_max:
+                break
+            why.append(f"ε_c = {eps_c:g}: cap error {rec['cap_error']:.2e} > {self.cap_error_max:.0e}")
+            if over is None:
+                over = rec                # the continuation steps down from the smallest such ε_c
+            else:
+                spent += rec["iterations"]
+                corners += rec["corner_iterations"]
+            rec = None
+        if rec is None and self.cap_continuation and not constraint.exact_limit:
+            continued = 1
+            rec = over
+            for eps_c in self.cap_continuation if rec is None else ():
+                try:
+                    rec = self._regularised(eps_c, *args)
+                    break
+                except NewtonFailure as exc:
+                    failed(eps_c, exc)
+            factor = CAP_STEP_DOWN
+            for _ in range(CAP_STEP_DOWN_LEVELS):
+                if rec is None or rec["cap_error"] <= self.cap_error_max or factor < CAP_STEP_DOWN_MIN:
+                    break
+                # the cap error is nearly ∝ ε_c: aim at 0.9 × the bound, by at most ÷ factor
+                eps_c = rec["eps_c"] * max(1.0 / factor, 0.9 * self.cap_error_max / rec["cap_error"])
+                try:
+                    nxt = self._regularised(eps_c, f0, g, rec["lam"], constraint, line_search, rec["u"])
+                except NewtonFailure as exc:
+                    failed(eps_c, exc)
+                    factor = min(factor, rec["eps_c"] / eps_c) ** 0.5     # a shorter step from the same start
+                    continue
+                rec = _chained(rec, nxt)
+        if rec is None:
+            if over is not None:
+                spent += over["iterations"]
+                corners += over["corner_iterations"]
+            self.material.revert()
+            raise NewtonFailure(f"{first} (then with the regularised cap, {'; '.join(why)})", iterations=spent,
+                                corner_iterations=corners)
+        within = rec["cap_error"] <= self.cap_error_max
+        try:
+            out = self._polish(f0, g, constraint, line_search, rec)
+            out["polished"] = 1
+        except NewtonFailure as exc:
+            if constraint.exact_limit or not within:
+                raise NewtonFailure(f"{first} (then with the regularised cap, {'; '.join(why)}; a regularised "
+                                    f"equilibrium at ε_c = {rec['eps_c']:g}, cap error {rec['cap_error']:.1e}, "
+                                    f"but none of the report's cap from it: {exc})",
+                                    iterations=spent + rec["iterations"] + exc.iterations,
+                                    corner_iterations=corners + rec["corner_iterations"] + exc.corner_iterations
+                                    ) from None
+            spent += exc.iterations
+            corners += exc.corner_iterations
+            out = self._restore(rec)
+        out["failed_iterations"] = spent
+        out["corner_iterations"] += corners
+        out["corner_retries"] = 1
+        out["continued"] = continued
+        return out
+
+    def _polish(self, f0, g, constraint, line_search, rec):
         """Plain Newton (the report's cap) from a regularised equilibrium
         ``rec``: the exact equilibrium it leads to (cap error 0), or
-        NewtonFailure (not retried).  Used where the load is prescribed
-        (stress control: ``constraint.exact_limit``), whose output is the
-        limit load itself: a regularised cap carries up to ``cap_error_max``
-        more than the Coulomb cap, so accepting it would move the limit up
-        by as much (an aligned medium reached 1.0009 f σ0 against the exact
-        f σ0).  The regularised solution is only the start."""
-        try:
-            out = self._solve(f0, g, rec["lam"], constraint, line_search, rec["u"], self.max_iterations)
-        except NewtonFailure as exc:
-            raise NewtonFailure(f"a regularised equilibrium (cap error {rec['cap_error']:.1e}) but none of the "
-                                f"report's cap from it ({exc})", iterations=spent + rec["iterations"] + exc.iterations,
-                                corner_iterations=corners + rec["corner_iterations"] + exc.corner_iterations) from None
+        NewtonFailure.  Where the load is prescribed (stress control:
+        ``constraint.exact_limit``) its output is the limit load itself: a
+        regularised cap carries up to ``cap_error_max`` more than the
+        Coulomb cap, so accepting it would move the limit up by as much (an
+        aligned medium reached 1.0009 f σ0 against the exact f σ0); there the
+        regularised solution is only the start.  Under strain and arc-length
+        control the polish ends at the stall test (it converges in a few
+        iterations from a nearby equilibrium or not at all) and a failed
+        polish leaves the regularised equilibrium (:meth:`_restore`)."""
+        out = self._solve(f0, g, rec["lam"], constraint, line_search, rec["u"], self.max_iterations,
+                          stall=True)
         out["iterations"] += rec["iterations"]
         out["corner_iterations"] += rec["corner_iterations"]
         out["line_search_cuts"] += rec["line_search_cuts"]
         return out
 
-    def _solve(self, f0, g, lam, constraint, line_search, u0, max_iterations):
-        """One Newton solve of :meth:`newton` with at most ``max_iterations``."""
+    def _restore(self, rec):
+        """The trial state of the regularised equilibrium ``rec`` again after
+        a failed polish (integrated from the committed state at its strain
+        with its ε_c; the tangent of that state factored for the stability
+        monitors)."""
+        mat = self.material
+        mat.cap_regularisation = rec["eps_c"]
+        try:
+            _, D = mat.integrate(self.asm.strain(rec["u"]))
+        finally:
+            mat.cap_regularisation = 0.0
+        K = self.asm.stiffness(D, self.free)
+        self.last_tangent = K
+        self.linear.factor(K)
+        self.u_trial = rec["u"]
+        rec["D"] = D
+        return rec
+
+    def _solve(self, f0, g, lam, constraint, line_search, u0, max_iterations, stall=False):
+        """One Newton solve of :meth:`newton` with at most ``max_iterations``
+        (``stall``: the stall test under every control)."""
         fr = self.free
         mat = self.material
         gf = None if g is None else g[fr]
@@ -386,14 +522,14 @@ class Solver:
                     st = {k: v - st0[k] for k, v in self.linear.stats.items()}
                     return dict(lam=lam, iterations=it, residuals=res, du=du_norms, line_search_cuts=cuts,
                                 corner_iterations=watch.corner_iterations, corner_retries=0, cap_error=0.0,
-                                failed_iterations=0,
+                                eps_c=0.0, polished=0, continued=0, failed_iterations=0,
                                 linear=st, u=u, D=D)
             if it == max_iterations:
                 break
             if it >= 3 and rn > 10 * res[1] and rn > 1e-3:
                 raise fail(f"diverging after {it} iterations (residual {rn:.3e}, first {res[1]:.3e})")
             w = self.stall_window
-            stall_test = not line_search or constraint.needs_small_increment
+            stall_test = stall or not line_search or constraint.needs_small_increment
             if w and stall_test and it >= 2 * w and min(res[-w:]) > STALL_FACTOR * min(res[:-w]):
                 raise fail(f"stalled after {it} iterations (residual {rn:.3e}: the best of the last {w} "
                                     f"is not below {STALL_FACTOR} × the best before)")

@@ -85,6 +85,8 @@ class LoadHistory:
     corner_retries: int = 0       # steps solved by the regularised-cap retry (fe.newton)
     retry_failed_iterations: int = 0   # iterations of the failed first attempts of those steps
     cap_error: float = 0.0        # largest cap error of those steps (relative to the cap f N_weak)
+    retries_polished: int = 0     # of those steps: polished to an equilibrium of the report's cap (cap error 0)
+    retries_continued: int = 0    # of those steps: solved by the continuation in ε_c (fe.newton)
     message: str = ""
     residual_log: list = field(default_factory=list)   # Newton residual norms of every step
     stability: list = field(default_factory=list)      # constrained controls: one record per step
@@ -119,6 +121,8 @@ class LoadHistory:
         self.corner_retries += leg.corner_retries
         self.retry_failed_iterations += leg.retry_failed_iterations
         self.cap_error = max(self.cap_error, leg.cap_error)
+        self.retries_polished += leg.retries_polished
+        self.retries_continued += leg.retries_continued
         self.wall_time_s += leg.wall_time_s
         if first_slip and leg.element_first_slip is not None:
             if self.element_first_slip is None:
@@ -170,6 +174,8 @@ def march(control, ctl: StepControl, observe, on_step=None, step0=0, label=""):
         res.corner_retries += rec["corner_retries"]
         res.retry_failed_iterations += rec["failed_iterations"]
         res.cap_error = max(res.cap_error, rec["cap_error"])
+        res.retries_polished += rec["polished"]
+        res.retries_continued += rec["continued"]
         tau, stress = control.tau(), control.stress()
         row, slip_el = observe(step0 + step, tau, stress, rec)
         first[(first < 0) & slip_el] = step0 + step
