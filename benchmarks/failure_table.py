@@ -179,6 +179,7 @@ def strain_table(a):
                                  stress_ratio=cmp_, steps=h.steps, newton=h.newton_iterations, time_s=wall,
                                  corner_iterations=h.corner_iterations, corner_retries=h.corner_retries,
                                  retry_failed_iterations=h.retry_failed_iterations,
+                                 retries_polished=h.retries_polished, retries_continued=h.retries_continued,
                                  cap_error=h.cap_error, gamma_end=float(h.rows[-1]["gamma"]), message=h.message,
                                  tau=(h.array("tau") / a.sigma0).tolist(), gamma=h.array("gamma").tolist()))
                 print(f"{med:8} {al:5.1f} {sub:3d} {f['ratio']:8.4f} {f['gamma']:9.3e} {str(f['peak_passed']):>6} "
@@ -186,7 +187,8 @@ def strain_table(a):
                       f"{scl.get('mode_load') or np.nan:7.3f} {f['slid_fraction']:7.2f} {last['slid_fraction']:8.3f} "
                       f"{f['opened']:5.2f} {band:6.1f} {bw:6.1f} {bdir:5.0f} {str(f['uniqueness_lost_at_step']):>5} {cmp_:7.4f} "
                       f"{h.steps:5d} {h.newton_iterations:6d} {wall:6.1f} corners {h.corner_iterations} "
-                      f"retries {h.corner_retries} (+{h.retry_failed_iterations} it) cap_error {h.cap_error:.1e} γ_end/γ_peak "
+                      f"retries {h.corner_retries} (+{h.retry_failed_iterations} it, {h.retries_polished} polished, "
+                      f"{h.retries_continued} continued) cap_error {h.cap_error:.1e} γ_end/γ_peak "
                       f"{h.rows[-1]['gamma'] / f['gamma']:.2f}", flush=True)
     pk = np.array([r["peak_ratio"] for r in rows])
     print(f"peak τ/σ0 over {pk.size} runs: min {pk.min():.4f}, max {pk.max():.4f}, mean {pk.mean():.4f}")

@@ -243,5 +243,7 @@ def test_line_search_carries_the_path_past_a_stick_slip_cycle():
         StrainControl.line_search = saved
     assert h0.line_search_cuts == 0 and h0.corner_retries == 0
     assert h0.array("gamma")[-1] < 2.0 * f0["gamma"]
-    assert h1.line_search_cuts == 0 and h1.corner_retries > 0 and 0 < h1.cap_error <= 1e-3
+    assert h1.line_search_cuts == 0 and h1.corner_retries > 0
+    # every retried step polished to the report's cap (cap error 0) or within the bound
+    assert (h1.cap_error == 0.0) if h1.retries_polished == h1.corner_retries else 0 < h1.cap_error <= 1e-3
     assert f1["peak_passed"] and h1.array("gamma")[-1] >= 2.0 * f1["gamma"] * (1 - 1e-9)

@@ -34,6 +34,41 @@ def shear(m, e, gamma, reg):
     return float(out["sigma12"][0, 0]), float(D[2, 2, 0, 0]), ce, bool(out["slip"][0, 0])
 
 
+def polished_or_bounded(h, sol):
+    """Every retried step of a path is polished to an equilibrium of the
+    report's cap (cap error 0) or carries its cap error within the bound:
+    the path's cap error is 0 exactly when every retried step was polished."""
+    assert 0 <= h.retries_polished <= h.corner_retries and 0 <= h.retries_continued <= h.corner_retries
+    if h.retries_polished == h.corner_retries:
+        assert h.cap_error == 0.0
+    else:
+        assert 0.0 < h.cap_error <= sol.cap_error_max
+
+
+def exact_equilibrium_check(sol, sigma0, alpha):
+    """An ``on_step`` that checks every committed step of a pure-shear path
+    (τ = λ): a state integrated with the report's cap (committed cap error
+    0) is an equilibrium of it — ‖f_int − f0 − λ g‖/(‖f0‖ + |λ|‖g‖) on the
+    free DOFs below the Newton tolerance, recomputed here from the committed
+    stresses — and a regularised one has 0 < cap error ≤ the bound.  Returns
+    the callback and the list of (exact, cap error) per step."""
+    f0 = sol.external(principal_to_fe(sigma0, sigma0, alpha))[sol.free]
+    g = sol.external(principal_to_fe(1.0, -1.0, alpha))[sol.free]
+    seen = []
+
+    def on_step(row, s):
+        lam = row["tau"]
+        ce = s.material.cap_error("committed")
+        r = s.asm.force(s.material.fields()["stress"])[s.free] - f0 - lam * g
+        rel = np.linalg.norm(r) / (np.linalg.norm(f0) + abs(lam) * np.linalg.norm(g))
+        if ce == 0.0:
+            assert rel < s.tol, (row["step"], rel)
+        else:
+            assert 0.0 < ce <= s.cap_error_max, (row["step"], ce)
+        seen.append((ce == 0.0, ce))
+    return on_step, seen
+
+
 def test_regularised_cap_closed_form_and_tangent():
     """In gross slip the regularised cap carries σ12 = f σ_weak + ε_c k_el e
     / (4R²): the excess over the exact cap is linear in γ with slope
@@ -119,5 +154,35 @@ def test_stalled_peak_now_passed():
                                      gamma_max=4.6e-4)
     f = h.failure
     assert f["peak_passed"] and h.array("gamma")[-1] == pytest.approx(4.6e-4, rel=1e-9)
-    assert h.corner_retries >= 1 and 0 < h.cap_error <= sol.cap_error_max
+    assert h.corner_retries >= 1
+    polished_or_bounded(h, sol)
     assert h.corner_iterations > 0 and h.max_residual < 1e-8
+
+
+def test_continuation_in_eps_c_solves_a_step_the_retry_could_not():
+    """Medium 1 at α = 90°, Δγ ≤ 0.02 σ0/G_max, the step to γ = 3.48e-4:
+    plain Newton fails, the retry at ε_c = 1e-3 fails and at ε_c = 1e-2 it
+    converges with cap error 9.5e-3 > 1e-3, so without the continuation
+    (``cap_continuation=()``) the step is cut.  With it ε_c is lowered from
+    that regularised equilibrium until the cap error is within the bound and
+    plain Newton polishes the result: the step is an equilibrium of the
+    report's cap (recomputed from the committed stresses), fewer steps are
+    cut, and every step of the path is exact or carries its bounded cap
+    error."""
+    def path(**kw):
+        mm = build_mesh(load_medium("medium1"))
+        b = mm.basis()
+        sol = Solver(b, ArrayElementMaterial(mm.beta, b.X.shape[1]), mm.L, max_iterations=25, **kw)
+        check, seen = exact_equilibrium_check(sol, 1.0, 90.0)
+        h = strain_controlled_pure_shear(sol, 1.0, 90.0, StepControl(max_step=0.02, initial_step=0.02),
+                                         eig_every=0, gamma_max=3.5e-4, on_step=check)
+        return sol, h, seen
+
+    sol0, h0, seen0 = path(cap_continuation=())
+    assert h0.corner_retries == 0 and h0.cut_steps >= 1          # the step the retry could not solve: cut
+    sol1, h1, seen1 = path()
+    assert h1.retries_continued >= 1 and h1.retries_polished == h1.corner_retries >= 1
+    polished_or_bounded(h1, sol1)
+    assert h1.cap_error == 0.0 and all(exact for exact, _ in seen1)  # every step an equilibrium of the report's cap
+    assert h1.cut_steps < h0.cut_steps
+    assert h1.array("gamma")[-1] == pytest.approx(3.5e-4, rel=1e-9) and h1.max_residual < 1e-8
