@@ -42,10 +42,21 @@ small shear stiffness, which removes the zero-stiffness mechanisms of a
 sliding band on which Newton cycles.  The regularised equilibrium is
 accepted when its cap error — the largest ε_c k_el e / (f N_weak) over the
 points — is at most ``cap_error_max``; the record carries it (``cap_error``).
-Under stress control (the load prescribed, its limit the output) a
-regularised equilibrium is only a start: plain Newton from it must reach an
-equilibrium of the report's cap, or the step fails (:meth:`Solver._polish`),
-so limit loads are never raised by the regularisation.
+Under strain and arc-length control, when no ε_c of the list gives such an
+equilibrium, the retry continues in ε_c (``Solver.cap_continuation``): a
+larger ε_c (3e-2, then 0.1) from the step's start, or the smallest ε_c that
+converged above the bound, then ε_c lowered step by step (by at most
+:data:`CAP_STEP_DOWN`, aiming at 0.9 × the bound since the cap error is
+nearly ∝ ε_c; a failed step is retried shorter), each solve started from the
+previous regularised equilibrium, until the cap error is within the bound.
+Every retried step is then polished: plain Newton from the regularised
+equilibrium (:meth:`Solver._polish`).  When it converges the step is an
+equilibrium of the report's cap (cap error 0, ``polished``); when it does
+not, under strain and arc-length control the regularised equilibrium is
+kept with its cap error (≤ the bound), and under stress control (the load
+prescribed, its limit the output) the step fails, so limit loads are never
+raised by the regularisation (nor is the continuation used there: it would
+move the limit of the default scene).
 
 Signs: tension positive (FE convention).  Units kgf/cm², cm.
 """
