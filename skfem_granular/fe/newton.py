@@ -388,6 +388,10 @@ class Solver:
                 failed(eps_c, exc)
                 continue
             if rec["cap_error"] <= self.cap_error_max:
+                if over is not None:              # not needed as a start: spent
+                    spent += over["iterations"]
+                    corners += over["corner_iterations"]
+                    over = None
                 break
             why.append(f"ε_c = {eps_c:g}: cap error {rec['cap_error']:.2e} > {self.cap_error_max:.0e}")
             if over is None:
@@ -419,7 +423,7 @@ class Solver:
                     continue
                 rec = _chained(rec, nxt)
         if rec is None:
-            if over is not None:
+            if over is not None:                  # not used as a start (no continuation): spent
                 spent += over["iterations"]
                 corners += over["corner_iterations"]
             self.material.revert()
