@@ -100,13 +100,15 @@ def test_regularised_cap_closed_form_and_tangent():
 
 
 def test_bad_cap_keys_are_value_errors():
-    """ε_c and the accepted cap error outside (0, 0.1] are ValueErrors naming the key."""
+    """ε_c (of the retry and of the continuation) and the accepted cap error
+    outside (0, 0.1] are ValueErrors naming the key."""
     mm = build_mesh(load_medium("medium2"))
     b = mm.basis()
     for kw, name in ((dict(cap_regularisation=0.5), "cap_regularisation"),
                      (dict(cap_regularisation=(1e-3, 0.0)), "cap_regularisation"),
                      (dict(cap_regularisation=()), "cap_regularisation"),
-                     (dict(cap_error_max=-1e-3), "cap_error_max")):
+                     (dict(cap_error_max=-1e-3), "cap_error_max"),
+                     (dict(cap_continuation=(3e-2, 0.5)), "cap_continuation")):
         with pytest.raises(ValueError, match=name):
             Solver(b, ArrayElementMaterial(mm.beta, b.X.shape[1]), mm.L, **kw)
 

@@ -367,7 +367,8 @@ class Solver:
         each solve from the previous regularised equilibrium, until the cap
         error is at most ``cap_error_max``.  The solution is then
         polished by plain Newton (:meth:`_polish`): an equilibrium of the
-        report's cap (cap error 0) when that converges; otherwise, under
+        report's cap (T = ±f N_weak in gross slip, §7.2, Eqs. 18–21; cap
+        error 0) when that converges; otherwise, under
         stress control the step fails, under strain and arc-length control
         the regularised equilibrium is accepted with its cap error (≤ the
         bound)."""
