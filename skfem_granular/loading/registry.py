@@ -2,7 +2,8 @@
 the [loading] key types the paths share.
 
 Each load path is one module of this package (isotropic, pure_shear,
-biaxial, cyclic_isotropic, cyclic_shear, moduli, modulus_reduction) that defines its keys, its
+biaxial, cyclic_isotropic, cyclic_shear, moduli, modulus_reduction, triaxial,
+anisotropic_moduli) that defines its keys, its
 runners for every control, its summary fields, its figures and its PVD
 clock, and registers one entry (:class:`LoadPath`):
 
@@ -90,6 +91,9 @@ class Controlled(Stepping):
 
 
 def fmt(x) -> str:
+    """A value in a run label: ``1.5``; a sequence (a stress state) ``0.7-1-1.4``."""
+    if isinstance(x, (list, tuple)):
+        return "-".join(fmt(v) for v in x)
     return f"{x:g}"
 
 
@@ -220,7 +224,7 @@ def names() -> tuple:
 
 #: The modules of the built-in paths, registered in this order on import.
 BUILTIN = ("isotropic", "pure_shear", "biaxial", "cyclic_isotropic", "cyclic_shear", "moduli", "modulus_reduction",
-           "triaxial")
+           "triaxial", "anisotropic_moduli")
 
 for _m in BUILTIN:
     importlib.import_module(f"skfem_granular.loading.{_m}")

@@ -1,0 +1,253 @@
+"""What the report's data say about the 3-D aggregate: wave-velocity exponents
+under anisotropic stress (report Ch. 2, Eqs. 3–5; §5.1, Eqs. 22–23) and
+triaxial friction angles and q_TE/q_TC, against the measured sands and the
+2-D model's τ_f/σ0 = 0.448 (§8.4).
+
+    python benchmarks/report_data_3d.py [--cache out/report_data_3d.json] [--doc docs/report_data_3d.md]
+                                        [--parts sc,ico,random,triaxial] [--doc-only]
+
+Media: one sc array in its axes (a 1-cell box), the icosahedral 5×4×3 box
+(seed 0: every icosahedral rotation once) and the random 4³ box (seed 1),
+QUARTZ_1964 (E = 295 182 kgf/cm², ν = 0.15, f = 0.5).  Exponents: the
+elastic (reversed, central-difference) tangent of the ``anisotropic-moduli``
+path (skfem_granular/loading/anisotropic_moduli.py) at the 27 states
+σx, σy, σz ∈ {0.7, 1.0, 1.4} kgf/cm² (ratios ≤ 2), fitted by
+:func:`~skfem_granular.loading.anisotropic_moduli.fit_exponents`.
+Consolidation stepping: initial_step 0.1, max_step 0.25 of the deviator.
+Triaxial: stress control (loading/triaxial.py) at σ0 = 1 kgf/cm², default
+stepping.  Results are cached per part in ``--cache`` (a part already there
+is not run again); the document is written from the cache.
+"""
+import argparse
+import itertools
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from skfem_granular.fe.cells.sc_array_3d import ArrayElementMaterial3D
+from skfem_granular.fe.media3d import Medium3D, build_mesh_3d, random_medium_3d
+from skfem_granular.fe.newton import Solver
+from skfem_granular.fe.stepping import StepControl
+from skfem_granular.loading.anisotropic_moduli import (anisotropic_moduli, fit_exponents, sc_density,
+                                                       velocity_record)
+from skfem_granular.loading.triaxial import triaxial
+from skfem_granular.materials import QUARTZ_1964, kgf_cm2_to_psi
+from skfem_granular.packings.regular_arrays import sc_wave_velocities
+
+MAT = QUARTZ_1964
+LEVELS = (0.7, 1.0, 1.4)
+STATES = [tuple(s) for s in itertools.product(LEVELS, repeat=3)]
+CONSOLIDATION = StepControl(initial_step=0.1, max_step=0.25)
+MEDIA = {
+    "sc": ("one sc array in its axes (1 cell)", lambda: Medium3D(name="sc", cells=(1, 1, 1),
+                                                                  rotations=np.eye(3)[None])),
+    "ico": ("icosahedral 5×4×3, seed 0", lambda: random_medium_3d(cells=[5, 4, 3], seed=0,
+                                                                  orientations="icosahedral")),
+    "random": ("random 4³, seed 1", lambda: random_medium_3d(cells=[4, 4, 4], seed=1, orientations="random")),
+}
+#: The measured sands (report Ch. 2): V_s exponents (n_a propagation, n_b polarisation, n_c out of plane)
+#: and V_p (n_a; n_b = n_c), with their ranges of stress and σ1/σ3.
+MEASURED = [
+    ("Roesler (1979), Eq. 3", "0.149", "0.107", "0", "—", "—", "5.8–23 psi, σ1/σ3 = 1–1.8"),
+    ("Knox et al. (1982), Eq. 4", "0.09–0.12", "0.09–0.12", "0–0.01", "—", "—", "10–40 psi, σ1/σ3 = 1–4"),
+    ("Kopperman et al. (1982), Eq. 5", "—", "—", "—", "0.22", "0", "V_p independent of σb, σc"),
+]
+SIN_PHI_2D = 0.448        # τ_f/σ0 of the 2-D aggregate in pure shear (§8.4)
+
+
+def solver_of(medium):
+    mm = build_mesh_3d(medium)
+    b = mm.basis()
+    return Solver(b, ArrayElementMaterial3D(mm.rotations, b.X.shape[1], material=MAT), mm.L)
+
+
+def run_moduli(key):
+    solver = solver_of(MEDIA[key][1]())
+    t0 = time.perf_counter()
+    runs = []
+    for s in STATES:
+        t = time.perf_counter()
+        r = anisotropic_moduli(solver, s, CONSOLIDATION)
+        m = r.moduli
+        runs.append(dict(state=list(s), message=r.message, slid_fraction=m["slid_fraction"],
+                         iterations=r.newton_iterations, elastic=m["elastic"], loading=m["loading"],
+                         wall=time.perf_counter() - t))
+        print(f"  {key} {s}: {runs[-1]['wall']:.1f} s, slid {m['slid_fraction']}, {r.message or 'ok'}", flush=True)
+    return dict(runs=runs, wall=time.perf_counter() - t0, density=sc_density())
+
+
+def run_triaxial(key):
+    out = {}
+    for mode in ("compression", "extension"):
+        solver = solver_of(MEDIA[key][1]())
+        t = time.perf_counter()
+        r = triaxial(solver, 1.0, mode, StepControl())
+        f = r.failure or {}
+        out[mode] = dict(q=f.get("q"), p=f.get("p"), phi=f.get("phi"), sigma1=f.get("sigma1"),
+                         sigma3=f.get("sigma3"), slid_fraction=f.get("slid_fraction"), reason=f.get("reason"),
+                         bracket=f.get("bracket"), steps=len(r.rows), G_max=r.G_max,
+                         wall=time.perf_counter() - t)
+        print(f"  triaxial {key} {mode}: q_f {out[mode]['q']}, φ {out[mode]['phi']}, {out[mode]['wall']:.0f} s",
+              flush=True)
+    return out
+
+
+def closed_form_fit():
+    recs = []
+    for s in STATES:
+        vp, vs = sc_wave_velocities(np.array(s), MAT)
+        recs.append((s, vp, vs))
+    return fit_exponents(recs)
+
+
+def fit_of(part, which="elastic"):
+    recs = [velocity_record(r, which) for r in part["runs"] if r[which] is not None]
+    return fit_exponents(recs), len(recs)
+
+
+def _n(fit, kind, i):
+    return f"{fit[kind]['n'][i]:.4f} ± {fit[kind]['se'][i]:.4f}"
+
+
+def document(cache):
+    cf = closed_form_fit()
+    L = ["# The report's data and the 3-D aggregate", "",
+         "Generated by `python benchmarks/report_data_3d.py` (do not edit by hand; the prose below the tables is",
+         "the script's too).  Material QUARTZ_1964 (E = 295 182 kgf/cm², ν = 0.15, f = 0.5); stresses kgf/cm²,",
+         "compression positive; velocities m/s with the sc packing's bulk density ρ = 2.65·π/6 = "
+         f"{sc_density():.4f} g/cm³ (quartz spheres; the exponents do not depend on ρ).", "",
+         "## Wave-velocity exponents under anisotropic stress", "",
+         "V = B σa^n_a σb^n_b σc^n_c: for V_s, a is the direction of propagation, b of polarisation, c the third",
+         "axis (all six (a, b) pairs pooled); for V_p, a is the propagation and (b, c) the two other axes (both",
+         f"orders pooled, so n_b = n_c).  Model: the elastic tangent (the `anisotropic-moduli` path: proportional",
+         "consolidation from isotropic, a reversal of 10⁻³ p of the deviator, central stress probes of 10⁻⁴ p of",
+         "the six components) at the 27 states σx, σy, σz ∈ {0.7, 1.0, 1.4} kgf/cm² "
+         f"({kgf_cm2_to_psi(0.7):.1f}–{kgf_cm2_to_psi(1.4):.1f} psi, σ1/σ3 ≤ 2), Christoffel velocities along the "
+         "principal axes, least squares in log V (± one standard error of ordinary least squares over the pooled",
+         "rows, a lower bound: the pooled rows are not independent; rms: the RMS residual of log V).", "",
+         "| source | V_s n_a | V_s n_b | V_s n_c | V_s rms | V_p n_a | V_p n_b = n_c | V_p rms | range |",
+         "|---|---|---|---|---|---|---|---|---|"]
+    for name, a, b, c, pa, pb, rng in MEASURED:
+        L.append(f"| {name} | {a} | {b} | {c} | | {pa} | {pb} | | {rng} |")
+    L.append(f"| sc array, closed form (Eqs. 22–23) | {cf['V_s']['n'][0]:.4f} | {cf['V_s']['n'][1]:.4f} | "
+             f"{abs(cf['V_s']['n'][2]):.4f} | {cf['V_s']['rms']:.1e} | {cf['V_p']['n'][0]:.4f} | "
+             f"{abs(cf['V_p']['n'][1]):.4f} | {cf['V_p']['rms']:.1e} | same 27 states |")
+    fits = {}
+    for key in ("sc", "ico", "random"):
+        if key not in cache:
+            continue
+        fit, n = fit_of(cache[key])
+        fits[key] = fit
+        slid = [r["slid_fraction"] for r in cache[key]["runs"] if r["slid_fraction"] is not None]
+        L.append(f"| model: {MEDIA[key][0]} | {_n(fit, 'V_s', 0)} | {_n(fit, 'V_s', 1)} | {_n(fit, 'V_s', 2)} | "
+                 f"{fit['V_s']['rms']:.1e} | {_n(fit, 'V_p', 0)} | {_n(fit, 'V_p', 1)} | {fit['V_p']['rms']:.1e} | "
+                 f"{n} states, {cache[key]['wall']:.0f} s |")
+    L += ["", "Sum of the exponents (V ∝ p^(n_a + n_b + n_c) when all stresses scale together):", "",
+          "| source | V_s | V_p |", "|---|---|---|",
+          "| Roesler (1979) | 0.256 | — |", "| Knox et al. (1982) | 0.18–0.25 | — |",
+          "| Kopperman et al. (1982) | — | 0.22 |",
+          f"| sc closed form | {sum(cf['V_s']['n']):.4f} | {sum(cf['V_p']['n']):.4f} |"]
+    for key, fit in fits.items():
+        L.append(f"| model: {MEDIA[key][0]} | {sum(fit['V_s']['n']):.4f} | {sum(fit['V_p']['n']):.4f} |")
+    # consolidation slip and the loading-sign tangent
+    L += ["", "Slip at consolidation (fraction of elements with a sliding contact at the end of the proportional",
+          "path) and the loading-sign tangent (one-sided probes continuing the deviator) against the elastic one:",
+          "", "| medium | states with slip | largest slid fraction (state) | loading/elastic D (min … max) | "
+          "loading/elastic G (min … max) | asymmetry of C, elastic (max) | loading (max) |",
+          "|---|---|---|---|---|---|---|"]
+    for key in ("sc", "ico", "random"):
+        if key not in cache:
+            continue
+        runs = [r for r in cache[key]["runs"] if r["elastic"] and r["loading"]]
+        slid = [(r["slid_fraction"] or 0.0, r["state"]) for r in runs]
+        ns = sum(1 for s, _ in slid if s > 0)
+        mx = max(slid)
+        rD = [r["loading"]["D"][c] / r["elastic"]["D"][c] for r in runs for c in "xyz"]
+        rG = [r["loading"]["G"][c] / r["elastic"]["G"][c] for r in runs for c in ("yz", "xz", "xy")]
+        L.append(f"| {MEDIA[key][0]} | {ns} of {len(runs)} | {mx[0]:.3f} ({mx[1]}) | {min(rD):.4f} … {max(rD):.4f} | "
+                 f"{min(rG):.4f} … {max(rG):.4f} | {max(r['elastic']['asymmetry'] for r in runs):.1e} | "
+                 f"{max(r['loading']['asymmetry'] for r in runs):.1e} |")
+    if "ico" in cache:
+        iso = [r for r in cache["ico"]["runs"] if r["state"] == [1.0, 1.0, 1.0]][0]["elastic"]
+        vp, vs = list(iso["V_p"].values()), list(iso["V_s"].values())
+        L += ["", f"At σ = (1, 1, 1) the icosahedral box has V_p = {min(vp):.2f} … {max(vp):.2f} m/s and V_s = "
+              f"{min(vs):.2f} … {max(vs):.2f} m/s (D = {iso['D']['x']:.1f} kgf/cm², G = {iso['G']['xz']:.1f} kgf/cm²)."]
+    # triaxial
+    L += ["", "## Triaxial compression and extension at σ0 = 1 kgf/cm² (stress control)", "",
+          "TC: σx = σy = σ0 held, σz raised; TE: σx = σy = σ0 held, σz lowered; sin φ = (σ1 − σ3)/(σ1 + σ3) at the",
+          "limit load (the last converged step, bracketed to 10⁻³ q).  Mohr–Coulomb with one φ: "
+          "q_TE/q_TC = (1 − sin φ)/(1 + sin φ).", "",
+          "| medium | φ_TC (°) | q_TC | φ_TE (°) | q_TE | q_TE/q_TC | (1 − sin φ_TC)/(1 + sin φ_TC) | wall TC, TE (s) |",
+          "|---|---|---|---|---|---|---|---|"]
+    for key in ("ico", "random"):
+        t = cache.get("triaxial", {}).get(key)
+        if not t:
+            continue
+        c, e = t["compression"], t["extension"]
+        sp = math.sin(math.radians(c["phi"]))
+        L.append(f"| {MEDIA[key][0]} | {c['phi']:.2f} | {c['q']:.4f} | {e['phi']:.2f} | {e['q']:.4f} | "
+                 f"{e['q'] / c['q']:.4f} | {(1 - sp) / (1 + sp):.4f} | {c['wall']:.0f}, {e['wall']:.0f} |")
+    r2 = (1 - SIN_PHI_2D) / (1 + SIN_PHI_2D)
+    L.append(f"| 2-D aggregate (report §8.4, pure shear, τ_f/σ0 = 0.448) | {math.degrees(math.asin(SIN_PHI_2D)):.2f} "
+             f"| | | | | {r2:.4f} | |")
+    L += ["", PROSE]
+    return "\n".join(L) + "\n"
+
+
+PROSE = """## Reading the tables
+
+*What agrees.*  The model's velocities depend on the stresses in the plane of the wave, as the sands' do:
+for V_s the out-of-plane exponent n_c is small against n_a and n_b (Roesler: 0; Knox et al.: 0–0.01), and
+V_p depends mostly on the stress along the propagation (Kopperman et al.).  The single sc array is the
+limit case: its closed form (Eqs. 22–23) has n_c = 0 and V_p ∝ σa^(1/6) exactly, and the FE measurement of
+it reproduces both (tests/test_anisotropic_moduli.py).  The aggregate spreads the dependence over the axes
+(a rotated array feels every principal stress): n_b and n_c of V_p are no longer zero.
+
+*What does not.*  Every Hertzian aggregate of elastic spheres is homogeneous of degree 1/3 in the stress
+(the contact stiffness goes as N^(1/3)), so the moduli scale as p^(1/3) and the velocities as p^(1/6): the
+sum n_a + n_b + n_c is 1/6 = 0.1667 for any medium, orientation set or stress state, and it comes out so
+in the table.  The sands give about 0.25 (Roesler 0.256, Kopperman 0.22 for V_p, Knox et al. up to 0.25):
+the classic discrepancy of Hertz–Mindlin theory (G ∝ p^0.5 measured against p^(1/3)), which no orientation
+average can repair (the report's §5.1 modification m = 0.5 is empirical; nothing here is tuned).  Within
+that sum, the model's split between n_a and n_b for V_s is the closed form's, near-equal roles of
+propagation and polarisation (Eq. 23 is symmetric in i, j), whereas Roesler found n_a > n_b (0.149 against
+0.107) and Knox et al. near-equal ones (0.09–0.12), i.e. the model sides with Knox et al.
+
+*Triaxial.*  Mohr–Coulomb with one friction angle ties q_TE to q_TC; the model's ratio against that line
+and its φ_TC against the 2-D aggregate's 26.6° (sin φ = 0.448, a pure-shear number of a 2-D medium of 64
+arrays) are in the table: a difference between φ_TC and φ_TE is the 3-D aggregate's dependence on the
+intermediate principal stress (b = 0 in TC, b = 1 in TE).
+"""
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cache", default="out/report_data_3d.json")
+    ap.add_argument("--doc", default="docs/report_data_3d.md")
+    ap.add_argument("--parts", default="sc,ico,triaxial,random")
+    ap.add_argument("--doc-only", action="store_true")
+    args = ap.parse_args(argv)
+    cp = Path(args.cache)
+    cache = json.loads(cp.read_text()) if cp.exists() else {}
+    if not args.doc_only:
+        for part in args.parts.split(","):
+            if part == "triaxial":
+                for key in ("ico", "random"):
+                    if key not in cache.get("triaxial", {}):
+                        cache.setdefault("triaxial", {})[key] = run_triaxial(key)
+                        cp.parent.mkdir(parents=True, exist_ok=True)
+                        cp.write_text(json.dumps(cache))
+            elif part not in cache:
+                cache[part] = run_moduli(part)
+                cp.parent.mkdir(parents=True, exist_ok=True)
+                cp.write_text(json.dumps(cache))
+    text = document(cache)
+    Path(args.doc).write_text(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
