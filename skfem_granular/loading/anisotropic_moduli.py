@@ -30,11 +30,15 @@ The path, per state (σx, σy, σz) (one run per state):
    small fraction of the reversal (``probe`` ≪ ``reversal``) every contact
    stays inside its reversal memory, and the response is the elastic one:
    Hertz in the normal direction and Mindlin's initial tangential stiffness,
-   to a relative error of the order of the reversal over 6 f N (the
-   stiffness of the unloading branch at the probe, 1.7·10⁻³ at
-   ``reversal`` = 10⁻² and N = 4R²p; contacts with no tangential force —
-   one array in its axes, an isotropic state — are on the virgin curve,
-   whose secant over Δ is below the tangent by ≈ Δ/(6fσ_ii) = 3·10⁻⁵).  The
+   to a relative error of the order of the reversal over 6fN (the unloading
+   branch softens away from its start; measured on one rotated array at
+   σ = (0.7, 1.0, 1.4): ‖C − C_elastic‖/‖C_elastic‖ = 0.08 × ``reversal``
+   for reversals 10⁻²…10⁻³, the same with probes of 10⁻⁴ and 10⁻⁵ p, i.e.
+   8·10⁻⁵ at the default 10⁻³; contacts with no tangential force — one
+   array in its axes, an isotropic state — are on the virgin curve, whose
+   secant over Δ is below the tangent by ≈ Δ/(6fσ_ii) = 3·10⁻⁵).  The
+   probed stress is the reversed one (the largest deviator component
+   10⁻³ p nearer p), reported as ``stress`` and used in the fits.  The
    velocities are those of this elastic tangent (a wave is a small
    oscillation about the state; the report's "unloading probes are
    elastic").
