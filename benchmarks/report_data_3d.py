@@ -31,7 +31,7 @@ from skfem_granular.fe.cells.sc_array_3d import ArrayElementMaterial3D
 from skfem_granular.fe.media3d import Medium3D, build_mesh_3d, random_medium_3d
 from skfem_granular.fe.newton import Solver
 from skfem_granular.fe.stepping import StepControl
-from skfem_granular.loading.anisotropic_moduli import (anisotropic_moduli, fit_exponents, sc_density,
+from skfem_granular.loading.anisotropic_moduli import (anisotropic_moduli, fit_exponents, moduli_of, sc_density,
                                                        velocity_record)
 from skfem_granular.loading.triaxial import triaxial
 from skfem_granular.materials import QUARTZ_1964, kgf_cm2_to_psi
@@ -104,7 +104,13 @@ def closed_form_fit():
 
 
 def fit_of(part, which="elastic"):
-    recs = [velocity_record(r, which) for r in part["runs"] if r[which] is not None]
+    """The exponents of a cached part; the velocities derived again from the cached compliances (the
+    Christoffel step is cheap and may have changed since the part was run)."""
+    recs = []
+    for r in part["runs"]:
+        if r[which] is not None:
+            m = dict(r[which], **moduli_of(np.array(r[which]["compliance"]), part["density"]))
+            recs.append(velocity_record({which: m}, which))
     return fit_exponents(recs), len(recs)
 
 

@@ -16,10 +16,10 @@ from skfem_granular.fe import voigt
 from skfem_granular.fe.cells.sc_array_3d import ArrayElementMaterial3D
 from skfem_granular.fe.media3d import Medium3D, build_mesh_3d, random_medium_3d
 from skfem_granular.fe.newton import Solver
-from skfem_granular.fe.orientations import cubic_bounds
+from skfem_granular.fe.orientations import cubic_bounds, stiffness_of_moduli
 from skfem_granular.fe.stepping import StepControl
-from skfem_granular.loading.anisotropic_moduli import (AXES, anisotropic_moduli, fit_exponents, principal_fe,
-                                                       sc_density, velocity_record)
+from skfem_granular.loading.anisotropic_moduli import (AXES, anisotropic_moduli, christoffel_velocities,
+                                                       fit_exponents, principal_fe, sc_density, velocity_record)
 from skfem_granular.loading.history3d import MODULUS_PROBE
 from skfem_granular.materials import QUARTZ_1964
 from skfem_granular.packings import regular_arrays as ra
@@ -46,6 +46,23 @@ def _closed_form_stiffness(sig_axes):
     (Eqs. 19–23) at the normal stresses σ_ii of its axes, FE Voigt order."""
     D, G = ra.sc_moduli(sig_axes, MAT)
     return np.diag([D[0], D[1], D[2], G[1, 2], G[0, 2], G[0, 1]])
+
+
+def test_christoffel_velocities_of_isotropic_and_orthotropic_stiffness():
+    """Isotropic (K, G): V_p = √((K + 4G/3)/ρ), every V_s = √(G/ρ) (a
+    degenerate S pair); orthotropic: V_p = √(C_aa/ρ), V_s(a, b) = √(C_abab/ρ);
+    m/s from kgf/cm² and g/cm³."""
+    rho, K, G = 1.4, 2000.0, 1500.0
+    v = lambda M: math.sqrt(M * DYN_CM2_PER_KGF_CM2 / rho) / 100.0
+    vp, vs = christoffel_velocities(stiffness_of_moduli(K, G), rho)
+    np.testing.assert_allclose(vp, v(K + 4 * G / 3), rtol=1e-13)
+    np.testing.assert_allclose(vs[~np.eye(3, dtype=bool)], v(G), rtol=1e-13)
+    C = np.diag([3000.0, 3100.0, 3200.0, 1500.0, 1510.0, 1490.0])
+    C[0, 1] = C[1, 0] = 40.0
+    vp, vs = christoffel_velocities(C, rho)
+    np.testing.assert_allclose(vp, [v(3000.0), v(3100.0), v(3200.0)], rtol=1e-13)
+    for (a, b), k in {(1, 2): 3, (0, 2): 4, (0, 1): 5}.items():
+        assert math.isclose(vs[a, b], v(C[k, k]), rel_tol=1e-13) and math.isclose(vs[b, a], v(C[k, k]), rel_tol=1e-13)
 
 
 def test_one_array_in_its_axes_has_the_closed_form_moduli():

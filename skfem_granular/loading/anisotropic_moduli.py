@@ -199,7 +199,8 @@ def christoffel_velocities(C, rho):
     diagonal nan) in m/s of the stiffness C (kgf/cm², FE Voigt) and density
     ρ (g/cm³), for plane waves along x, y, z: the eigenvalues of Γ_ik =
     C_iaka/ρ of the symmetric part of C, each eigenvector assigned to the
-    axis it is nearest to."""
+    axis it is nearest to (a (nearly) degenerate S pair whose polarisations
+    are mixed: the larger eigenvalue to the axis b of the larger Γ_bb)."""
     Cs = 0.5 * (C + C.T)
     vp = np.empty(3)
     vs = np.full((3, 3), np.nan)
@@ -207,15 +208,20 @@ def christoffel_velocities(C, rho):
     for a in range(3):
         G = np.array([[Cs[_voigt_of(i, a), _voigt_of(k, a)] for k in range(3)] for i in range(3)])
         w, v = np.linalg.eigh(G)
-        owner = np.argmax(np.abs(v), axis=0)                # the axis each polarisation is nearest to
-        if sorted(owner) != [0, 1, 2]:
-            raise RuntimeError(f"the Christoffel polarisations along {AXES[a]} are not near the axes: {v}")
-        for m, b in enumerate(owner):
-            V = math.sqrt(max(w[m], 0.0) * scale) / 100.0
-            if b == a:
-                vp[a] = V
-            else:
-                vs[a, b] = V
+        m_p = int(np.argmax(np.abs(v[a])))                  # the (quasi-)P wave: polarisation nearest to a
+        if int(np.argmax(np.abs(v[:, m_p]))) != a:
+            raise RuntimeError(f"no Christoffel polarisation along {AXES[a]} is near it (P wave): {v}")
+        ms = [m for m in range(3) if m != m_p]
+        owner = [int(np.argmax(np.abs(v[:, m]))) for m in ms]
+        if sorted(owner) == sorted(set(owner)) and a not in owner:
+            pairs = zip(ms, owner)
+        else:        # (nearly) degenerate S pair, polarisations mixed: the larger to the larger Γ_bb
+            b, c = [i for i in range(3) if i != a]
+            lo, hi = sorted(ms, key=lambda m: w[m])
+            pairs = ((hi, b), (lo, c)) if G[b, b] >= G[c, c] else ((hi, c), (lo, b))
+        vp[a] = math.sqrt(max(w[m_p], 0.0) * scale) / 100.0
+        for m, b in pairs:
+            vs[a, b] = math.sqrt(max(w[m], 0.0) * scale) / 100.0
     return vp, vs
 
 
