@@ -69,11 +69,12 @@ def test_one_array_in_its_axes_has_the_closed_form_moduli():
     """D_i ∝ σ_ii^(1/3), G_ij of Eq. 23 (independent of σ_kk), at σ = (0.7, 1.0, 1.4).
 
     D: the Hertz law is smooth, central differences are exact to O(probe²)
-    (1e-6 asked); the one-sided loading probe has the secant's first-order
-    error Δ/(6σ_ii), with its sign.  G: no contact carries shear (principal stresses along the
+    (1e-6 asked); the one-sided loading probe (Δ_L = 10⁻³ p) has the
+    secant's first-order error Δ_L/(6σ_ii), with its sign.  G: no contact carries shear (principal stresses along the
     axes), so both probe signs are on the virgin Mindlin curve, whose secant
     over the probe is below the tangent by ≈ Δ/(6fσ_ii) ≤ 5e-5 (Δ = 1e-4 p):
-    G/G_closed − 1 must lie in [−1e-4, 0]."""
+    G/G_closed − 1 must lie in [−1e-4, 0] (the loading probe, one-sided over
+    Δ_L = 10⁻³ p: [−1e-3, 0])."""
     sig = np.array([0.7, 1.0, 1.4])
     r = anisotropic_moduli(_one(np.eye(3)), sig, STEPS)
     assert r.moduli["slid_fraction"] == 0.0
@@ -86,14 +87,16 @@ def test_one_array_in_its_axes_has_the_closed_form_moduli():
         if which == "elastic":
             assert np.abs(err).max() <= 1e-6, err
         else:
-            # one-sided: the secant of D ∝ σ^(1/3) over ±Δ is D(1 ± Δ/(6σ)), + for more compression
+            # one-sided: the secant of D ∝ σ^(1/3) over ±Δ_L is D(1 ± Δ_L/(6σ)), + for more compression
             g = np.where(sig >= sig.mean(), 1.0, -1.0)
-            np.testing.assert_allclose(err, g * MODULUS_PROBE * sig.mean() / (6 * sig), rtol=0, atol=1e-7)
+            assert m["probe_size"] == 1e-3 * sig.mean()
+            np.testing.assert_allclose(err, g * m["probe_size"] / (6 * sig), rtol=0, atol=1e-6)
         g = np.array([m["G"]["yz"] / G[1, 2], m["G"]["xz"] / G[0, 2], m["G"]["xy"] / G[0, 1]]) - 1.0
-        assert np.all(g <= 1e-8) and np.all(g >= -1e-4), (which, g)
-        np.testing.assert_allclose([m["V_p"][c] for c in AXES], vp, rtol=1e-4)
+        assert np.all(g <= 1e-8) and np.all(g >= (-1e-4 if which == "elastic" else -1e-3)), (which, g)
+        tol = 1e-4 if which == "elastic" else 1e-3
+        np.testing.assert_allclose([m["V_p"][c] for c in AXES], vp, rtol=tol)
         for a, b in itertools.permutations(range(3), 2):
-            assert abs(m["V_s"][AXES[a] + AXES[b]] / vs[a, b] - 1) <= 1e-4
+            assert abs(m["V_s"][AXES[a] + AXES[b]] / vs[a, b] - 1) <= tol
     C = np.array(r.moduli["elastic"]["stiffness"])
     off = C - np.diag(np.diag(C))
     assert np.abs(off).max() <= 1e-6 * np.abs(C).max()          # orthotropic in the array axes, ν_array = 0

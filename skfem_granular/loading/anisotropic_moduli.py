@@ -15,7 +15,12 @@ The path, per state (σx, σy, σz) (one run per state):
    (exact) and the deviator is applied proportionally at constant p,
    σ(λ) = p + λ(σ − p), λ from 0 to 1 in the scene's stress steps;
 2. **loading-sign tangent**: from the consolidated state, six one-sided
-   trial probes (each reverted), Δσ = g_k Δ e_k with Δ = ``probe`` × p:
+   trial probes (each reverted), Δσ = g_k Δ_L e_k of the size of the
+   reversal, Δ_L = ``reversal`` × p (a probe that does not converge is taken
+   again at 2 Δ_L; the size used is reported as ``probe_size``; at 10⁻⁴ p a
+   loading shear probe of the icosahedral box can stall at a relative
+   residual of 7·10⁻⁸, a point cycling at its stick–slip kink, while the
+   same probe at 10⁻³ p converges to 10⁻¹⁵):
    for a normal component g_k continues the consolidation deviator (more
    compression where σ_k > p, less where σ_k < p, more where σ_k = p), for a
    shear component g_k = +1.  Contacts that a probe loads further slide or
@@ -258,11 +263,14 @@ def anisotropic_moduli(solver, sigma, ctl: StepControl, probe=MODULUS_PROBE, rev
         return res
     out["slid_fraction"] = r.rows[-1]["slid_fraction"] if r.rows else 0.0
     base = principal_fe(s)
-    try:
-        S_load = probe_compliance(solver, base, d, loading_signs(s))
-        out["loading"] = dict(stress=s.tolist(), **moduli_of(S_load, rho))
-    except NewtonFailure:
-        solver.revert()
+    for dl in (float(reversal) * p, 2.0 * float(reversal) * p):
+        try:
+            S_load = probe_compliance(solver, base, dl, loading_signs(s))
+        except NewtonFailure:
+            solver.revert()
+            continue
+        out["loading"] = dict(stress=s.tolist(), probe_size=dl, **moduli_of(S_load, rho))
+        break
     dev = s - p
     top = np.abs(dev).max()
     s_rev = s - (float(reversal) * p / top) * dev if top > 1e-12 * p else s
@@ -276,7 +284,7 @@ def anisotropic_moduli(solver, sigma, ctl: StepControl, probe=MODULUS_PROBE, rev
             return res
     try:
         S_el = probe_compliance(solver, principal_fe(s_rev), d)
-        out["elastic"] = dict(stress=s_rev.tolist(), **moduli_of(S_el, rho))
+        out["elastic"] = dict(stress=s_rev.tolist(), probe_size=d, **moduli_of(S_el, rho))
     except NewtonFailure:
         solver.revert()
     return res
