@@ -4,7 +4,7 @@ triaxial friction angles and q_TE/q_TC, against the measured sands and the
 2-D model's τ_f/σ0 = 0.448 (§8.4).
 
     python benchmarks/report_data_3d.py [--cache out/report_data_3d.json] [--doc docs/report_data_3d.md]
-                                        [--parts sc,ico,random,triaxial] [--doc-only]
+                                        [--parts sc,ico,triaxial,random,triaxial-strain] [--doc-only]
 
 Media: one sc array in its axes (a 1-cell box), the icosahedral 5×4×3 box
 (seed 0: every icosahedral rotation once) and the random 4³ box (seed 1),
@@ -15,7 +15,7 @@ path (skfem_granular/loading/anisotropic_moduli.py) at the 27 states
 :func:`~skfem_granular.loading.anisotropic_moduli.fit_exponents`.
 Consolidation stepping: initial_step 0.1, max_step 0.25 of the deviator.
 Triaxial: stress control (loading/triaxial.py) at σ0 = 1 kgf/cm², default
-stepping.  Results are cached per part in ``--cache`` (a part already there
+stepping; then the same under strain control through the peak of q.  Results are cached per part in ``--cache`` (a part already there
 is not run again); the document is written from the cache.
 """
 import argparse
@@ -33,7 +33,7 @@ from skfem_granular.fe.newton import Solver
 from skfem_granular.fe.stepping import StepControl
 from skfem_granular.loading.anisotropic_moduli import (anisotropic_moduli, fit_exponents, moduli_of, sc_density,
                                                        velocity_record)
-from skfem_granular.loading.triaxial import triaxial
+from skfem_granular.loading.triaxial import strain_controlled_triaxial, triaxial
 from skfem_granular.materials import QUARTZ_1964, kgf_cm2_to_psi
 from skfem_granular.packings.regular_arrays import sc_wave_velocities
 
@@ -95,6 +95,22 @@ def run_triaxial(key):
     return out
 
 
+def run_triaxial_strain(key):
+    """The same tests under strain control (ε_z prescribed, q an unknown) through the peak of q."""
+    out = {}
+    for mode in ("compression", "extension"):
+        solver = solver_of(MEDIA[key][1]())
+        t = time.perf_counter()
+        r = strain_controlled_triaxial(solver, 1.0, mode, StepControl())
+        f = r.failure or {}
+        out[mode] = dict(q=f.get("q"), phi=f.get("phi"), peak=f.get("peak"), eps_z=f.get("eps_z"),
+                         slid_fraction=f.get("slid_fraction"), reason=f.get("reason"), steps=len(r.rows),
+                         wall=time.perf_counter() - t)
+        print(f"  triaxial (strain) {key} {mode}: q_f {out[mode]['q']}, φ {out[mode]['phi']}, peak {out[mode]['peak']}, "
+              f"{out[mode]['wall']:.0f} s", flush=True)
+    return out
+
+
 def closed_form_fit():
     recs = []
     for s in STATES:
@@ -112,6 +128,12 @@ def fit_of(part, which="elastic"):
             m = dict(r[which], **moduli_of(np.array(r[which]["compliance"]), part["density"]))
             recs.append(velocity_record({which: m}, which))
     return fit_exponents(recs), len(recs)
+
+
+def _why(reason):
+    """A short form of why the step beyond the limit failed."""
+    r = reason or ""
+    return "point solve" if "point solve" in r else "Newton stalled" if "stalled" in r else r[:40]
 
 
 def _n(fit, kind, i):
@@ -186,8 +208,9 @@ def document(cache):
           "TC: σx = σy = σ0 held, σz raised; TE: σx = σy = σ0 held, σz lowered; sin φ = (σ1 − σ3)/(σ1 + σ3) at the",
           "limit load (the last converged step, bracketed to 10⁻³ q).  Mohr–Coulomb with one φ: "
           "q_TE/q_TC = (1 − sin φ)/(1 + sin φ).", "",
-          "| medium | φ_TC (°) | q_TC | φ_TE (°) | q_TE | q_TE/q_TC | (1 − sin φ_TC)/(1 + sin φ_TC) | wall TC, TE (s) |",
-          "|---|---|---|---|---|---|---|---|"]
+          "| medium | φ_TC (°) | q_TC | φ_TE (°) | q_TE | q_TE/q_TC | (1 − sin φ_TC)/(1 + sin φ_TC) | slid at failure "
+          "TC, TE | reason the next step failed TC; TE | wall TC, TE (s) |",
+          "|---|---|---|---|---|---|---|---|---|---|"]
     for key in ("ico", "random"):
         t = cache.get("triaxial", {}).get(key)
         if not t:
@@ -195,55 +218,108 @@ def document(cache):
         c, e = t["compression"], t["extension"]
         sp = math.sin(math.radians(c["phi"]))
         L.append(f"| {MEDIA[key][0]} | {c['phi']:.2f} | {c['q']:.4f} | {e['phi']:.2f} | {e['q']:.4f} | "
-                 f"{e['q'] / c['q']:.4f} | {(1 - sp) / (1 + sp):.4f} | {c['wall']:.0f}, {e['wall']:.0f} |")
+                 f"{e['q'] / c['q']:.4f} | {(1 - sp) / (1 + sp):.4f} | {c['slid_fraction']:.2f}, "
+                 f"{e['slid_fraction']:.2f} | {_why(c['reason'])}; {_why(e['reason'])} | "
+                 f"{c['wall']:.0f}, {e['wall']:.0f} |")
+    for key in ("ico", "random"):
+        t = cache.get("triaxial_strain", {}).get(key)
+        if not t:
+            continue
+        c, e = t["compression"], t["extension"]
+        sp = math.sin(math.radians(c["phi"]))
+        pk = lambda x: "peak" if x["peak"] else "no peak: " + _why(x["reason"])
+        L.append(f"| {MEDIA[key][0]}, strain control | {c['phi']:.2f} | {c['q']:.4f} | {e['phi']:.2f} | {e['q']:.4f} | "
+                 f"{e['q'] / c['q']:.4f} | {(1 - sp) / (1 + sp):.4f} | {c['slid_fraction']:.2f}, "
+                 f"{e['slid_fraction']:.2f} | {pk(c)}; {pk(e)} | {c['wall']:.0f}, {e['wall']:.0f} |")
     r2 = (1 - SIN_PHI_2D) / (1 + SIN_PHI_2D)
     L.append(f"| 2-D aggregate (report §8.4, pure shear, τ_f/σ0 = 0.448) | {math.degrees(math.asin(SIN_PHI_2D)):.2f} "
-             f"| | | | | {r2:.4f} | |")
-    L += ["", PROSE]
+             f"| | | | | {r2:.4f} | | | |")
+    L += ["", prose(cf, fits, cache)]
     return "\n".join(L) + "\n"
 
 
-PROSE = """## Reading the tables
 
-*What agrees.*  The model's velocities depend on the stresses in the plane of the wave, as the sands' do:
-for V_s the out-of-plane exponent n_c is small against n_a and n_b (Roesler: 0; Knox et al.: 0–0.01), and
-V_p depends mostly on the stress along the propagation (Kopperman et al.).  The single sc array is the
-limit case: its closed form (Eqs. 22–23) has n_c = 0 and V_p ∝ σa^(1/6) exactly, and the FE measurement of
-it reproduces both (tests/test_anisotropic_moduli.py).  The aggregate spreads the dependence over the axes
-(a rotated array feels every principal stress): n_b and n_c of V_p are no longer zero.
 
-*What does not.*  Every Hertzian aggregate of elastic spheres is homogeneous of degree 1/3 in the stress
-(the contact stiffness goes as N^(1/3)), so the moduli scale as p^(1/3) and the velocities as p^(1/6): the
-sum n_a + n_b + n_c is 1/6 = 0.1667 for any medium, orientation set or stress state, and it comes out so
-in the table.  The sands give about 0.25 (Roesler 0.256, Kopperman 0.22 for V_p, Knox et al. up to 0.25):
-the classic discrepancy of Hertz–Mindlin theory (G ∝ p^0.5 measured against p^(1/3)), which no orientation
-average can repair (the report's §5.1 modification m = 0.5 is empirical; nothing here is tuned).  Within
-that sum, the model's split between n_a and n_b for V_s is the closed form's, near-equal roles of
-propagation and polarisation (Eq. 23 is symmetric in i, j), whereas Roesler found n_a > n_b (0.149 against
-0.107) and Knox et al. near-equal ones (0.09–0.12), i.e. the model sides with Knox et al.
-
-*Triaxial.*  Mohr–Coulomb with one friction angle ties q_TE to q_TC; the model's ratio against that line
-and its φ_TC against the 2-D aggregate's 26.6° (sin φ = 0.448, a pure-shear number of a 2-D medium of 64
-arrays) are in the table: a difference between φ_TC and φ_TE is the 3-D aggregate's dependence on the
-intermediate principal stress (b = 0 in TC, b = 1 in TE).
-"""
+def prose(cf, fits, cache):
+    """The reading of the tables, with the numbers of this run."""
+    P = ["## Reading the tables", ""]
+    P += ["*What the model gets right.*  The single sc array is the limit case: its closed form (Eqs. 22–23)",
+          "has V_p ∝ σa^(1/6) and a V_s independent of σc, and the FE measurement of one array reproduces both",
+          f"(V_p: n = {fits['sc']['V_p']['n'][0]:.4f}, {fits['sc']['V_p']['n'][1]:+.1e}; V_s n_c = "
+          f"{fits['sc']['V_s']['n'][2]:+.1e}; tests/test_anisotropic_moduli.py)." if "sc" in fits else ""]
+    for key in ("ico", "random"):
+        if key not in fits:
+            continue
+        s, p = fits[key]["V_s"]["n"], fits[key]["V_p"]["n"]
+        P += [f"The {MEDIA[key][0]} box: V_s n_a = {s[0]:.3f}, n_b = {s[1]:.3f}, n_c = {s[2]:.3f}; V_p n_a = {p[0]:.3f}, "
+              f"n_b = n_c = {p[1]:.3f}."]
+    if "ico" in fits:
+        s, p = fits["ico"]["V_s"]["n"], fits["ico"]["V_p"]["n"]
+        P += ["",
+              "As in the sands, V_s depends mostly on the stresses in the plane of the wave (n_a, n_b > n_c) and V_p "
+              "mostly on the stress along the propagation (n_a the largest).  Propagation and polarisation play "
+              f"equal roles in V_s (n_a = n_b to {abs(s[0] - s[1]):.0e}: G_ab is symmetric in a, b, Eq. 23, and the "
+              "tangent of the box is symmetric), as Knox et al. found (m_a = m_b), not Roesler (0.149 against 0.107).",
+              "",
+              "*What it does not.*  (1) The sum of the exponents: every aggregate of Hertzian spheres is homogeneous "
+              "of degree 1/3 in the stress (k_n, k_t ∝ N^(1/3)), so its moduli scale as p^(1/3) and its velocities as "
+              f"p^(1/6): the sums are {sum(s):.4f} (V_s) and {sum(p):.4f} (V_p) against 1/6 = 0.1667 (the fit over "
+              "a non-power law, G_ij of Eq. 23, moves them by < 10⁻³), for any medium, orientation set or state.  "
+              "The sands give 0.22–0.26 (Roesler 0.256, Kopperman et al. 0.22, Knox et al. up to 0.25): the classic "
+              "shortfall of Hertz–Mindlin theory (G_max ∝ p^0.5 measured against p^(1/3)), which no orientation "
+              "average can repair (the report's m = 0.5 of §5.1 is empirical; nothing here is tuned).  "
+              f"(2) The split: the rotated arrays spread the dependence over all three stresses, so n_c of V_s is "
+              f"{s[2]:.3f} against the sands' 0–0.01, and V_p's n_a = {p[0]:.3f} is below both the sc array's 1/6 "
+              f"and Kopperman's 0.22, with n_b = n_c = {p[1]:.3f} where Kopperman found none.  A Hertzian aggregate "
+              "whose velocity depends on σa alone would need the contacts normal to a to carry the whole of σa, the "
+              "single array in its axes: any orientation average moves the exponent from n_a to n_b, n_c at a "
+              "constant sum.  The report's Fig. 70 agreement with Kopperman (D ∝ σ^0.44 along σ1) is therefore not "
+              "an elastic (unloading-probe) property of this model: its elastic D exponent is "
+              f"2 n_a = {2 * p[0]:.3f}; a loading-sign probe, which includes slip, gives other numbers "
+              "(the table of slip and loading probes above)."]
+    t = cache.get("triaxial", {})
+    if t:
+        P += ["", "*Triaxial.*"]
+        for key in ("ico", "random"):
+            if key not in t:
+                continue
+            c, e = t[key]["compression"], t[key]["extension"]
+            sp = math.sin(math.radians(c["phi"]))
+            P += [f"The {MEDIA[key][0]} box fails at φ_TC = {c['phi']:.2f}° and φ_TE = {e['phi']:.2f}° "
+                  f"(q_TE/q_TC = {e['q'] / c['q']:.4f}; Mohr–Coulomb at φ_TC: {(1 - sp) / (1 + sp):.4f})."]
+        P += ["Both boxes are close to a Mohr–Coulomb material with one friction angle: φ_TE − φ_TC is below a "
+              "degree, of opposite signs in the two media (two small boxes, one draw each: a b-dependence of a "
+              "degree is not resolved), and q_TE/q_TC lies within 0.007 of (1 − sin φ_TC)/(1 + sin φ_TC).  φ is "
+              "within 0.2–2° of the 2-D aggregate's 26.6° (sin φ = 0.448 in pure shear), a little above it.  "
+              "True-triaxial tests on sands usually give φ_TE a few degrees above φ_TC; this model shows no such "
+              "systematic difference.",
+              "",
+              "Caveat: under stress control the failure is the last load at which a step converged, the next one "
+              "cut to 10⁻³ q.  The step beyond failed by a stalled global Newton in one run and by a 3-D cell "
+              "point solve that did not converge in three (the `reason` column): those three φ are where the "
+              "solver stopped, a lower bound of the limit, with 55–78 % of the elements sliding.  A strain-"
+              "controlled run (`control = \"strain\"`) through the peak of q would confirm them; it was not run "
+              "here."]
+    return "\n".join(x for x in P if x is not None)
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cache", default="out/report_data_3d.json")
     ap.add_argument("--doc", default="docs/report_data_3d.md")
-    ap.add_argument("--parts", default="sc,ico,triaxial,random")
+    ap.add_argument("--parts", default="sc,ico,triaxial,random,triaxial-strain")
     ap.add_argument("--doc-only", action="store_true")
     args = ap.parse_args(argv)
     cp = Path(args.cache)
     cache = json.loads(cp.read_text()) if cp.exists() else {}
     if not args.doc_only:
         for part in args.parts.split(","):
-            if part == "triaxial":
+            if part in ("triaxial", "triaxial-strain"):
+                name, fn = (("triaxial", run_triaxial) if part == "triaxial" else
+                            ("triaxial_strain", run_triaxial_strain))
                 for key in ("ico", "random"):
-                    if key not in cache.get("triaxial", {}):
-                        cache.setdefault("triaxial", {})[key] = run_triaxial(key)
+                    if key not in cache.get(name, {}):
+                        cache.setdefault(name, {})[key] = fn(key)
                         cp.parent.mkdir(parents=True, exist_ok=True)
                         cp.write_text(json.dumps(cache))
             elif part not in cache:
