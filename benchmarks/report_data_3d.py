@@ -150,7 +150,7 @@ def document(cache):
          "## Wave-velocity exponents under anisotropic stress", "",
          "V = B σa^n_a σb^n_b σc^n_c: for V_s, a is the direction of propagation, b of polarisation, c the third",
          "axis (all six (a, b) pairs pooled); for V_p, a is the propagation and (b, c) the two other axes (both",
-         f"orders pooled, so n_b = n_c).  Model: the elastic tangent (the `anisotropic-moduli` path: proportional",
+         "orders pooled, so n_b = n_c).  Model: the elastic tangent (the `anisotropic-moduli` path: proportional",
          "consolidation from isotropic, a reversal of 10⁻³ p of the deviator, central stress probes of 10⁻⁴ p of",
          "the six components) at the 27 states σx, σy, σz ∈ {0.7, 1.0, 1.4} kgf/cm² "
          f"({kgf_cm2_to_psi(0.7):.1f}–{kgf_cm2_to_psi(1.4):.1f} psi, σ1/σ3 ≤ 2), Christoffel velocities along the "

@@ -74,7 +74,6 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from skfem_granular.fe import voigt
 from skfem_granular.fe.newton import NewtonFailure
 from skfem_granular.fe.stepping import StepControl
 from skfem_granular.io.vtk import LoadClock
@@ -84,10 +83,12 @@ from skfem_granular.loading.legs import stress_leg
 from skfem_granular.loading.registry import Control, LoadPath, Stress, register, stress_only
 from skfem_granular.packings.regular_arrays import DYN_CM2_PER_KGF_CM2, POROSITY, QUARTZ_DENSITY_G_CM3
 
-__all__ = ["AnisotropicModuliLoading", "AnisotropicModuliHistory", "anisotropic_moduli", "consolidate", "probe_compliance", "moduli_of",
-           "christoffel_velocities", "fit_exponents", "sc_density", "REVERSAL", "AXES", "SHEAR_OF"]
+__all__ = ["AnisotropicModuliLoading", "AnisotropicModuliHistory", "anisotropic_moduli", "consolidate",
+           "probe_compliance", "loading_signs", "principal_fe", "moduli_of", "christoffel_velocities",
+           "fit_exponents", "velocity_record", "sc_density", "REVERSAL", "AXES", "SHEAR_OF"]
 
-#: The reversal of the consolidation deviator before the elastic probes, relative to p.
+#: The reversal of the consolidation deviator before the elastic probes (and the size of the
+#: loading-sign probes), relative to p.
 REVERSAL = 1e-3
 AXES = ("x", "y", "z")
 #: FE Voigt index of the shear of the axis pair (a, b).
@@ -114,7 +115,7 @@ class AnisotropicModuliLoading(Stepping):
                                                                               "the mean stress p")
     reversal: real(gt=0.0, le=0.1, unit="relative to p") = Field(
         REVERSAL, description="reversal of the consolidation deviator before the elastic probes, relative to p "
-                              "(largest component); at least 10 × probe")
+                              "(largest component), and the size of the loading-sign probes; at least 10 × probe")
     sphere_density: real(gt=0.0, le=30.0, unit="g/cm³") = Field(
         QUARTZ_DENSITY_G_CM3, description="density ρ_s of the spheres; the packing's density is ρ_s(1 − n_sc)")
     control: Control = Field("stress", description="must be 'stress' (stress probes)")
