@@ -173,6 +173,13 @@ def document(cache):
         L.append(f"| model: {MEDIA[key][0]} | {_n(fit, 'V_s', 0)} | {_n(fit, 'V_s', 1)} | {_n(fit, 'V_s', 2)} | "
                  f"{fit['V_s']['rms']:.1e} | {_n(fit, 'V_p', 0)} | {_n(fit, 'V_p', 1)} | {fit['V_p']['rms']:.1e} | "
                  f"{n} states, {cache[key]['wall']:.0f} s |")
+    for key in ("ico", "random"):
+        if key not in cache:
+            continue
+        fit, n = fit_of(cache[key], "loading")
+        L.append(f"| (loading-sign tangent, not a wave speed: {MEDIA[key][0]}) | {_n(fit, 'V_s', 0)} | "
+                 f"{_n(fit, 'V_s', 1)} | {_n(fit, 'V_s', 2)} | {fit['V_s']['rms']:.1e} | {_n(fit, 'V_p', 0)} | "
+                 f"{_n(fit, 'V_p', 1)} | {fit['V_p']['rms']:.1e} | {n} states |")
     L += ["", "Sum of the exponents (V ∝ p^(n_a + n_b + n_c) when all stresses scale together):", "",
           "| source | V_s | V_p |", "|---|---|---|",
           "| Roesler (1979) | 0.256 | — |", "| Knox et al. (1982) | 0.18–0.25 | — |",
