@@ -190,19 +190,26 @@ def document(cache):
     # consolidation slip and the loading-sign tangent
     L += ["", "Slip at consolidation (fraction of elements with a sliding contact at the end of the proportional",
           "path) and the loading-sign tangent (one-sided probes continuing the deviator) against the elastic one:",
-          "", "| medium | states with slip | largest slid fraction (state) | loading/elastic D (min … max) | "
-          "loading/elastic G (min … max) | asymmetry of C, elastic (max) | loading (max) |",
-          "|---|---|---|---|---|---|---|"]
+          "The loading-sign probes are of 10⁻³ p (the reversal's size), taken again at 2 and 10 × that when one of",
+          "the six did not converge; the column gives the states where one size converged and the sizes used.",
+          "The D ratio includes the reversal's move of the stress (10⁻³ p, ≤ 5·10⁻⁴ in D).", "",
+          "| medium | states with slip | largest slid fraction (state) | loading probes converged (size / 10⁻³ p) | "
+          "loading/elastic D (min … max) | loading/elastic G (min … max) | asymmetry of C, elastic (max) | "
+          "loading (max) |",
+          "|---|---|---|---|---|---|---|---|"]
     for key in ("sc", "ico", "random"):
         if key not in cache:
             continue
-        runs = [r for r in cache[key]["runs"] if r["elastic"] and r["loading"]]
-        slid = [(r["slid_fraction"] or 0.0, r["state"]) for r in runs]
+        allr = [r for r in cache[key]["runs"] if r["slid_fraction"] is not None]
+        runs = [r for r in allr if r["elastic"] and r["loading"]]
+        slid = [(r["slid_fraction"], r["state"]) for r in allr]
         ns = sum(1 for s, _ in slid if s > 0)
         mx = max(slid)
+        sizes = sorted({round(r["loading"].get("probe_size", 0.0) / (1e-3 * sum(r["state"]) / 3), 3) for r in runs})
         rD = [r["loading"]["D"][c] / r["elastic"]["D"][c] for r in runs for c in "xyz"]
         rG = [r["loading"]["G"][c] / r["elastic"]["G"][c] for r in runs for c in ("yz", "xz", "xy")]
-        L.append(f"| {MEDIA[key][0]} | {ns} of {len(runs)} | {mx[0]:.3f} ({mx[1]}) | {min(rD):.4f} … {max(rD):.4f} | "
+        L.append(f"| {MEDIA[key][0]} | {ns} of {len(allr)} | {(f"{mx[0]:.3f} ({mx[1]})" if mx[0] > 0 else "none")} | {len(runs)} of {len(allr)} "
+                 f"(× {', '.join(f'{s:g}' for s in sizes)}) | {min(rD):.4f} … {max(rD):.4f} | "
                  f"{min(rG):.4f} … {max(rG):.4f} | {max(r['elastic']['asymmetry'] for r in runs):.1e} | "
                  f"{max(r['loading']['asymmetry'] for r in runs):.1e} |")
     if "ico" in cache:

@@ -16,11 +16,14 @@ The path, per state (σx, σy, σz) (one run per state):
    σ(λ) = p + λ(σ − p), λ from 0 to 1 in the scene's stress steps;
 2. **loading-sign tangent**: from the consolidated state, six one-sided
    trial probes (each reverted), Δσ = g_k Δ_L e_k of the size of the
-   reversal, Δ_L = ``reversal`` × p (a probe that does not converge is taken
-   again at 2 Δ_L; the size used is reported as ``probe_size``; at 10⁻⁴ p a
-   loading shear probe of the icosahedral box can stall at a relative
-   residual of 7·10⁻⁸, a point cycling at its stick–slip kink, while the
-   same probe at 10⁻³ p converges to 10⁻¹⁵):
+   reversal, Δ_L = ``reversal`` × p (if a probe does not converge all six
+   are taken again at 2 and then 10 Δ_L, :data:`LOADING_PROBES`; the size
+   used is reported as ``probe_size``, and ``loading`` is None when none
+   converged).  Newton stalls on these probes where contacts enter slip: on
+   the icosahedral 5×4×3 box at 10⁻⁴ p a shear probe stalled at a relative
+   residual of 7·10⁻⁸ (σ = (0.7, 0.7, 1.0)) while the same probe at 10⁻³ p
+   converged to 10⁻¹⁵, and at σ = (1.0, 0.7, 1.4) the σx and σyz probes
+   stalled at 10⁻³ and 2·10⁻³ p and converged at 10⁻² p:
    for a normal component g_k continues the consolidation deviator (more
    compression where σ_k > p, less where σ_k < p, more where σ_k = p), for a
    shear component g_k = +1.  Contacts that a probe loads further slide or
@@ -85,12 +88,14 @@ from skfem_granular.packings.regular_arrays import DYN_CM2_PER_KGF_CM2, POROSITY
 
 __all__ = ["AnisotropicModuliLoading", "AnisotropicModuliHistory", "anisotropic_moduli", "consolidate",
            "probe_compliance", "loading_signs", "principal_fe", "moduli_of", "christoffel_velocities",
-           "fit_exponents", "velocity_record", "sc_density", "REVERSAL", "AXES", "SHEAR_OF"]
+           "fit_exponents", "velocity_record", "sc_density", "REVERSAL", "LOADING_PROBES", "AXES", "SHEAR_OF"]
 
 #: The reversal of the consolidation deviator before the elastic probes (and the size of the
 #: loading-sign probes), relative to p.
 REVERSAL = 1e-3
 AXES = ("x", "y", "z")
+#: The sizes of the loading-sign probes tried in turn, in units of the reversal × p.
+LOADING_PROBES = np.array([1.0, 2.0, 10.0])
 #: FE Voigt index of the shear of the axis pair (a, b).
 SHEAR_OF = {frozenset((1, 2)): 3, frozenset((0, 2)): 4, frozenset((0, 1)): 5}
 _UNITS = {"stress": "kgf/cm², compression positive", "moduli": "kgf/cm²", "compliance": "cm²/kgf (FE Voigt "
@@ -264,7 +269,7 @@ def anisotropic_moduli(solver, sigma, ctl: StepControl, probe=MODULUS_PROBE, rev
         return res
     out["slid_fraction"] = r.rows[-1]["slid_fraction"] if r.rows else 0.0
     base = principal_fe(s)
-    for dl in (float(reversal) * p, 2.0 * float(reversal) * p):
+    for dl in LOADING_PROBES * float(reversal) * p:
         try:
             S_load = probe_compliance(solver, base, dl, loading_signs(s))
         except NewtonFailure:
