@@ -205,10 +205,11 @@ def document(cache):
         slid = [(r["slid_fraction"], r["state"]) for r in allr]
         ns = sum(1 for s, _ in slid if s > 0)
         mx = max(slid)
+        most = f"{mx[0]:.3f} ({mx[1]})" if mx[0] > 0 else "none"
         sizes = sorted({round(r["loading"].get("probe_size", 0.0) / (1e-3 * sum(r["state"]) / 3), 3) for r in runs})
         rD = [r["loading"]["D"][c] / r["elastic"]["D"][c] for r in runs for c in "xyz"]
         rG = [r["loading"]["G"][c] / r["elastic"]["G"][c] for r in runs for c in ("yz", "xz", "xy")]
-        L.append(f"| {MEDIA[key][0]} | {ns} of {len(allr)} | {(f"{mx[0]:.3f} ({mx[1]})" if mx[0] > 0 else "none")} | {len(runs)} of {len(allr)} "
+        L.append(f"| {MEDIA[key][0]} | {ns} of {len(allr)} | {most} | {len(runs)} of {len(allr)} "
                  f"(× {', '.join(f'{s:g}' for s in sizes)}) | {min(rD):.4f} … {max(rD):.4f} | "
                  f"{min(rG):.4f} … {max(rG):.4f} | {max(r['elastic']['asymmetry'] for r in runs):.1e} | "
                  f"{max(r['loading']['asymmetry'] for r in runs):.1e} |")
