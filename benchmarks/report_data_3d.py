@@ -280,18 +280,24 @@ def prose(cf, fits, cache):
               "of degree 1/3 in the stress (k_n, k_t ∝ N^(1/3)), so its moduli scale as p^(1/3) and its velocities as "
               f"p^(1/6): the sums are {sum(s):.4f} (V_s) and {sum(p):.4f} (V_p) against 1/6 = 0.1667 (the fit over "
               "a non-power law, G_ij of Eq. 23, moves them by < 10⁻³), for any medium, orientation set or state.  "
-              "The sands give 0.22–0.26 (Roesler 0.256, Kopperman et al. 0.22, Knox et al. up to 0.25): the classic "
+              "The sands give 0.18–0.26 (Roesler 0.256, Kopperman et al. 0.22, Knox et al. 0.18–0.25): the classic "
               "shortfall of Hertz–Mindlin theory (G_max ∝ p^0.5 measured against p^(1/3)), which no orientation "
               "average can repair (the report's m = 0.5 of §5.1 is empirical; nothing here is tuned).  "
               f"(2) The split: the rotated arrays spread the dependence over all three stresses, so n_c of V_s is "
               f"{s[2]:.3f} against the sands' 0–0.01, and V_p's n_a = {p[0]:.3f} is below both the sc array's 1/6 "
               f"and Kopperman's 0.22, with n_b = n_c = {p[1]:.3f} where Kopperman found none.  A Hertzian aggregate "
-              "whose velocity depends on σa alone would need the contacts normal to a to carry the whole of σa, the "
-              "single array in its axes: any orientation average moves the exponent from n_a to n_b, n_c at a "
-              "constant sum.  The report's Fig. 70 agreement with Kopperman (D ∝ σ^0.44 along σ1) is therefore not "
+              "whose V_p depends on σa alone is the single array in its axes (its contacts normal to a carry σa "
+              "alone); in these boxes the orientation average moves part of the exponent from n_a to n_b and n_c "
+              "at a constant sum (1/6, 0, 0 for the array).  The report's Fig. 70 agreement with Kopperman (D ∝ σ^0.44 along σ1) is therefore not "
               "an elastic (unloading-probe) property of this model: its elastic D exponent is "
-              f"2 n_a = {2 * p[0]:.3f}; a loading-sign probe, which includes slip, gives other numbers "
-              "(the table of slip and loading probes above)."]
+              f"2 n_a = {2 * p[0]:.3f}."]
+        fl, nl = fit_of(cache["ico"], "loading")
+        P += ["", f"The loading-sign tangent (one-sided probes continuing the deviator, with slip) gives V_p n_a = "
+              f"{fl['V_p']['n'][0]:.3f} (D ∝ σa^{2 * fl['V_p']['n'][0]:.2f}) and n_b = n_c = {fl['V_p']['n'][1]:.3f} on "
+              f"the icosahedral box: nearer Kopperman's V_p ∝ σa^0.22 (D ∝ σ^0.44) than the elastic tangent, as the "
+              "report's remark on the probe signs of Fig. 70 suggests.  It is not a wave speed (a wave is an "
+              f"oscillation, both signs), and its fit covers only the {nl} of 27 states whose loading probes "
+              "converged (the table above)."]
     t = cache.get("triaxial", {})
     if t:
         P += ["", "*Triaxial.*"]
@@ -302,19 +308,38 @@ def prose(cf, fits, cache):
             sp = math.sin(math.radians(c["phi"]))
             P += [f"The {MEDIA[key][0]} box fails at φ_TC = {c['phi']:.2f}° and φ_TE = {e['phi']:.2f}° "
                   f"(q_TE/q_TC = {e['q'] / c['q']:.4f}; Mohr–Coulomb at φ_TC: {(1 - sp) / (1 + sp):.4f})."]
-        P += ["Both boxes are close to a Mohr–Coulomb material with one friction angle: φ_TE − φ_TC is below a "
-              "degree, of opposite signs in the two media (two small boxes, one draw each: a b-dependence of a "
-              "degree is not resolved), and q_TE/q_TC lies within 0.007 of (1 − sin φ_TC)/(1 + sin φ_TC).  φ is "
-              "within 0.2–2° of the 2-D aggregate's 26.6° (sin φ = 0.448 in pure shear), a little above it.  "
-              "True-triaxial tests on sands usually give φ_TE a few degrees above φ_TC; this model shows no such "
-              "systematic difference.",
+        keys = [k for k in ("ico", "random") if k in t]
+        runs = [t[k][m] for k in keys for m in ("compression", "extension")]
+        dphi = [t[k]["extension"]["phi"] - t[k]["compression"]["phi"] for k in keys]
+        dmc = [abs(t[k]["extension"]["q"] / t[k]["compression"]["q"]
+                   - (1 - math.sin(math.radians(t[k]["compression"]["phi"])))
+                   / (1 + math.sin(math.radians(t[k]["compression"]["phi"])))) for k in keys]
+        d2 = [r["phi"] - math.degrees(math.asin(SIN_PHI_2D)) for r in runs]
+        n_point = sum(1 for r in runs if "point solve" in (r["reason"] or ""))
+        slid = [r["slid_fraction"] for r in runs]
+        P += [f"φ_TE − φ_TC = {', '.join(f'{x:+.2f}°' for x in dphi)} ({', '.join(MEDIA[k][0] for k in keys)}): "
+              "below a degree or two, of either sign (two small boxes, one draw each: a b-dependence of that size "
+              "is not resolved), and q_TE/q_TC lies within "
+              f"{max(dmc):.4f} of (1 − sin φ_TC)/(1 + sin φ_TC): close to a Mohr–Coulomb material with one "
+              f"friction angle.  φ is {min(d2):+.2f}° … {max(d2):+.2f}° from the 2-D aggregate's 26.6° (sin φ = "
+              "0.448 in pure shear).  True-triaxial tests on sands usually give φ_TE a few degrees above φ_TC; "
+              "these boxes show no difference of that size.",
               "",
               "Caveat: under stress control the failure is the last load at which a step converged, the next one "
-              "cut to 10⁻³ q.  The step beyond failed by a stalled global Newton in one run and by a 3-D cell "
-              "point solve that did not converge in three (the `reason` column): those three φ are where the "
-              "solver stopped, a lower bound of the limit, with 55–78 % of the elements sliding.  A strain-"
-              "controlled run (`control = \"strain\"`) through the peak of q would confirm them; it was not run "
-              "here."]
+              f"cut to 10⁻³ q.  In {n_point} of the {len(runs)} runs the step beyond failed because a 3-D cell point "
+              "solve did not converge, in the others by a stalled global Newton (the `reason` column): a point-"
+              "solve failure says where the solver stopped, a lower bound of the limit load, not that the box "
+              f"has none beyond.  {100 * min(slid):.0f}–{100 * max(slid):.0f} % of the elements slide there."]
+        ts = cache.get("triaxial_strain", {})
+        for key in ("ico", "random"):
+            if key not in ts or key not in t:
+                continue
+            for mode, tag in (("compression", "TC"), ("extension", "TE")):
+                a, b = t[key][mode], ts[key][mode]
+                P += [f"Strain control, {MEDIA[key][0]}, {tag}: q = {b['q']:.4f} against {a['q']:.4f} under stress "
+                      f"control (φ {b['phi']:.2f}° against {a['phi']:.2f}°), "
+                      + ("a peak of q inside the path." if b["peak"] else
+                         f"no peak: the path ended first ({_why(b['reason'])}), so this q is a lower bound too.")]
     return "\n".join(x for x in P if x is not None)
 
 
