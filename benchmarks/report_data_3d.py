@@ -327,7 +327,8 @@ def prose(cf, fits, cache):
               "",
               "Caveat: under stress control the failure is the last load at which a step converged, the next one "
               f"cut to 10⁻³ q.  In {n_point} of the {len(runs)} runs the step beyond failed because a 3-D cell point "
-              "solve did not converge, in the others by a stalled global Newton (the `reason` column): a point-"
+              f"solve did not converge, in the {'other' if len(runs) - n_point == 1 else 'others'} by a stalled global "
+              "Newton (the `reason` column): a point-"
               "solve failure says where the solver stopped, a lower bound of the limit load, not that the box "
               f"has none beyond.  {100 * min(slid):.0f}–{100 * max(slid):.0f} % of the elements slide there."]
         ts = cache.get("triaxial_strain", {})
