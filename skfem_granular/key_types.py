@@ -303,7 +303,10 @@ class Stepping(Table):
     initial_step: _step = Field(0.02, description="first load step, fraction of the leg's load scale")
     min_step: _step = Field(1e-5, description="smallest step before giving up (fraction of the load scale)")
     max_step: _step = Field(0.05, description="largest step (fraction of the load scale)")
-    max_steps: integer(1, 10**7) = Field(10000, description="cap on accepted steps per run")
+    max_steps: integer(1, 10**7) = Field(
+        10000, description="cap on accepted steps per leg of the path (a monotonic path is one leg; a cyclic path "
+                           "one leg per quarter or half cycle, the modulus-reduction path per half cycle of each "
+                           "amplitude)")
     tol: real(gt=0.0, lt=1e-2) = Field(1e-8, description="Newton: relative residual of a converged step")
     max_iterations: integer(1, 1000) = Field(30, description="Newton iterations per load step")
     failure_resolution: real(gt=0.0, le=0.1) = Field(
