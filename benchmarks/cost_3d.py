@@ -67,7 +67,8 @@ class Timers:
     """Wall time and calls of wrapped methods."""
 
     def __init__(self):
-        self.t = {}
+        self.t = {}               # wall s
+        self.c = {}               # CPU s of this process
         self.n = {}
 
     def wrap(self, obj, name, key=None, on_call=None):
@@ -75,13 +76,14 @@ class Timers:
         f = getattr(obj, name)
 
         def g(*a, **kw):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             out = f(*a, **kw)
-            dt = time.perf_counter() - t0
+            dt, dc = time.perf_counter() - t0, time.process_time() - c0
             self.t[key] = self.t.get(key, 0.0) + dt
+            self.c[key] = self.c.get(key, 0.0) + dc
             self.n[key] = self.n.get(key, 0) + 1
             if on_call is not None:
-                on_call(a, kw, out, dt)
+                on_call(a, kw, out, dc)
             return out
 
         setattr(obj, name, g)
@@ -105,7 +107,7 @@ def elastic_reference(basis, solver, repeats=2):
     b = solver.external(triaxial_stress(SIGMA0, 1.0, "compression") - triaxial_stress(SIGMA0, 0.0, "compression"))
     best = None
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         K = fe.asm(linear_elasticity(lam, mu), basis)
         Kff = K[fr][:, fr].tocsr()
         t1 = time.perf_counter()
@@ -114,9 +116,9 @@ def elastic_reference(basis, solver, repeats=2):
         amg.factor(Kff)
         t2 = time.perf_counter()
         x = amg.solve(b[fr], rtol=1e-8)
-        t3 = time.perf_counter()
+        t3, c3 = time.perf_counter(), time.process_time()
         res = np.linalg.norm(Kff @ x - b[fr]) / np.linalg.norm(b[fr])
-        rec = dict(assemble=t1 - t0, setup=t2 - t1, solve=t3 - t2, total=t3 - t0,
+        rec = dict(assemble=t1 - t0, setup=t2 - t1, solve=t3 - t2, total=t3 - t0, cpu=c3 - c0,
                    its=amg.stats["krylov_iterations"], residual=res, fallback=amg.stats["direct_fallbacks"])
         if best is None or rec["total"] < best["total"]:
             best = rec
@@ -127,7 +129,7 @@ def triaxial_run(solver, mat, q_end):
     """Stress-controlled triaxial compression to q_end (kgf/cm²) with timers;
     returns the history and the measurements."""
     tm = Timers()
-    kernel = dict(contacts=0, seconds=0.0)
+    kernel = dict(contacts=0, seconds=0.0)          # CPU seconds
 
     def count_legs(a, kw, out, dt):
         kernel["contacts"] += a[0].n
@@ -142,17 +144,17 @@ def triaxial_run(solver, mat, q_end):
     solves = []
 
     def log_solve(a, kw, out, dt):
-        solves.append(dict(its=out[1], rtol=a[1], cap=a[2], seconds=dt))
+        solves.append(dict(its=out[1], rtol=a[1], cap=a[2], cpu=dt))
 
     tm.wrap(amg, "_bicgstab", "krylov", on_call=log_solve)
     tm.wrap(amg, "_build", "amg_setup")
     solver.set_isotropic(SIGMA0)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     r = stress_leg(solver, lambda lam: triaxial_stress(SIGMA0, lam, "compression"), q_end, StepControl(),
                    SIGMA0, 0.0, tau_of=lambda lam: lam, observe=observer_3d(solver), label="triaxial")
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     iters = r.newton_iterations + r.retry_failed_iterations
-    return r, dict(wall=wall, iterations=iters, timers=tm, solves=solves, kernel=kernel, stats=dict(amg.stats))
+    return r, dict(wall=wall, cpu=cpu, iterations=iters, timers=tm, solves=solves, kernel=kernel, stats=dict(amg.stats))
 
 
 def kernel_throughput(n=100_000, reps=5):
@@ -174,12 +176,13 @@ def kernel_throughput(n=100_000, reps=5):
         s, _ = law.plane_force_step(s, N, T)
     N1, T1 = legs(N, T)
     law.plane_force_step(s, N1, T1)
-    ts = []
+    ts, cs = [], []
     for _ in range(reps):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         law.plane_force_step(s, N1, T1)
         ts.append(time.perf_counter() - t0)
-    return n / float(np.median(ts)), float(np.mean(s.ng))
+        cs.append(time.process_time() - c0)
+    return n / float(np.median(cs)), n / float(np.median(ts)), float(np.mean(s.ng))
 
 
 def main():
@@ -188,9 +191,9 @@ def main():
     ap.add_argument("--q", type=float, default=0.3, help="the run's end, q/σ0 (default 0.3)")
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
-    rate, groups = kernel_throughput()
-    print(f"(d) plane kernel, 1e5 contacts, random plane legs, 1 substep, one thread: {rate:.3e} legs/s "
-          f"(mean groups {groups:.2f}; target >= 5e5)", flush=True)
+    rate, rate_wall, groups = kernel_throughput()
+    print(f"(d) plane kernel, 1e5 contacts, random plane legs, 1 substep, one thread: {rate:.3e} legs per CPU "
+          f"second ({rate_wall:.3e} per wall second; mean groups {groups:.2f}; target >= 5e5)", flush=True)
     rows = []
     for n in map(int, args.cells.split(",")):
         basis, mat, solver = build(n, args.seed)
@@ -205,24 +208,25 @@ def main():
         sv = m["solves"]
         its = np.array([s["its"] for s in sv], dtype=float)
         dec = np.array([s["its"] / max(-np.log10(s["rtol"]), 1.0) for s in sv])
-        parts = {k: tm.t.get(k, 0.0) / it for k in ("integrate", "assemble", "krylov", "amg_setup", "strain", "force")}
-        other = per - sum(v for k, v in parts.items() if k != "amg_setup")   # the setup is inside krylov's solve
+        parts = {k: tm.c.get(k, 0.0) / it for k in ("integrate", "assemble", "krylov", "amg_setup", "strain", "force")}
+        cper = m["cpu"] / it
+        other = cper - sum(v for k, v in parts.items() if k != "amg_setup")   # the setup is inside krylov's solve
         kern = m["kernel"]
         lps = kern["contacts"] / kern["seconds"] if kern["seconds"] else float("nan")
         slid = r.rows[-1]["slid_fraction"] if r.rows else 0.0
         print(f"n={n}: {r.steps} steps to q = {args.q:g} σ0 ({r.cut_steps} cut), {it} Newton iterations, "
-              f"{m['wall']:.1f} s; per iteration {per:.2f} s = {per / ref['total']:.2f} × elastic "
-              f"({per / (ref['setup'] + ref['solve']):.2f} × its AMG setup + solve alone) "
-              f"[integrate {parts['integrate']:.2f}, assemble {parts['assemble']:.3f}, linear solve "
+              f"{m['wall']:.1f} s ({m['cpu']:.1f} s CPU); per iteration {per:.2f} s = {per / ref['total']:.2f} × elastic "
+              f"({per / (ref['setup'] + ref['solve']):.2f} × its AMG setup + solve alone); CPU per iteration "
+              f"{cper:.2f} s = {cper / ref['cpu']:.2f} × elastic CPU {ref['cpu']:.2f} s [CPU s: integrate {parts['integrate']:.2f}, assemble {parts['assemble']:.3f}, linear solve "
               f"{parts['krylov']:.2f} (of it AMG setup {parts['amg_setup']:.2f}), strain+force "
               f"{parts['strain'] + parts['force']:.3f}, other {other:.3f}]; slid fraction {slid:.3f}", flush=True)
         print(f"n={n}: AMG {len(sv)} BiCGSTAB solves, its/solve mean {its.mean():.1f} median "
               f"{np.median(its):.0f} max {its.max():.0f}; its/decade mean {dec.mean():.2f}; "
               f"setups {m['stats']['amg_setups']}, fallbacks {m['stats']['direct_fallbacks']}; "
               f"kernel in the run {lps:.3e} legs/s ({kern['contacts']} legs)", flush=True)
-        rows.append(dict(n=n, dofs=solver.free.size, ref=ref["total"], per=per, ratio=per / ref["total"],
+        rows.append(dict(n=n, dofs=solver.free.size, ref=ref["cpu"], per=cper, ratio=cper / ref["cpu"],
                          its=its.mean(), dec=dec.mean(), lps=lps, parts=parts, steps=r.steps, it=it))
-    print("\n| n | DOFs | elastic s | per iteration s | ratio | integrate | assemble | solve | "
+    print("\n(CPU seconds of this process)\n| n | DOFs | elastic s | per iteration s | ratio | integrate | assemble | solve | "
           "AMG its/solve | its/decade | kernel legs/s in run |")
     print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for x in rows:
