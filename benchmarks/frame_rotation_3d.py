@@ -18,7 +18,7 @@ Every run: isotropic σ0 = 1 kgf/cm², triaxial compression under stress
 control with the default stepping (``StepControl()``) to failure (the limit
 load bracketed to ``failure_resolution``), the Solver's default linear
 solver ("auto": AMG above 10 000 free DOFs in 3-D).  Printed per run: q_f,
-φ_f (degrees), the steps, the Newton iterations, the wall time; then the
+φ_f (degrees), the steps, the Newton iterations, the CPU time of the run; then the
 spread (max − min)/mean of q_f and the range of φ_f over the rotations and
 over the seeds.  Units kgf/cm².
 """
@@ -50,9 +50,9 @@ def run(n, seed, R):
     Q = np.einsum("eij,kj->eik", mm.rotations, R)            # Q_e Rᵀ
     mat = ArrayElementMaterial3D(Q, basis.X.shape[1])
     solver = Solver(basis, mat, mm.L)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     r = triaxial(solver, SIGMA0, "compression", StepControl())
-    return r, time.perf_counter() - t0, solver.linear_solver
+    return r, time.process_time() - t0, solver.linear_solver
 
 
 def spread(x):
@@ -73,18 +73,24 @@ def main():
     n = args.cells
     print(f"{n}³ random box, triaxial compression to failure, σ0 = {SIGMA0} kgf/cm²")
     print("| medium seed | rotation R (rotation vector, deg) | q_f kgf/cm² | φ_f deg | steps | Newton its | "
-          "solver | wall s |")
+          "solver | CPU s |")
     print("|---:|---|---:|---:|---:|---:|---|---:|")
     out_rot, out_seed = [], []
-    cases = [(seeds[0], R) for R in Rs] + [(s, np.eye(3)) for s in seeds[1:]]
-    for k, (seed, R) in enumerate(cases):
+    # interleaved (rotation, other seed, rotation, ...) so that a run cut short
+    # still has both spreads
+    rot = [(seeds[0], R, "rotation") for R in Rs]
+    oth = [(s, np.eye(3), "seed") for s in seeds[1:]]
+    cases = [rot[0]]
+    for k in range(max(len(rot) - 1, len(oth))):
+        cases += rot[k + 1:k + 2] + oth[k:k + 1]
+    for k, (seed, R, kind) in enumerate(cases):
         r, wall, lin = run(n, seed, R)
         f = r.failure or {}
         q, phi = f.get("q", float("nan")), f.get("phi", float("nan"))
         rv = np.degrees(Rotation.from_matrix(R).as_rotvec())
         print(f"| {seed} | ({rv[0]:.1f}, {rv[1]:.1f}, {rv[2]:.1f}) | {q:.4f} | {phi:.3f} | {r.steps} | "
               f"{r.newton_iterations + r.retry_failed_iterations} | {lin} | {wall:.0f} |", flush=True)
-        (out_rot if k < len(Rs) else out_seed).append((q, phi))
+        (out_rot if kind == "rotation" else out_seed).append((q, phi))
         if k == 0:
             out_seed.append((q, phi))
     qr, pr = np.array(out_rot).T
