@@ -40,6 +40,7 @@ import os
 import time
 
 import numpy as np
+import scipy.sparse.linalg as spla
 
 os.environ.setdefault("SKFEM_GRANULAR_THREADS", "1")
 
@@ -48,7 +49,7 @@ from skfem.models.elasticity import lame_parameters, linear_elasticity  # noqa: 
 
 from skfem_granular import QUARTZ_1964  # noqa: E402
 from skfem_granular.contact.yield_cone import YieldConeLaw  # noqa: E402
-from skfem_granular.fe.amg_solve import AMGSolver  # noqa: E402
+from skfem_granular.fe.amg_solve import AMGSolver, v_cycle_preconditioner  # noqa: E402
 from skfem_granular.fe.assembly import dof_components  # noqa: E402
 from skfem_granular.fe.cells.sc_array_3d import ArrayElementMaterial3D  # noqa: E402
 from skfem_granular.fe.linear_solve import _NestedDissectionSuperLU  # noqa: E402
@@ -118,11 +119,32 @@ def elastic_reference(basis, solver, repeats=2):
         x = amg.solve(b[fr], rtol=1e-8)
         t3, c3 = time.perf_counter(), time.process_time()
         res = np.linalg.norm(Kff @ x - b[fr]) / np.linalg.norm(b[fr])
-        rec = dict(assemble=t1 - t0, setup=t2 - t1, solve=t3 - t2, total=t3 - t0, cpu=c3 - c0,
+        rec = dict(K=Kff, ml=amg._ml, assemble=t1 - t0, setup=t2 - t1, solve=t3 - t2, total=t3 - t0, cpu=c3 - c0,
                    its=amg.stats["krylov_iterations"], residual=res, fallback=amg.stats["direct_fallbacks"])
         if best is None or rec["total"] < best["total"]:
             best = rec
     return best
+
+
+def preconditioner_ab(K, ml, rtol=1e-8, repeats=3):
+    """BiCGSTAB on K to rtol with pyamg's ``aspreconditioner`` against
+    ``fe.amg_solve.v_cycle_preconditioner`` on the same hierarchy, alternated
+    (CPU s, the fastest of ``repeats`` each); returns (pyamg s, ours s,
+    iterations of each, max |x_pyamg − x_ours|)."""
+
+    b = np.random.default_rng(1).standard_normal(K.shape[0])
+    out = {}
+    for _ in range(repeats):
+        for name, M in (("pyamg", ml.aspreconditioner(cycle="V")), ("ours", v_cycle_preconditioner(ml))):
+            its = [0]
+            c0 = time.process_time()
+            x, _ = spla.bicgstab(K, b, rtol=rtol, atol=0.0, maxiter=200, M=M,
+                                 callback=lambda _x: its.__setitem__(0, its[0] + 1))
+            dt = time.process_time() - c0
+            t, _, _ = out.get(name, (np.inf, 0, None))
+            out[name] = (min(t, dt), its[0], x)
+    return out["pyamg"][0], out["ours"][0], (out["pyamg"][1], out["ours"][1]), \
+        float(np.abs(out["pyamg"][2] - out["ours"][2]).max())
 
 
 def triaxial_run(solver, mat, q_end):
@@ -201,6 +223,11 @@ def main():
         print(f"n={n}: {solver.free.size} free DOFs, {mat.n} points, {3 * mat.n} contacts; elastic reference: "
               f"asm {ref['assemble']:.2f} s + AMG setup {ref['setup']:.2f} s + solve {ref['solve']:.2f} s "
               f"({ref['its']} its to 1e-8, residual {ref['residual']:.1e}) = {ref['total']:.2f} s", flush=True)
+        tp, to, its_ab, dx = preconditioner_ab(ref["K"], ref["ml"])
+        print(f"n={n}: BiCGSTAB to 1e-8 on the elastic K: pyamg aspreconditioner {tp:.2f} s, "
+              f"v_cycle_preconditioner {to:.2f} s CPU, ratio {tp / to:.2f}; iterations {its_ab}, "
+              f"max |Δx| = {dx:.1e}", flush=True)
+        del ref["K"], ref["ml"]
         r, m = triaxial_run(solver, mat, args.q * SIGMA0)
         it = max(m["iterations"], 1)
         tm = m["timers"]

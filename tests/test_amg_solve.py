@@ -1,6 +1,7 @@
 """linear_solver = "amg" (fe.amg_solve): smoothed-aggregation AMG of the
 symmetric part with the rigid-body modes preconditioning BiCGSTAB, the
-hierarchy reused across tangents.  The rigid-body modes are the null space of
+hierarchy reused across tangents; its V-cycle preconditioner is pyamg's
+bit for bit, with fewer fine-level products.  The rigid-body modes are the null space of
 the unsupported elastic stiffness; AMG solutions equal SuperLU's to the
 requested tolerance in 2-D (quad8) and 3-D (hex20); the iteration count does
 not grow with the mesh; a non-symmetric tangent converges on the symmetric
@@ -13,7 +14,7 @@ import skfem as fe
 
 from skfem_granular.app.run import run_scene
 from skfem_granular.fe import linear_solve
-from skfem_granular.fe.amg_solve import AMGSolver, rigid_body_modes
+from skfem_granular.fe.amg_solve import AMGSolver, rigid_body_modes, v_cycle_preconditioner
 from skfem_granular.fe.assembly import Assembler, dof_components, support_dofs
 from skfem_granular.fe.cells import LinearElasticCell
 from skfem_granular.fe.linear_solve import LinearSolver, _NestedDissectionSuperLU
@@ -251,3 +252,38 @@ def test_auto_picks_amg_only_in_3d_above_the_crossover(monkeypatch):
     # without components (not from the Solver) 3-D stays direct
     assert LinearSolver("auto", n=500, coords=np.zeros((3, 500))).name == "splu-nd"
     assert isinstance(LinearSolver("auto", n=500, coords=np.zeros((3, 500))).direct, _NestedDissectionSuperLU)
+
+
+@pytest.mark.parametrize("dim, n", [(2, 12), (3, 4)])
+def test_the_v_cycle_preconditioner_is_pyamgs_bit_for_bit_with_fewer_products(dim, n):
+    """M b of v_cycle_preconditioner equals ml.aspreconditioner("V") b exactly
+    (the same V-cycle from x = 0) on random vectors, and costs two fine-level
+    products A·x fewer per application (pyamg's two residual norms)."""
+    asm, b, free, D = _problem(dim, n)
+    K = _stiffness(asm, free, D)
+    a = AMGSolver(b.doflocs[:, free], dof_components(b)[free], direct=None)
+    a.factor(K)
+    ml = a._ml
+    assert len(ml.levels) >= 2
+    rng = np.random.default_rng(3)
+    ref, fast = ml.aspreconditioner(cycle="V"), v_cycle_preconditioner(ml)
+    for _ in range(3):
+        v = rng.standard_normal(free.size)
+        assert np.array_equal(ref @ v, fast @ v)
+    A0 = ml.levels[0].A
+    counts = []
+    for M in (ref, fast):
+        calls = [0]
+
+        class Counting(type(A0)):
+            def _matmul_vector(self, other):
+                calls[0] += 1
+                return super()._matmul_vector(other)
+
+        ml.levels[0].A = Counting(A0)
+        try:
+            M @ rng.standard_normal(free.size)
+        finally:
+            ml.levels[0].A = A0
+        counts.append(calls[0])
+    assert counts[0] - counts[1] == 2

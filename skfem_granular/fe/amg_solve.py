@@ -70,6 +70,30 @@ def rigid_body_modes(coords, components):
     return B
 
 
+def v_cycle_preconditioner(ml):
+    """The preconditioner M ≈ K⁻¹ of one V-cycle of the hierarchy ``ml`` from
+    a zero initial guess: bit for bit ``ml.aspreconditioner(cycle="V")``,
+    without the two fine-level residual norms pyamg's ``solve`` computes
+    around the cycle (‖b − A·0‖ before it and ‖b − A x‖ after it, for a
+    stopping test that one cycle never uses): 2 of the ~7 fine-level
+    matrix-vector products of a preconditioner application.  Falls back to
+    ``aspreconditioner`` where the hierarchy has one level or the pyamg
+    version has no ``_MultilevelSolver__solve`` (the V-cycle itself)."""
+    import scipy.sparse.linalg as spla          # third-party, lazy: see the imports above
+    cycle = getattr(ml, "_MultilevelSolver__solve", None)
+    if cycle is None or len(ml.levels) < 2:
+        return ml.aspreconditioner(cycle="V")
+    A = ml.levels[0].A
+
+    def matvec(b):
+        b = np.ravel(np.asarray(b, dtype=np.result_type(b, A.dtype)))
+        x = np.zeros_like(b)
+        cycle(0, x, b, "V", 1)
+        return x
+
+    return spla.LinearOperator(A.shape, matvec, dtype=A.dtype)
+
+
 class AMGSolver:
     """Smoothed-aggregation AMG (pyamg) on (K + Kᵀ)/2 preconditioning
     BiCGSTAB on K, the hierarchy reused across Newton iterations and steps.
@@ -102,6 +126,7 @@ class AMGSolver:
         self.maxiter = int(maxiter)
         self.rebuild_factor = float(rebuild_factor)
         self._ml = None                  # the hierarchy
+        self._M = None                   # its V-cycle as a preconditioner
         self._rate = None                # iterations per decade right after the build
         self._A = None
         self._direct = None              # the fallback's factors, of the current tangent only
@@ -113,6 +138,7 @@ class AMGSolver:
             raise ValueError(f"tangent has {A.shape[0]} rows, the solver was set up for {self.B.shape[0]} DOFs")
         S = (0.5 * (A + A.T)).tocsr()
         self._ml = self._pyamg.smoothed_aggregation_solver(S, B=self.B, strength="symmetric")
+        self._M = v_cycle_preconditioner(self._ml)
         self._rate = None
         self.stats["amg_setups"] += 1
 
@@ -128,7 +154,7 @@ class AMGSolver:
     def _bicgstab(self, b, rtol, maxiter):
         import scipy.sparse.linalg as spla      # third-party, lazy: see the imports above
         A = self._A
-        M = self._ml.aspreconditioner(cycle="V")
+        M = self._M
         count = [0]
 
         def cb(_):
@@ -210,4 +236,4 @@ class AMGSolver:
         return xs[0] if b.ndim == 1 else np.column_stack(xs)
 
 
-__all__ = ["AMGSolver", "rigid_body_modes"]
+__all__ = ["AMGSolver", "rigid_body_modes", "v_cycle_preconditioner"]
