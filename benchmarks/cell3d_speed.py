@@ -10,8 +10,9 @@ control with the default stepping to q = ``--q`` σ0, ``linear_solver =
 is then replayed on a cell of this module and on one of the reference
 module side by side (the two calls of each integrate back to back, so the
 machine's load hits both alike).  Printed: the summed time of each, their
-ratio, and the largest difference of the stress and the tangent between the
-two (relative to the largest entry).  Units kgf/cm².
+ratio, the largest difference of the stress and the tangent between the
+two (relative to the largest entry), and the share of contacts in gross slip
+at the end of the run (the active-set updates are exercised only there).  Units kgf/cm².
 """
 from __future__ import annotations
 
@@ -59,7 +60,7 @@ def record(n, seed, q):
     solver.set_isotropic(1.0)
     stress_leg(solver, lambda lam: triaxial_stress(1.0, lam, "compression"), q, StepControl(), 1.0, 0.0,
                tau_of=lambda lam: lam, observe=observer_3d(solver), label="triaxial")
-    return mm, basis, calls
+    return mm, basis, calls, float(np.mean(mat.fields()["slip"]))
 
 
 def main():
@@ -70,7 +71,7 @@ def main():
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
     Ref = load_reference(args.reference)
-    mm, basis, calls = record(args.cells, args.seed, args.q)
+    mm, basis, calls, slid = record(args.cells, args.seed, args.q)
     nqp = basis.X.shape[1]
     new, old = ArrayElementMaterial3D(mm.rotations, nqp), Ref(mm.rotations, nqp)
     for m in (new, old):
@@ -99,7 +100,7 @@ def main():
         dd = max(dd, float(np.abs(Dn - Do).max() / np.abs(Do).max()))
     print(f"{args.cells}³, {new.n} points, {k} integrate calls (triaxial to q = {args.q:g} σ0): "
           f"this module {t_new:.2f} s, reference {t_old:.2f} s, reference / this = {t_old / t_new:.2f}; "
-          f"max |Δσ|/|σ| = {ds:.1e}, max |ΔD|/|D| = {dd:.1e}")
+          f"max |Δσ|/|σ| = {ds:.1e}, max |ΔD|/|D| = {dd:.1e}; contacts in gross slip at the end {100 * slid:.1f} %")
 
 
 if __name__ == "__main__":
