@@ -139,7 +139,7 @@ def preconditioner_ab(K, ml, rtol=1e-8, repeats=3):
             its = [0]
             c0 = time.process_time()
             x, _ = spla.bicgstab(K, b, rtol=rtol, atol=0.0, maxiter=200, M=M,
-                                 callback=lambda _x: its.__setitem__(0, its[0] + 1))
+                                 callback=lambda _x, _its=its: _its.__setitem__(0, _its[0] + 1))
             dt = time.process_time() - c0
             t, _, _ = out.get(name, (np.inf, 0, None))
             out[name] = (min(t, dt), its[0], x)

@@ -276,8 +276,8 @@ def test_the_v_cycle_preconditioner_is_pyamgs_bit_for_bit_with_fewer_products(di
         calls = [0]
 
         class Counting(type(A0)):
-            def _matmul_vector(self, other):
-                calls[0] += 1
+            def _matmul_vector(self, other, _calls=calls):
+                _calls[0] += 1
                 return super()._matmul_vector(other)
 
         ml.levels[0].A = Counting(A0)
