@@ -43,8 +43,22 @@ def test_status_under_stress_control(loading, status, reason):
 
 
 def test_outcome_is_the_registry_entry_s():
-    """Every built-in path uses the one default; a path may bring its own."""
-    assert all(p.outcome is registry.reached for p in registry.REGISTRY.values())
+    """Every built-in path uses the one default but anisotropic-moduli, which
+    brings its own: it is "stopped" when a probe of the tangent did not
+    converge even if the consolidation reached its state."""
+    own = {k for k, p in registry.REGISTRY.items() if p.outcome is not registry.reached}
+    assert own == {"anisotropic-moduli"}
+    outcome = registry.REGISTRY["anisotropic-moduli"].outcome
+
+    class Probed:
+        message = ""
+        moduli = {"elastic": {}, "loading": {}}
+
+    assert outcome(None, Probed) == ("ok", None)
+    Probed.moduli = {"elastic": {}, "loading": None}
+    assert outcome(None, Probed) == ("stopped", "a probe did not converge")
+    Probed.message = "anisotropic-moduli: step below min_step"
+    assert outcome(None, Probed) == ("stopped", Probed.message)
 
     class Run:                       # what reached() reads: the loading table and the history
         class loading:
