@@ -305,6 +305,36 @@ def test_singular_tangent_is_a_newton_failure():
     assert issubclass(SingularTangent, RuntimeError) and not issubclass(SingularTangent, NewtonFailure)
 
 
+def test_non_finite_material_tangent_is_a_newton_failure_before_any_factorisation():
+    """A cell whose tangent has a NaN at one point (a diverging iterate) ends
+    the Newton solve with NewtonFailure naming it, the trial state reverted,
+    and no factorisation of the tangent (which would hand NaN to SuperLU)."""
+    from skfem_granular.fe.cells import LinearElasticCell
+    from skfem_granular.fe.newton import NewtonFailure
+    m = fe.MeshQuad.init_tensor(np.linspace(0, 1, 3), np.linspace(0, 1, 3))
+    b = fe.Basis(m, fe.ElementVector(fe.ElementQuadS2()), intorder=3)
+
+    class NaNTangent(LinearElasticCell):
+        reverted = 0
+
+        def integrate(self, strain):
+            s, D = super().integrate(strain)
+            D[0, 0, 1, 2] = np.nan
+            return s, D
+
+        def revert(self):
+            NaNTangent.reverted += 1
+            super().revert()
+
+    cell = NaNTangent(100.0, 0.2, b.nelems, b.X.shape[1], 2)
+    solver = Solver(b, cell, L=1.0)
+    before = dict(solver.linear.stats)
+    with pytest.raises(NewtonFailure, match=r"material tangent not finite at 1 of 16 points"):
+        solver.solve_step(np.array([-1.0, -1.0, 0.0]))
+    assert NaNTangent.reverted >= 1 and cell.trial is None
+    assert solver.linear.stats == before
+
+
 def test_a_stalled_newton_fails_early_and_changes_nothing_else():
     """Under load control a step whose Newton residual stops falling (the best
     of the last 5 iterations not below half the best before) fails there

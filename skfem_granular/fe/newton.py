@@ -549,6 +549,13 @@ class Solver:
             if w and stall_test and it >= 2 * w and min(res[-w:]) > STALL_FACTOR * min(res[:-w]):
                 raise fail(f"stalled after {it} iterations (residual {rn:.3e}: the best of the last {w} "
                                     f"is not below {STALL_FACTOR} × the best before)")
+            if not np.all(np.isfinite(D)):
+                # a cell's tangent with NaN/inf (a diverging iterate): fail as a
+                # singular tangent does, before a factorisation meets it
+                mat.revert()
+                bad = int(np.sum(~np.all(np.isfinite(D.reshape(-1, *D.shape[2:])), axis=0)))
+                raise NewtonFailure(f"material tangent not finite at {bad} of {D[0, 0].size} points "
+                                    f"(iteration {it})")
             K = self.asm.stiffness(D, fr)
             self.last_tangent = K
             try:
