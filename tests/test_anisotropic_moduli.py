@@ -24,7 +24,8 @@ from skfem_granular.loading.history3d import MODULUS_PROBE
 from skfem_granular.materials import QUARTZ_1964
 from skfem_granular.packings import regular_arrays as ra
 from skfem_granular.packings.regular_arrays import DYN_CM2_PER_KGF_CM2
-from skfem_granular.scene import SceneError, validate_scene
+from skfem_granular.scene import validate_scene
+from scene_errors import scene_error
 
 MAT = QUARTZ_1964
 RA_TO_FE = [0, 1, 2, 5, 4, 3]          # regular_arrays Voigt (11, 22, 33, 12, 13, 23) → FE (…, 23, 13, 12)
@@ -190,11 +191,7 @@ def test_scene_runs_one_run_per_state(tmp_path):
 
 
 def _bad(loading, key, medium=None):
-    sc = {"medium": medium or {"name": "random", "cells": [2, 2, 2]}, "loading": loading}
-    with pytest.raises(SceneError) as exc:
-        validate_scene(sc)
-    assert key in str(exc.value), str(exc.value)
-    return str(exc.value)
+    return scene_error({"medium": medium or {"name": "random", "cells": [2, 2, 2]}, "loading": loading}, key)
 
 
 def test_bad_keys_name_the_key():

@@ -31,7 +31,8 @@ from skfem_granular.loading.pure_shear_3d import (b_sweep, first_slip_prediction
                                                   strain_controlled_pure_shear_3d)
 from skfem_granular.loading.triaxial import triaxial
 from skfem_granular.materials import QUARTZ_1964
-from skfem_granular.scene import SceneError, validate_scene
+from skfem_granular.scene import validate_scene
+from scene_errors import scene_error
 
 MAT = QUARTZ_1964
 
@@ -161,11 +162,7 @@ def test_strain_control_passes_the_peak_of_a_random_box():
     np.testing.assert_allclose(r.array("p"), s0, rtol=1e-12)
 
 
-def _bad(sc, key):
-    with pytest.raises(SceneError) as exc:
-        validate_scene(sc)
-    assert key in str(exc.value), str(exc.value)
-    return str(exc.value)
+_bad = scene_error
 
 
 BOX = {"name": "random", "cells": [2, 2, 2]}

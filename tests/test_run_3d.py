@@ -22,7 +22,8 @@ from skfem_granular.loading.history3d import HISTORY3D_COLUMNS, MODULUS_PROBE
 from skfem_granular.loading.triaxial import mobilised_friction_angle, strain_controlled_triaxial, triaxial
 from skfem_granular.materials import QUARTZ_1964
 from skfem_granular.packings import regular_arrays as ra
-from skfem_granular.scene import SceneError, validate_scene
+from skfem_granular.scene import validate_scene
+from scene_errors import scene_error
 
 MAT = QUARTZ_1964
 #: regular_arrays orders Voigt components (11, 22, 33, 12, 13, 23); the FE (23, 13, 12)
@@ -143,11 +144,7 @@ def test_icosahedral_box_G_max_between_reuss_and_voigt():
     assert abs(e["K_max"] / b["K"] - 1) <= 1e-6
 
 
-def _bad(sc, key):
-    with pytest.raises(SceneError) as exc:
-        validate_scene(sc)
-    assert key in str(exc.value), str(exc.value)
-    return str(exc.value)
+_bad = scene_error
 
 
 BOX = {"name": "random", "cells": [2, 2, 2]}
