@@ -10,13 +10,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-
-def _default_sigint():
-    """In the child before exec: SIGINT to its default, as a terminal's Ctrl-C
-    finds it.  A shell without job control starts background commands with
-    SIGINT ignored, and an ignored signal stays ignored across exec: a suite
-    started with ``&`` would otherwise send Ctrl-C to a run that cannot hear it."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
+from child_process import default_sigint
 
 
 SCENE = """
@@ -98,7 +92,7 @@ def test_ctrl_c_exits_130_with_what_was_kept(tmp_path):
     out = tmp_path / "out"
     p = subprocess.Popen([sys.executable, "-m", "skfem_granular", "run", str(scene), "--out", str(out)],
                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                         preexec_fn=_default_sigint)
+                         preexec_fn=default_sigint)
     hist = out / "cyclic-shear_s1_a45_tc0.3" / "history.csv"
     try:
         _wait_for_steps(p, hist)

@@ -19,13 +19,7 @@ from pathlib import Path
 
 import pytest
 
-
-def _default_sigint():
-    """In the child before exec: SIGINT to its default, as a terminal's Ctrl-C
-    finds it.  A shell without job control starts background commands with
-    SIGINT ignored, and an ignored signal stays ignored across exec: a suite
-    started with ``&`` would otherwise send Ctrl-C to a run that cannot hear it."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
+from child_process import default_sigint
 
 
 pd = pytest.importorskip("pandas")
@@ -492,7 +486,7 @@ def test_interrupted_sweep_leaves_a_table_and_resumes(client, tmp_path):
     p = subprocess.Popen([sys.executable, "-m", "skfem_granular", "sweep", str(scene), "--out", str(out),
                           "--workers", "1"], env=_env(), cwd=tmp_path, stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True,
-                         preexec_fn=_default_sigint)
+                         preexec_fn=default_sigint)
     try:
         deadline = time.time() + 180
         while not (out / TABLE).exists() and time.time() < deadline and p.poll() is None:
