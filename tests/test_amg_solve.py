@@ -5,7 +5,9 @@ bit for bit, with fewer fine-level products.  The rigid-body modes are the null 
 the unsupported elastic stiffness; AMG solutions equal SuperLU's to the
 requested tolerance in 2-D (quad8) and 3-D (hex20); the iteration count does
 not grow with the mesh; a non-symmetric tangent converges on the symmetric
-part's hierarchy; a whole Newton path with "amg" equals the direct one."""
+part's hierarchy; after a direct fallback the LU of that tangent
+preconditions the next ones; a whole Newton path with "amg" equals the
+direct one."""
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -166,6 +168,81 @@ def test_a_failing_fresh_hierarchy_falls_back_to_the_direct_solve():
     assert np.linalg.norm(K @ x - rhs) <= 1e-10 * np.linalg.norm(rhs)
     assert ls.factor_of_current().det_sign() == 1
     assert ls.stats["factorizations"] == 1
+
+
+def _skew(K, scale, seed):
+    """K plus a sparse skew-symmetric part of relative size ``scale`` on K's
+    pattern (the Mindlin partial-slip tangent is not symmetric)."""
+    R = K.copy()
+    R.data = np.random.default_rng(seed).standard_normal(R.nnz) * np.abs(K.data)
+    return (K + scale * 0.5 * (R - R.T)).tocsr()
+
+
+def test_after_a_fallback_the_next_tangents_are_solved_on_its_lu():
+    """Near a limit load the hierarchy fails (here: one BiCGSTAB iteration
+    allowed) and the tangent is factored; the next Newton tangent differs by
+    a few per cent in a few elements and by a skew part: it is solved by
+    BiCGSTAB on the earlier LU to the requested tolerance, with no new
+    factorisation and a few iterations.  A tangent far from it (the LU fails
+    within ``lu_maxiter``, the failed hierarchy is not retried) is factored,
+    and its factors replace the old ones."""
+    asm, b, free, D = _problem(2, 6)
+    K1 = _skew(_stiffness(asm, free, D), 0.02, 8)
+    nel = b.nelems
+    E2 = np.ones(nel)
+    E2[np.random.default_rng(7).choice(nel, 4, replace=False)] = 0.97
+    asm2, _, _, D2 = _problem(2, 6, E2)
+    K2 = _skew(_stiffness(asm2, free, D2), 0.02, 8)           # the same skew part, E changed
+    fresh = _amg(b, free)                                      # what the hierarchy needs on K2
+    fresh.factor(K2)
+    fresh.solve(np.random.default_rng(5).standard_normal(free.size), rtol=1e-10)
+    ls = _amg(b, free)
+    ls.amg.maxiter = 1
+    rhs = np.random.default_rng(5).standard_normal(free.size)
+    ls.factor(K1)
+    ls.solve(rhs, rtol=1e-10)
+    assert ls.stats["direct_fallbacks"] == 1 and ls.stats["lu_preconditioned_solves"] == 0
+    lu1 = ls.amg._direct
+    ls.factor(K2)
+    assert ls.amg._direct is None and ls.amg._lu is lu1
+    for rtol in (1e-3, 1e-10):
+        its0 = ls.stats["krylov_iterations"]
+        x = ls.solve(rhs, rtol=rtol)
+        assert np.linalg.norm(K2 @ x - rhs) <= rtol * np.linalg.norm(rhs) * (1 + 1e-6)
+    # the point: a nearby tangent's LU is a better preconditioner than a fresh hierarchy
+    assert ls.stats["krylov_iterations"] - its0 < fresh.stats["krylov_iterations"] / 2
+    assert ls.stats["lu_preconditioned_solves"] == 2 and ls.stats["direct_fallbacks"] == 1
+    assert ls.stats["factorizations"] == 1
+    # far away: a third of the elements at a tenth of the stiffness, lu_maxiter 1
+    E3 = np.where(np.arange(nel) % 3 == 0, 0.1, 1.0)
+    asm3, _, _, D3 = _problem(2, 6, E3)
+    K3 = _skew(_stiffness(asm3, free, D3), 0.02, 9)
+    ls.amg.lu_maxiter = 1
+    ls.factor(K3)
+    x = ls.solve(rhs, rtol=1e-10)
+    assert np.linalg.norm(K3 @ x - rhs) <= 1e-10 * np.linalg.norm(rhs)
+    assert ls.stats["direct_fallbacks"] == 2 and ls.stats["factorizations"] == 2
+    assert ls.amg._lu is None and ls.amg._direct is not lu1          # one LU held
+    ls.factor(K2)
+    assert ls.amg._lu is not lu1 and ls.amg._lu is not None
+
+
+def test_the_monitors_factors_precondition_the_next_step():
+    """Strain and arc-length control factor each converged tangent for the
+    stability monitors: those factors are the preconditioner of the next
+    step's tangents (no hierarchy iterations, no new factorisation)."""
+    asm, b, free, D = _problem(3, 2)
+    K1 = _stiffness(asm, free, D)
+    K2 = _skew(K1 * 1.0, 0.01, 3)
+    ls = _amg(b, free)
+    ls.factor(K1)
+    f = ls.factor_of_current()
+    ls.factor(K2)
+    assert ls.amg._lu is f
+    rhs = np.random.default_rng(4).standard_normal(free.size)
+    x = ls.solve(rhs, rtol=1e-8)
+    assert np.linalg.norm(K2 @ x - rhs) <= 1e-8 * np.linalg.norm(rhs) * (1 + 1e-6)
+    assert ls.stats["lu_preconditioned_solves"] == 1 and ls.stats["factorizations"] == 1
 
 
 def test_the_stability_monitor_gets_an_exact_det_sign():

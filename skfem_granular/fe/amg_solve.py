@@ -26,6 +26,22 @@ a limit load), that one tangent is solved directly (SuperLU on the nested-
 dissection ordering), counted in ``stats["direct_fallbacks"]``; a singular
 tangent then raises :class:`SingularTangent` as the direct solvers do.
 
+Those factors are then **kept as the preconditioner of the following
+tangents**: once a direct factorisation exists (a fallback's, or the
+stability monitor's of a converged tangent), each solve first runs
+BiCGSTAB preconditioned by that LU, at most ``lu_maxiter`` (30) iterations;
+then the old hierarchy within its rate bound (no rebuild); only if both
+fail is the current tangent factored, and its factors replace the old ones.
+Near a limit load the tangent has soft modes a smoothed-aggregation
+hierarchy of the rigid-body near-null space does not capture (contacts
+near their Coulomb cap: a Mindlin tangential stiffness → 0 as |T| → fN,
+eqs. 3.9–3.12), and consecutive Newton tangents differ by ~1 %: on four
+consecutive near-failure tangents of a random 16³ box (56 349 DOFs) the
+LU of the first one brings BiCGSTAB to 1e-8 in 3–6 iterations (1–1.7 s)
+where a fresh factorisation costs 24 s and the hierarchy does not
+converge (docs/cost3d.md).  At most one LU is held: the old one is dropped
+before a new factorisation.
+
 The Newton solves keep no LU, hence no sign(det K).  When the stability
 monitors of strain and arc-length control ask for the factors of the
 converged tangent (:meth:`AMGSolver.factor_of_current`), that tangent is
@@ -104,12 +120,15 @@ class AMGSolver:
     ``rebuild_factor``: the rebuild bound on iterations per decade relative
     to the rate right after a build (module docstring).  ``direct``: a
     callable returning a fresh direct solver (``factor``/``solve``) for the
-    fallback.  ``stats`` counts
-    ``amg_setups``, ``krylov_iterations``, ``direct_fallbacks``."""
+    fallback.  ``lu_maxiter``: BiCGSTAB iterations per column on the LU of
+    an earlier tangent before that preconditioner counts as failed.
+    ``stats`` counts ``amg_setups``, ``krylov_iterations`` (all BiCGSTAB
+    iterations), ``direct_fallbacks``, ``monitor_factorizations`` and
+    ``lu_preconditioned_solves`` (columns solved on an earlier tangent's LU)."""
 
     name = "amg"
 
-    def __init__(self, coords, components, direct, maxiter=100, rebuild_factor=2.0):
+    def __init__(self, coords, components, direct, maxiter=100, rebuild_factor=2.0, lu_maxiter=30):
         try:
             import pyamg
         except ImportError:                               # a core dependency: only a broken install
@@ -118,19 +137,24 @@ class AMGSolver:
             raise ValueError("linear_solver 'amg' needs the DOF coordinates and components (the Solver passes them)")
         if not (isinstance(maxiter, (int, np.integer)) and maxiter >= 1):
             raise ValueError(f"amg maxiter must be an integer >= 1, got {maxiter!r}")
+        if not (isinstance(lu_maxiter, (int, np.integer)) and lu_maxiter >= 1):
+            raise ValueError(f"amg lu_maxiter must be an integer >= 1, got {lu_maxiter!r}")
         if not (np.isfinite(rebuild_factor) and rebuild_factor > 1.0):
             raise ValueError(f"amg rebuild_factor must be a number > 1, got {rebuild_factor!r}")
         self._pyamg = pyamg
         self.B = rigid_body_modes(coords, components)
         self._new_direct = direct
         self.maxiter = int(maxiter)
+        self.lu_maxiter = int(lu_maxiter)
         self.rebuild_factor = float(rebuild_factor)
         self._ml = None                  # the hierarchy
         self._M = None                   # its V-cycle as a preconditioner
         self._rate = None                # iterations per decade right after the build
         self._A = None
         self._direct = None              # the fallback's factors, of the current tangent only
-        self.stats = dict(amg_setups=0, krylov_iterations=0, direct_fallbacks=0, monitor_factorizations=0)
+        self._lu = None                  # the factors of an earlier tangent: the preconditioner of this one
+        self.stats = dict(amg_setups=0, krylov_iterations=0, direct_fallbacks=0, monitor_factorizations=0,
+                          lu_preconditioned_solves=0)
 
     # ------------------------------------------------------------------ setup
     def _build(self, A):
@@ -146,15 +170,17 @@ class AMGSolver:
         """Take the tangent A for the next solves (no work: the hierarchy of
         an earlier tangent is kept until a solve asks for a rebuild)."""
         self._A = A.tocsr()
+        if self._direct is not None:                      # the last factors precondition the next tangents
+            self._lu = self._direct
         self._direct = None
         if self._ml is None:
             self._build(self._A)
 
     # ------------------------------------------------------------------ solve
-    def _bicgstab(self, b, rtol, maxiter):
+    def _bicgstab(self, b, rtol, maxiter, M=None):
         import scipy.sparse.linalg as spla      # third-party, lazy: see the imports above
         A = self._A
-        M = self._M
+        M = self._M if M is None else M
         count = [0]
 
         def cb(_):
@@ -174,9 +200,23 @@ class AMGSolver:
     def _rate_of(self, its, rtol):
         return its / max(-np.log10(rtol), 1.0)
 
+    def _lu_preconditioner(self):
+        import scipy.sparse.linalg as spla      # third-party, lazy: see the imports above
+        return spla.LinearOperator(self._A.shape, matvec=self._lu.solve, dtype=float)
+
     def _column(self, b, rtol):
         if not np.any(b):
             return np.zeros_like(b)
+        if self._lu is not None:                          # near a limit load: the earlier LU, then
+            x, _ = self._bicgstab(b, rtol, self.lu_maxiter, self._lu_preconditioner())
+            if x is not None:
+                self.stats["lu_preconditioned_solves"] += 1
+                return x
+            if self._rate is None:                        # no measured rate: no bound for the hierarchy
+                return None
+            cap = int(np.ceil(self.rebuild_factor * self._rate * max(-np.log10(rtol), 1.0)))
+            x, _ = self._bicgstab(b, rtol, min(self.maxiter, cap))   # the old hierarchy, no rebuild
+            return x                                      # None: factor this tangent
         fresh = self._rate is None
         # an old hierarchy gets the iterations its bound allows, no more
         cap = self.maxiter if fresh else min(self.maxiter, int(np.ceil(
@@ -197,6 +237,7 @@ class AMGSolver:
     def _fallback(self, b):
         from_direct = self._direct
         if from_direct is None:
+            self._lu = None                               # hold one LU at a time
             from_direct = self._new_direct()
             from_direct.factor(self._A)                   # SingularTangent propagates
             self._direct = from_direct
@@ -209,6 +250,7 @@ class AMGSolver:
         now (once per tangent, counted in ``monitor_factorizations``); None
         when the tangent is singular (the monitor then reports det K = 0)."""
         if self._direct is None and self._A is not None:
+            self._lu = None                               # hold one LU at a time
             d = self._new_direct()
             try:
                 d.factor(self._A)

@@ -349,8 +349,9 @@ class LinearSolver:
     aggregation AMG on (K + Kᵀ)/2 with the rigid-body modes, BiCGSTAB on K to
     ``rtol``, the hierarchy reused across iterations and steps and rebuilt
     when the iteration rate grows or a solve fails (then, if a fresh
-    hierarchy fails too, that tangent is factored by ``splu-nd``).  Its
-    solves keep no LU: :meth:`factor_of_current` factors the current
+    hierarchy fails too, that tangent is factored by ``splu-nd``, and those
+    factors precondition BiCGSTAB on the following tangents).  Its
+    solves keep no LU of the current tangent: :meth:`factor_of_current` factors the current
     tangent by ``splu-nd`` when a stability monitor asks (exact det K sign,
     one factorisation per converged step of strain / arc-length control).
 
@@ -392,12 +393,13 @@ class LinearSolver:
         self._A = None                    # the current tangent
         self._current = False             # the factors are those of the current tangent
         self.stats = dict(factorizations=0, solves=0, krylov_iterations=0, refactorizations=0,
-                          amg_setups=0, direct_fallbacks=0)
+                          amg_setups=0, direct_fallbacks=0, lu_preconditioned_solves=0)
 
     def _amg_stats(self):
         a = self.amg.stats
         self.stats.update(amg_setups=a["amg_setups"], direct_fallbacks=a["direct_fallbacks"],
                           krylov_iterations=a["krylov_iterations"],
+                          lu_preconditioned_solves=a["lu_preconditioned_solves"],
                           factorizations=a["direct_fallbacks"] + a["monitor_factorizations"])
 
     def _factor(self, A):
