@@ -289,6 +289,9 @@ def test_a_newton_path_with_amg_equals_the_direct_one(monkeypatch):
     monkeypatch.setattr(AMGSolver, "_build", lambda self, A: (builds.append(1), build(self, A)))
     a, b = _scene_run("splu", "strain"), _scene_run("amg", "strain")
     assert a["linear_solver"] == "splu" and b["linear_solver"] == "amg"
+    la, lb = a["linear_stats"], b["linear_stats"]           # the counters reach summary.json
+    assert la["factorizations"] == la["solves"] >= a["newton_iterations"] and la["amg_setups"] == 0
+    assert lb["amg_setups"] == len(builds) and lb["krylov_iterations"] > 0
     assert max(a["element_first_slip"]) >= 0
     assert b["steps"] == a["steps"] and abs(b["newton_iterations"] - a["newton_iterations"]) <= a["steps"] / 10 + 1
     fa, fb = a["failure"], b["failure"]

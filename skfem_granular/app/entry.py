@@ -78,6 +78,9 @@ def run_entry(run, ctx, res, status, reason, wall):
                 wall_time_s=wall,
                 steps=res.steps, newton_iterations=res.newton_iterations, cut_steps=res.cut_steps,
                 line_search_cuts=res.line_search_cuts, linear_solver=solver.linear_solver,
+                # the linear solver's counters over the run: factorisations, solves, Krylov
+                # iterations; for "amg" hierarchy builds, direct fallbacks, LU-preconditioned solves
+                linear_stats=dict(solver.linear.stats),
                 # stick–slip corners (fe.newton): iterations in which some point changed
                 # state, steps solved with the regularised cap and its largest error, those
                 # of them polished to the report's cap and those that needed the continuation
