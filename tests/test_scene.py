@@ -191,6 +191,7 @@ BAD = [
     ({"loading": {"tol": 0.0}}, "loading.tol"),
     ({"loading": {"max_iterations": True}}, "loading.max_iterations"),
     ({"loading": {"failure_resolution": 0.5}}, "loading.failure_resolution"),
+    ({"loading": {"easy_iterations": 0}}, "loading.easy_iterations"),
     ({"output": {"every": 0}}, "output.every"),
     ({"output": {"vtu": 1}}, "output.vtu"),
     ({"output": {"dir": ""}}, "output.dir"),
@@ -340,8 +341,9 @@ def test_defaults_have_one_source():
     from skfem_granular.key_types import Stepping
     from skfem_granular.loading import StepControl
     c, d = StepControl(), default_scene().loading
-    for k in ("initial_step", "max_step", "min_step", "failure_resolution", "max_steps"):
+    for k in ("initial_step", "max_step", "min_step", "failure_resolution", "max_steps", "easy_iterations"):
         assert getattr(c, k) == getattr(d, k) == Stepping.model_fields[k].default
+    assert StepControl.of(default_scene().loading.model_copy(update={"easy_iterations": 9})).easy_iterations == 9
 
 
 def test_json_schema_accepts_scenes_and_rejects_bad_ones():

@@ -54,18 +54,20 @@ class StepControl:
     failure_resolution: float = _default("failure_resolution")
     max_steps: int = _default("max_steps")
     grow: float = 1.5
-    easy_iterations: int = 4
+    easy_iterations: int = _default("easy_iterations")
 
     @classmethod
     def of(cls, loading) -> "StepControl":
         """The stepping of a scene's [loading] table (a Stepping model)."""
         return cls(initial_step=loading.initial_step, max_step=loading.max_step, min_step=loading.min_step,
-                   failure_resolution=loading.failure_resolution, max_steps=loading.max_steps)
+                   failure_resolution=loading.failure_resolution, max_steps=loading.max_steps,
+                   easy_iterations=loading.easy_iterations)
 
     def fixed(self, steps):
         """The same stepping in ``steps`` equal steps of a unit leg (cut when needed)."""
         return StepControl(initial_step=1.0 / steps, max_step=1.0 / steps, min_step=self.min_step,
-                           failure_resolution=self.failure_resolution, max_steps=self.max_steps, grow=1.0)
+                           failure_resolution=self.failure_resolution, max_steps=self.max_steps, grow=1.0,
+                           easy_iterations=self.easy_iterations)
 
 
 @dataclass
