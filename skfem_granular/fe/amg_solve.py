@@ -200,6 +200,10 @@ class AMGSolver:
     def _rate_of(self, its, rtol):
         return its / max(-np.log10(rtol), 1.0)
 
+    def _old_hierarchy_cap(self, rtol):
+        """The iterations an old hierarchy gets: ``rebuild_factor`` × its rate per decade."""
+        return min(self.maxiter, int(np.ceil(self.rebuild_factor * self._rate * max(-np.log10(rtol), 1.0))))
+
     def _lu_preconditioner(self):
         import scipy.sparse.linalg as spla      # third-party, lazy: see the imports above
         return spla.LinearOperator(self._A.shape, matvec=self._lu.solve, dtype=float)
@@ -214,13 +218,11 @@ class AMGSolver:
                 return x
             if self._rate is None:                        # no measured rate: no bound for the hierarchy
                 return None
-            cap = int(np.ceil(self.rebuild_factor * self._rate * max(-np.log10(rtol), 1.0)))
-            x, _ = self._bicgstab(b, rtol, min(self.maxiter, cap))   # the old hierarchy, no rebuild
+            x, _ = self._bicgstab(b, rtol, self._old_hierarchy_cap(rtol))   # the old hierarchy, no rebuild
             return x                                      # None: factor this tangent
         fresh = self._rate is None
         # an old hierarchy gets the iterations its bound allows, no more
-        cap = self.maxiter if fresh else min(self.maxiter, int(np.ceil(
-            self.rebuild_factor * self._rate * max(-np.log10(rtol), 1.0))))
+        cap = self.maxiter if fresh else self._old_hierarchy_cap(rtol)
         x, its = self._bicgstab(b, rtol, cap)
         if x is not None:
             if fresh:
