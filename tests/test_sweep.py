@@ -344,7 +344,11 @@ def test_killed_worker_every_row_exactly_once(client, tmp_path):
     assert marker.exists()                              # a worker did die
     killed_pid = marker.read_text()
     assert len(df) == 6 and df["key"].is_unique and (df["status"] == "ok").all()
-    assert all(not w.endswith(":" + killed_pid) for w in df["worker"])   # ran elsewhere
+    # the killed run ran elsewhere: every run of the kill seed started after the kill (the first
+    # start of one kills its worker), while runs of other seeds may have finished on that worker before
+    killed_seed = df[df["medium.seed"] == 1]
+    assert len(killed_seed) == 2
+    assert all(not w.endswith(":" + killed_pid) for w in killed_seed["worker"])
     disk = read_results(tmp_path / "out")
     assert sorted(disk["key"]) == sorted(df["key"])
     # the cluster heals: both workers back for the tests that follow
