@@ -27,6 +27,16 @@ import argparse
 import time
 
 import numpy as np
+import pyamg
+import scipy.sparse.linalg as spla
+
+# the box and its "amg" Solver as the cost benchmark builds them (one thread;
+# benchmarks/ is on sys.path: this file's folder)
+from cost_3d import build
+from skfem_granular.fe import amg_solve
+from skfem_granular.fe.amg_solve import v_cycle_preconditioner
+from skfem_granular.fe.stepping import StepControl
+from skfem_granular.loading.triaxial import triaxial
 
 
 class _Enough(Exception):
@@ -36,13 +46,6 @@ class _Enough(Exception):
 def collect(n, count, amg_maxiter):
     """The first near-failure tangent of the random n³ box and the ``count``
     − 1 following ones (CSR), with the solver (its direct-solver factory)."""
-    from skfem_granular.fe import amg_solve
-    from skfem_granular.fe.cells.sc_array_3d import ArrayElementMaterial3D
-    from skfem_granular.fe.media3d import build_mesh_3d, random_medium_3d
-    from skfem_granular.fe.newton import Solver
-    from skfem_granular.fe.stepping import StepControl
-    from skfem_granular.loading.triaxial import triaxial
-
     kept, seen = [], [False]
     fallback, factor = amg_solve.AMGSolver._fallback, amg_solve.AMGSolver.factor
 
@@ -60,9 +63,7 @@ def collect(n, count, amg_maxiter):
             kept.append(A.tocsr().copy())
         return factor(self, A)
 
-    mm = build_mesh_3d(random_medium_3d(cells=(n, n, n), seed=0))
-    basis = mm.basis(reduced=True)
-    solver = Solver(basis, ArrayElementMaterial3D(mm.rotations, basis.X.shape[1]), mm.L, linear_solver="amg")
+    _, _, solver = build(n, 0)
     solver.linear.amg.maxiter = amg_maxiter
     amg_solve.AMGSolver._fallback, amg_solve.AMGSolver.factor = on_fallback, on_factor
     try:
@@ -76,7 +77,6 @@ def collect(n, count, amg_maxiter):
 
 
 def _bicgstab(A, b, M, rtol, maxiter):
-    import scipy.sparse.linalg as spla
     count = [0]
     t = time.process_time()
     with np.errstate(all="ignore"):
@@ -86,9 +86,6 @@ def _bicgstab(A, b, M, rtol, maxiter):
 
 
 def measure(kept, solver):
-    import pyamg
-    import scipy.sparse.linalg as spla
-    from skfem_granular.fe.amg_solve import v_cycle_preconditioner
     amg = solver.linear.amg
     b = np.random.default_rng(0).standard_normal(kept[0].shape[0])
     b /= np.linalg.norm(b)
