@@ -233,7 +233,7 @@ def test_the_monitors_factors_precondition_the_next_step():
     step's tangents (no hierarchy iterations, no new factorisation)."""
     asm, b, free, D = _problem(3, 2)
     K1 = _stiffness(asm, free, D)
-    K2 = _skew(K1 * 1.0, 0.01, 3)
+    K2 = _skew(K1, 0.01, 3)
     ls = _amg(b, free)
     ls.factor(K1)
     f = ls.factor_of_current()
