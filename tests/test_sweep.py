@@ -338,15 +338,15 @@ def test_relative_out_is_resolved_on_the_client(client, tmp_path, monkeypatch):
 
 
 def test_killed_worker_every_row_exactly_once(client, tmp_path):
-    marker = tmp_path / "killed"
+    marker, kill_seed = tmp_path / "killed", 1
     df = sweep(tiny(seeds=(0, 1, 2)), client=client, out=tmp_path / "out",
-               runner=partial(killing_runner, str(marker), 1), progress=False)
+               runner=partial(killing_runner, str(marker), kill_seed), progress=False)
     assert marker.exists()                              # a worker did die
     killed_pid = marker.read_text()
     assert len(df) == 6 and df["key"].is_unique and (df["status"] == "ok").all()
     # the killed run ran elsewhere: every run of the kill seed started after the kill (the first
     # start of one kills its worker), while runs of other seeds may have finished on that worker before
-    killed_seed = df[df["medium.seed"] == 1]
+    killed_seed = df[df["medium.seed"] == kill_seed]
     assert len(killed_seed) == 2
     assert all(not w.endswith(":" + killed_pid) for w in killed_seed["worker"])
     disk = read_results(tmp_path / "out")
