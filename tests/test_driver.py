@@ -335,6 +335,55 @@ def test_non_finite_material_tangent_is_a_newton_failure_before_any_factorisatio
     assert solver.linear.stats == before
 
 
+def test_an_iterate_the_cell_cannot_integrate_is_backtracked():
+    """A Newton trial iterate whose integration fails (a cell's point solve
+    that does not converge there: here a hardening cell that refuses
+    strains beyond a bound the first, linear, iterate overshoots) is halved
+    by the line search as a rising merit is, even on the first iteration,
+    and the step converges to the closed-form uniform strain of the
+    hardening law; without a line search the same step fails as before,
+    naming the material."""
+    from skfem_granular.fe.cells import LinearElasticCell
+    from skfem_granular.fe.newton import LINE_SEARCH_CUTS, NewtonFailure
+    from scipy.optimize import brentq
+    E, nu = 100.0, 0.2
+    k = E / ((1 + nu) * (1 - 2 * nu))            # 2(λ + μ): the plane-strain bulk of εxx = εyy = e
+    e_lin = -1.0 / k                             # the first (elastic) iterate under σxx = σyy = −1
+    a = 1.0 / e_lin ** 2                         # σ = (1 + a εᵀε) D ε: twice as stiff at 2 e_lin²
+    limit = 0.8 * abs(e_lin)                     # between the solution (0.59 |e_lin|) and e_lin
+
+    class Hardening(LinearElasticCell):
+        refused = 0
+
+        def integrate(self, strain):
+            strain = np.asarray(strain, dtype=float)
+            if np.abs(strain).max() > limit:
+                Hardening.refused += 1
+                raise RuntimeError("point solve did not converge")
+            s = np.einsum("aeq,aeq->eq", strain, strain)
+            De = np.einsum("abeq,beq->aeq", self.D, strain)
+            D = (1 + a * s) * self.D + 2 * a * np.einsum("aeq,beq->abeq", De, strain)
+            self.trial = (strain.copy(), (1 + a * s) * De)
+            return (1 + a * s) * De, D
+
+    m = fe.MeshQuad.init_tensor(np.linspace(0, 1, 3), np.linspace(0, 1, 3))
+    b = fe.Basis(m, fe.ElementVector(fe.ElementQuadS2()), intorder=3)
+    e_true = brentq(lambda e: k * e * (1 + 2 * a * e * e) + 1.0, e_lin, 0.0, xtol=1e-16)
+    assert 0.5 * abs(e_lin) < abs(e_true) < limit
+    sig0 = np.array([-1.0, -1.0, 0.0])
+    solver = Solver(b, Hardening(E, nu, b.nelems, b.X.shape[1], 2), L=1.0, corner_retry=False)
+    rec = solver.solve_step(sig0, line_search=LINE_SEARCH_CUTS)
+    assert Hardening.refused >= 1 and rec["line_search_cuts"] >= Hardening.refused
+    solver.commit()
+    eps = solver.material.fields()["strain"]
+    np.testing.assert_allclose(eps[:2], e_true, rtol=1e-7)
+    np.testing.assert_allclose(eps[2], 0.0, atol=1e-9 * abs(e_true))
+    plain = Solver(b, Hardening(E, nu, b.nelems, b.X.shape[1], 2), L=1.0, corner_retry=False)
+    with pytest.raises(NewtonFailure, match="material: point solve did not converge"):
+        plain.solve_step(sig0, line_search=0)
+    assert plain.material.trial is None
+
+
 def test_a_stalled_newton_fails_early_and_changes_nothing_else():
     """Under load control a step whose Newton residual stops falling (the best
     of the last 5 iterations not below half the best before) fails there

@@ -22,10 +22,14 @@ tangent (``integrate``) → residual r = f_int − f(λ) → tangent K_ff assemb
 into its fixed CSR pattern → one factorisation by the run's linear solver
 (:class:`~skfem_granular.fe.linear_solve.LinearSolver`, whatever its name) →
 the constraint's increment → optionally a backtracking line search on the
-merit max(‖r‖/‖f‖, h_rel) → the next iterate.  Converged: ‖r‖/‖f‖ < tol and
+merit max(‖r‖/‖f‖, h_rel) → the next iterate; a trial iterate the cells
+cannot integrate (a point solve that does not converge) or with a
+non-finite residual is halved as a rising merit is, also on the first
+iteration (the halvings count as ``line_search_cuts``).  Converged: ‖r‖/‖f‖ < tol and
 h_rel < tol after at least one iteration (and, under load control, a
 relative increment below ``tol_u`` or ‖r‖/‖f‖ < 10⁻³ tol).  A failed
-integration, a non-finite residual, a singular tangent, divergence or the
+integration (of the start, or of the last trial of a line search), a
+non-finite residual there, a singular tangent, divergence or the
 iteration cap raise :class:`NewtonFailure` with the cells reverted to their
 committed state; success leaves a trial state that the caller commits or
 reverts (integrate / commit / revert of the cell protocol).
@@ -130,6 +134,11 @@ class NewtonFailure(RuntimeError):
         self.retryable = retryable
         self.iterations = iterations
         self.corner_iterations = corner_iterations
+
+
+class _Infeasible(NewtonFailure):
+    """An iterate the cells cannot integrate, or a non-finite residual: the
+    line search backtracks from it (:meth:`Solver._solve`)."""
 
 
 # ------------------------------------------------------------ constraints
@@ -504,14 +513,14 @@ class Solver:
                 sig, D = mat.integrate(self.asm.strain(u))
             except RuntimeError as exc:
                 mat.revert()
-                raise NewtonFailure(f"material: {exc}") from None
+                raise _Infeasible(f"material: {exc}") from None
             fi = self.asm.force(sig)
             r = (fi - f0 if g is None else fi - f0 - lam * g)[fr]
             rn = float(np.linalg.norm(r) / fnorm)
             h, hn = constraint.residual(u[fr], u[fr] - uc[fr])
             if not np.isfinite(rn):
                 mat.revert()
-                raise NewtonFailure("residual is not finite")
+                raise _Infeasible("residual is not finite")
             return r, rn, h, hn, D
 
         t0 = time.perf_counter()
@@ -578,7 +587,19 @@ class Solver:
                 u_new = u.copy()
                 u_new[fr] += s * du
                 lam_new = lam + s * dlam
-                r, rn, h, hn, D = evaluate(u_new, lam_new)
+                try:
+                    r, rn, h, hn, D = evaluate(u_new, lam_new)
+                except _Infeasible as exc:
+                    # an iterate the cells cannot integrate (a point solve
+                    # that does not converge) or a non-finite residual:
+                    # backtrack as from a rising merit, also on the first
+                    # iteration; the last trial's failure fails the step
+                    if k == line_search:
+                        exc.iterations, exc.corner_iterations = it, watch.corner_iterations
+                        raise
+                    s *= 0.5
+                    cuts += 1
+                    continue
                 if max(rn, hn) < merit or k == line_search or it == 0:
                     break
                 s *= 0.5
