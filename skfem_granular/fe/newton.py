@@ -127,13 +127,15 @@ class NewtonFailure(RuntimeError):
     """A load step whose Newton iteration did not converge.  ``retryable``:
     it ran out of iterations, stalled or diverged (not a failed
     integration or a singular tangent); ``iterations``, ``corner_iterations``:
-    what the failed solve spent."""
+    what the failed solve spent; ``residuals``: its merit per iteration
+    (empty when it failed before its first)."""
 
-    def __init__(self, message, retryable=False, iterations=0, corner_iterations=0):
+    def __init__(self, message, retryable=False, iterations=0, corner_iterations=0, residuals=()):
         super().__init__(message)
         self.retryable = retryable
         self.iterations = iterations
         self.corner_iterations = corner_iterations
+        self.residuals = list(residuals)
 
 
 class _Infeasible(NewtonFailure):
@@ -532,7 +534,8 @@ class Solver:
 
         def fail(message):
             mat.revert()
-            return NewtonFailure(message, retryable=True, iterations=it, corner_iterations=watch.corner_iterations)
+            return NewtonFailure(message, retryable=True, iterations=it, corner_iterations=watch.corner_iterations,
+                                 residuals=res)
 
         du_norms = []
         cuts = 0
@@ -595,7 +598,7 @@ class Solver:
                     # backtrack as from a rising merit, also on the first
                     # iteration; the last trial's failure fails the step
                     if k == line_search:
-                        exc.iterations, exc.corner_iterations = it, watch.corner_iterations
+                        exc.iterations, exc.corner_iterations, exc.residuals = it, watch.corner_iterations, list(res)
                         raise
                     s *= 0.5
                     cuts += 1

@@ -99,10 +99,20 @@ them no point of that benchmark, benchmarks/cell3d_robustness.py, fails):
    to 8 % fσ, median 0.2 %), i.e. the sub-incremented point is the more
    accurate one.  Its tangent is the consistent tangent of the last
    sub-increment (from the state at its start), not the derivative of the
-   whole partitioned step.
+   whole partitioned step;
+3. within a load step (from a commit, revert or set_isotropic to the next)
+   a point keeps the widest band and the sub-increments it has needed at
+   any iterate of the step (``step_band``, ``step_subdivided``): its stress
+   is one continuous function of its strain over the Newton iterates of the
+   step.  Without this, a point that converges plainly at one iterate and
+   only in sub-increments at the next jumps between two partitions of its
+   path (up to 8 % fσ above): the Newton residual of a random 10³ box near
+   failure then stopped falling at 2–6·10⁻⁸ of the load (tol 10⁻⁸), the
+   plain/sub-incremented count flipping 0 ↔ 1 from iterate to iterate.
 
-The counters ``last_failed_plain``, ``last_widened``, ``last_subdivided``
-and ``last_subincrements`` of the last integrate report their use; a point
+The counters ``last_failed_plain`` (points solved with a fallback, kept or
+new), ``last_widened``, ``last_subdivided`` and ``last_subincrements`` of
+the last integrate report their use; a point
 that fails at the smallest sub-increment raises RuntimeError.
 
 Consistent tangent: with x = (τ, λ_S) and the converged Jacobian J = ∂(R, φ)/∂x,
@@ -497,6 +507,8 @@ class ArrayElementMaterial3D:
         self.last_widened = 0               # points of the last integrate solved with a widened band
         self.last_failed_plain = 0          # points of the last integrate whose plain solve failed
         self.subincrements_total = 0        # point sub-increments solved so far
+        self.step_band = None               # (n,) the widest band 1 − ρ_band each point has needed in this step
+        self.step_subdivided = None         # (n,) the points solved in sub-increments in this step
 
     # ------------------------------------------------------------- state
     def set_isotropic(self, sigma0):
@@ -518,15 +530,24 @@ class ArrayElementMaterial3D:
                                         tie=np.full((self.n, 3), -1), open=np.zeros((self.n, 3), bool),
                                         lam=z.copy())
         self.trial = None
+        self._forget_fallbacks()
         return strain.copy()
 
     def commit(self):
         if self.trial is None:
             raise RuntimeError("commit() without a trial state: call integrate() first")
         self.committed, self.trial = self.trial, None
+        self._forget_fallbacks()
 
     def revert(self):
         self.trial = None
+        self._forget_fallbacks()
+
+    def _forget_fallbacks(self):
+        """A new step (after commit, revert or set_isotropic): every point
+        starts again with the plain solve (module docstring, Fallbacks 3)."""
+        self.step_band = None
+        self.step_subdivided = None
 
     # ------------------------------------------------------- point problem
     def _contacts_of(self, idx, n):
@@ -852,36 +873,42 @@ class ArrayElementMaterial3D:
                                open=opn, lam=np.where(lim, lam, 0.0))
         return sax, Dax, trial
 
-    def _robust_step(self, comm, ea):
-        """:meth:`_step` with the band ρ_band = 1 − 10⁻⁶; the points that do
-        not converge are solved again with the wider bands of WIDE_BANDS
+    def _robust_step(self, comm, ea, band0):
+        """:meth:`_step` with the bands 1 − ρ_band = ``band0`` (m,) (10⁻⁶, or
+        the widest a point has needed in this step); the points that do not
+        converge are solved again with the wider bands of WIDE_BANDS
         (module docstring), all at once; the narrowest that converges is
         taken.  Returns (converged, stress, tangent, trial state,
         iterations, band 1 − ρ_band used (m,))."""
         m = ea.shape[0]
-        ok, sax, Dax, trial, it = self._step(comm, ea, np.full(m, RHO_BAND))
-        band = np.full(m, 1.0 - RHO_BAND)
+        ok, sax, Dax, trial, it = self._step(comm, ea, 1.0 - band0)
+        band = band0.copy()
         if np.all(ok):
             return ok, sax, Dax, trial, it, band
-        # every widened band at once (one batch of the failing points per band:
+        # every wider band at once (one batch of the failing points per band:
         # the iterations' cost hardly grows with the batch), the narrowest wins
         w = np.flatnonzero(~ok)
-        nb = len(WIDE_BANDS)
-        ww = np.tile(w, nb)
-        rb = np.repeat(1.0 - np.asarray(WIDE_BANDS), w.size)
-        ok_w, s_w, D_w, t_w, _ = self._step(self._take(comm, ww), ea[ww], rb)
-        ok_w = ok_w.reshape(nb, w.size)
+        wide = np.asarray(WIDE_BANDS)
+        nb = wide.size
+        tried = wide[:, None] > band0[w][None, :]       # (nb, w.size): only bands wider than the failed one
+        bi, wi = np.nonzero(tried)
+        if bi.size == 0:
+            return ok, sax, Dax, trial, it, band
+        ok_b, s_w, D_w, t_w, _ = self._step(self._take(comm, w[wi]), ea[w[wi]], 1.0 - wide[bi])
+        ok_w = np.zeros((nb, w.size), bool)
+        ok_w[bi, wi] = ok_b
+        src = np.full((nb, w.size), -1)
+        src[bi, wi] = np.arange(bi.size)
         pick = np.argmax(ok_w, axis=0)                  # the first (narrowest) band that converged
         got = ok_w[pick, np.arange(w.size)]
-        src = pick * w.size + np.arange(w.size)
-        g, sg = w[got], src[got]
+        g, sg = w[got], src[pick[got], np.flatnonzero(got)]
         if g.size:
-            sax[g], Dax[g], band[g] = s_w[sg], D_w[sg], np.asarray(WIDE_BANDS)[pick[got]]
+            sax[g], Dax[g], band[g] = s_w[sg], D_w[sg], wide[pick[got]]
             self._put(trial, g, self._take(t_w, sg))
             ok[g] = True
         return ok, sax, Dax, trial, it, band
 
-    def _subdivided(self, comm, e0, e1):
+    def _subdivided(self, comm, e0, e1, band0):
         """The load step of m points from their state ``comm`` at the axes
         strain e0 (m, 6) to e1 along the proportional strain path
         e(s) = e0 + s (e1 − e0), s ∈ [0, 1], in sub-increments (each a load
@@ -891,7 +918,8 @@ class ArrayElementMaterial3D:
         2^−max_subdivisions), one that converges is committed and the next
         one doubled (up to what is left).  Returns (stress, tangent of the
         last sub-increment, trial state, sub-increments (m,), the widest band
-        used (m,)); RuntimeError if a point fails at the smallest
+        used (m,), at least ``band0`` (m,), the bands each sub-increment
+        starts from); RuntimeError if a point fails at the smallest
         sub-increment."""
         m = e0.shape[0]
         sax = np.zeros((m, 6))
@@ -900,7 +928,7 @@ class ArrayElementMaterial3D:
         done = np.zeros(m)                          # s reached
         h = np.full(m, 0.5)                         # the plain step (h = 1) has failed
         count = np.zeros(m, dtype=int)
-        band = np.zeros(m)
+        band = band0.copy()
         hmin = 0.5 ** self.max_subdivisions
         while True:
             w = np.flatnonzero(done < 1.0)
@@ -910,7 +938,7 @@ class ArrayElementMaterial3D:
             s1 = np.where(1.0 - s1 < 1e-12, 1.0, s1)
             ej = e0[w] + s1[:, None] * (e1[w] - e0[w])
             sub = self._take(st, w)
-            ok, s_j, D_j, t_j, _, b_j = self._robust_step(sub, ej)
+            ok, s_j, D_j, t_j, _, b_j = self._robust_step(sub, ej, band0[w])
             self.subincrements_total += w.size
             band[w] = np.maximum(band[w], b_j)
             g = w[ok]
@@ -938,7 +966,9 @@ class ArrayElementMaterial3D:
         sub-increments of its step (:meth:`_subdivided`: the proportional
         strain path from the committed strain, the FE step's own path); its
         tangent is then the consistent tangent of the last sub-increment
-        (module docstring, Fallbacks)."""
+        (module docstring, Fallbacks).  A point keeps the widest band and
+        the sub-increments it has needed in this step (``step_band``,
+        ``step_subdivided``) until :meth:`commit` or :meth:`revert`."""
         if self.committed is None:
             raise RuntimeError("set the initial state first (set_isotropic)")
         strain = np.asarray(strain, dtype=float)
@@ -950,7 +980,11 @@ class ArrayElementMaterial3D:
         comm = self.committed
         eg = np.moveaxis(strain, 0, -1).reshape(n, 6)
         ea = np.einsum("nij,nj->ni", self.Tr, eg)
-        ok, sax, Dax, trial, it, band = self._robust_step(comm, ea)
+        # the fallbacks each point has needed earlier in this step (Fallbacks 3)
+        band0 = np.full(n, 1.0 - RHO_BAND) if self.step_band is None else self.step_band
+        ok, sax, Dax, trial, it, band = self._robust_step(comm, ea, band0)
+        if self.step_subdivided is not None:
+            ok &= ~self.step_subdivided
         self.last_iterations = it
         self.last_failed_plain = int(np.sum(~ok | (band > 1.0 - RHO_BAND)))
         self.last_subdivided = int(np.sum(~ok))
@@ -962,13 +996,14 @@ class ArrayElementMaterial3D:
                                    f"iterations at {bad.size} of {n} points (first: point {i}, "
                                    f"element {i // self.n_qp})")
             e0 = np.einsum("nij,nj->ni", self.Tr[bad], np.moveaxis(comm.strain, 0, -1).reshape(n, 6)[bad])
-            s_b, D_b, t_b, K, band[bad] = self._subdivided(self._take(comm, bad), e0, ea[bad])
+            s_b, D_b, t_b, K, band[bad] = self._subdivided(self._take(comm, bad), e0, ea[bad], band[bad])
             sax[bad], Dax[bad] = s_b, D_b
             self._put(trial, bad, t_b)
             self.last_subincrements = int(K.max())
         else:
             self.last_subincrements = 1
         self.last_widened = int(np.sum(band > 1.0 - RHO_BAND))
+        self.step_band, self.step_subdivided = band, ~ok
         sg = np.einsum("nji,nj->ni", self.Tr, sax)
         # D = Tεᵀ D_axes Tε by two batched matmuls (a three-operand einsum loops
         # over all five indices: 18× slower at 32 768 points)
