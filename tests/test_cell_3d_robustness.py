@@ -50,6 +50,53 @@ def test_random_history_batch_converges_everywhere():
     assert fallback > 0
 
 
+def test_a_point_keeps_its_fallbacks_until_the_step_ends():
+    """Fallbacks 3: a point that needed sub-increments (or a wider band) at
+    one iterate of a step is solved so at the later iterates of the step,
+    where the plain solve would converge, and only those points differ from
+    a fresh integration there; revert and commit forget it.  Found in the
+    seeded batch of the first test: a step whose full increment needs
+    sub-increments at some point, and whose 0.7 × increment needs none."""
+    n_el = 200
+    cell = _cell(n_el)
+    e0 = cell.set_isotropic(1.0)
+    rng = np.random.default_rng(1)
+    eps = e0.copy()
+    for _ in range(20):
+        d = np.zeros_like(eps)
+        d[3:] = rng.normal(size=(3, n_el, 1)) * 0.4 * GT
+        d[:3] = rng.normal(size=(3, n_el, 1)) * 0.05 * abs(e0[0, 0, 0])
+        fresh, _ = cell.integrate(eps + 0.7 * d)
+        plain = cell.last_failed_plain == 0
+        cell.revert()
+        cell.integrate(eps + d)
+        if plain and cell.last_subdivided > 0:
+            break
+        cell.revert()
+        eps = eps + d
+        cell.integrate(eps)
+        cell.commit()
+    else:
+        pytest.fail("no step of the batch needs sub-increments at its full increment only")
+    sub, band = cell.step_subdivided.copy(), cell.step_band.copy()
+    kept = np.flatnonzero(sub | (band > band.min()))
+    again, _ = cell.integrate(eps + 0.7 * d)            # a later iterate of the same step
+    assert cell.last_subdivided == int(sub.sum()) > 0 and cell.last_failed_plain == kept.size
+    assert np.array_equal(cell.step_subdivided, sub) and np.all(cell.step_band >= band)
+    diff = np.abs(again - fresh).max(axis=0)[:, 0] / cell.f          # (n_el,), relative to f σ0
+    others = np.setdiff1d(np.arange(n_el), kept)
+    assert diff[others].max() == 0.0
+    # the partitioned path differs (first order in the sub-increment: 1e-3 f σ0 here; round-off 1e-13)
+    assert diff[np.flatnonzero(sub)].max() > 1e-5
+    cell.revert()
+    assert cell.step_band is None and cell.step_subdivided is None
+    np.testing.assert_array_equal(cell.integrate(eps + 0.7 * d)[0], fresh)
+    cell.commit()
+    assert cell.step_band is None
+    cell.integrate(eps + 0.7 * d)
+    assert cell.last_failed_plain == 0
+
+
 def test_sub_increments_converge_along_the_proportional_strain_path():
     """A step solved in K equal sub-increments of its proportional strain
     path (as the fallback does) is K load steps of the law, K straight force
