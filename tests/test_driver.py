@@ -403,4 +403,5 @@ def test_a_stalled_newton_fails_early_and_changes_nothing_else():
     assert [r["gamma"] for r in h5.rows] == [r["gamma"] for r in h0.rows]
     assert h5.newton_iterations == h0.newton_iterations
     assert f5 < 0.8 * f0
+    assert len(h5.failed_solves) == h5.cut_steps and h5.failed_iterations < 0.8 * h0.failed_iterations
     assert "stalled" in h5.failure["reason"] or "diverging" in h5.failure["reason"]

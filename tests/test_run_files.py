@@ -131,3 +131,25 @@ def test_summary_states_domain_and_element_size(tmp_path, cells, L, sub, size):
     assert e["n_elements"] == cells[0] * cells[1] * sub * sub
     d = json.loads((tmp_path / "summary.json").read_text())["runs"][0]
     assert d["domain"] == [L, L] and d["element_size"] == pytest.approx(size, rel=1e-15)
+
+
+def test_summary_records_every_failed_attempt(tmp_path):
+    """Stress control to failure (medium 2, pure shear): every cut step is a
+    failed Newton attempt, recorded in summary.json with the step it tried,
+    its size, its iterations (with the corner retry's) and residuals (of
+    the plain attempt: its start and each iteration) and its reason; the
+    steps beyond the limit are bisected; their iterations, which are not in
+    ``newton_iterations``, are summed in ``failed_iterations``; the last one
+    is the failure's reason."""
+    scene = {"medium": {"name": "medium2"}, "loading": {"path": "pure-shear", "sigma0": 1.0, "alpha": 0.0},
+             "output": {"vtu": False, "plots": False}}
+    run_scene(scene, out=tmp_path)
+    d = json.loads((tmp_path / "summary.json").read_text())["runs"][0]
+    fs = d["failed_solves"]
+    assert len(fs) == d["cut_steps"] > 0
+    assert d["failed_iterations"] == sum(f["iterations"] for f in fs) > 0
+    assert all(1 <= f["step"] <= d["steps"] + 1 and f["size"] > 0 for f in fs)
+    assert all(3 < len(f["residuals"]) <= f["iterations"] + 1 for f in fs)   # diverging after 3, or stalled
+    assert fs[-1]["reason"] == d["failure"]["reason"] and fs[-1]["step"] == d["steps"] + 1
+    sizes = [f["size"] for f in fs if f["step"] == d["steps"] + 1]
+    assert all(b == pytest.approx(a / 2, rel=1e-12) for a, b in zip(sizes, sizes[1:]))   # the bisection

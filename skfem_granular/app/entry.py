@@ -90,6 +90,9 @@ def run_entry(run, ctx, res, status, reason, wall):
                 max_residual=res.max_residual, message=res.message, n_elements=mm.n_elements,
                 element_first_slip=res.element_first_slip.tolist() if res.element_first_slip is not None else None,
                 newton_residuals=res.residual_log,
+                # the attempts that failed and were cut (their iterations are not in
+                # newton_iterations): step tried, its size, iterations, residuals, reason
+                failed_iterations=res.failed_iterations, failed_solves=res.failed_solves,
                 # tangential history of the committed state: groups per
                 # contact, merges and the merge error (relative, in δ)
                 history=solver.material.history())

@@ -127,8 +127,10 @@ class NewtonFailure(RuntimeError):
     """A load step whose Newton iteration did not converge.  ``retryable``:
     it ran out of iterations, stalled or diverged (not a failed
     integration or a singular tangent); ``iterations``, ``corner_iterations``:
-    what the failed solve spent; ``residuals``: its merit per iteration
-    (empty when it failed before its first)."""
+    what the failed solve spent (a corner retry's: all its attempts');
+    ``residuals``: the merit of its start and of every iteration (a corner
+    retry's: of its first, plain, attempt; empty when it failed before its
+    first iteration)."""
 
     def __init__(self, message, retryable=False, iterations=0, corner_iterations=0, residuals=()):
         super().__init__(message)
@@ -440,7 +442,7 @@ class Solver:
                 corners += over["corner_iterations"]
             self.material.revert()
             raise NewtonFailure(f"{first} (then with the regularised cap, {'; '.join(why)})", iterations=spent,
-                                corner_iterations=corners)
+                                corner_iterations=corners, residuals=first.residuals)
         within = rec["cap_error"] <= self.cap_error_max
         try:
             out = self._polish(f0, g, constraint, line_search, rec)
@@ -451,8 +453,8 @@ class Solver:
                                     f"equilibrium at ε_c = {rec['eps_c']:g}, cap error {rec['cap_error']:.1e}, "
                                     f"but none of the report's cap from it: {exc})",
                                     iterations=spent + rec["iterations"] + exc.iterations,
-                                    corner_iterations=corners + rec["corner_iterations"] + exc.corner_iterations
-                                    ) from None
+                                    corner_iterations=corners + rec["corner_iterations"] + exc.corner_iterations,
+                                    residuals=first.residuals) from None
             spent += exc.iterations
             corners += exc.corner_iterations
             out = self._restore(rec)

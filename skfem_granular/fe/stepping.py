@@ -91,6 +91,7 @@ class LoadHistory:
     retries_continued: int = 0    # of those steps: solved by the continuation in ε_c (fe.newton)
     message: str = ""
     residual_log: list = field(default_factory=list)   # Newton residual norms of every step
+    failed_solves: list = field(default_factory=list)  # every failed attempt: step, size, iterations, residuals, reason
     stability: list = field(default_factory=list)      # constrained controls: one record per step
 
     def array(self, name):
@@ -106,6 +107,11 @@ class LoadHistory:
         return len(self.rows)
 
     @property
+    def failed_iterations(self):
+        """Newton iterations of the failed attempts (not in ``newton_iterations``)."""
+        return sum(f["iterations"] for f in self.failed_solves)
+
+    @property
     def max_residual(self):
         return max((r["residual"] for r in self.rows), default=0.0)
 
@@ -115,6 +121,7 @@ class LoadHistory:
         first slip of its elements."""
         self.rows += leg.rows
         self.residual_log += leg.residual_log
+        self.failed_solves += leg.failed_solves
         self.stability += leg.stability
         self.newton_iterations += leg.newton_iterations
         self.cut_steps += leg.cut_steps
@@ -159,6 +166,8 @@ def march(control, ctl: StepControl, observe, on_step=None, step0=0, label=""):
         except NewtonFailure as exc:
             sol.revert()
             res.cut_steps += 1
+            res.failed_solves.append(dict(step=step0 + step + 1, size=float(dd), iterations=int(exc.iterations),
+                                          residuals=[float(x) for x in exc.residuals], reason=str(exc)))
             d = 0.5 * dd
             if control.give_up(d, dd, exc, res, ctl):
                 break
