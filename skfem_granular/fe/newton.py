@@ -513,23 +513,27 @@ class Solver:
         u = (uc if u0 is None else u0).copy()
 
         def evaluate(u, lam):
+            # no revert here: a line search backtracks from an infeasible trial
+            # with the cells' trial state (and a 3-D cell's kept fallbacks) intact
             try:
                 sig, D = mat.integrate(self.asm.strain(u))
             except RuntimeError as exc:
-                mat.revert()
                 raise _Infeasible(f"material: {exc}") from None
             fi = self.asm.force(sig)
             r = (fi - f0 if g is None else fi - f0 - lam * g)[fr]
             rn = float(np.linalg.norm(r) / fnorm)
             h, hn = constraint.residual(u[fr], u[fr] - uc[fr])
             if not np.isfinite(rn):
-                mat.revert()
                 raise _Infeasible("residual is not finite")
             return r, rn, h, hn, D
 
         t0 = time.perf_counter()
         st0 = dict(self.linear.stats)
-        r, rn, h, hn, D = evaluate(u, lam)
+        try:
+            r, rn, h, hn, D = evaluate(u, lam)
+        except _Infeasible:
+            mat.revert()
+            raise
         watch = StateWatch(state_codes(mat))
         res = [max(rn, hn)]
         it = 0
@@ -600,6 +604,7 @@ class Solver:
                     # backtrack as from a rising merit, also on the first
                     # iteration; the last trial's failure fails the step
                     if k == line_search:
+                        mat.revert()
                         exc.iterations, exc.corner_iterations, exc.residuals = it, watch.corner_iterations, list(res)
                         raise
                     s *= 0.5
