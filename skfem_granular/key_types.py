@@ -311,8 +311,7 @@ class Stepping(Table):
     max_iterations: integer(1, 1000) = Field(30, description="Newton iterations per load step")
     easy_iterations: integer(1, 1000) = Field(
         4, description="a step converged in at most this many Newton iterations makes the next one 1.5 times "
-                       "larger (up to max_step); near a limit load of a large 3-D box every step may take "
-                       "5-11 (docs/cost3d.md)")
+                       "larger (up to max_step)")
     failure_resolution: real(gt=0.0, le=0.1) = Field(
         1e-3, description="relative bracket on the limit load (τ_f) when bisecting failure")
     linear_solver: choice(*LINEAR_SOLVERS) = Field(
