@@ -22,6 +22,16 @@ def _cell(n_el, seed=11, **kw):
     return ArrayElementMaterial3D(Rotation.random(n_el, random_state=seed).as_matrix(), 1, material=MAT, **kw)
 
 
+def _increment(rng, e0, shear, normal):
+    """A random mixed strain increment from the isotropic strain e0 (6, n_el,
+    1): normal deviates times ``shear`` γ_t in the three shears and times
+    ``normal`` |ε0| in the three normal strains."""
+    d = np.zeros_like(e0)
+    d[3:] = rng.normal(size=(3,) + e0.shape[1:]) * shear * GT
+    d[:3] = rng.normal(size=(3,) + e0.shape[1:]) * normal * abs(e0[0, 0, 0])
+    return d
+
+
 def _admissible(cell):
     fl = cell.fields()
     T = np.sqrt(np.sum(fl["T"] ** 2, axis=1))                               # (3, n_el, n_qp)
@@ -39,9 +49,7 @@ def test_random_history_batch_converges_everywhere():
     eps = e0.copy()
     fallback = 0
     for _ in range(20):
-        d = np.zeros_like(eps)
-        d[3:] = rng.normal(size=(3, n_el, 1)) * 0.4 * GT
-        d[:3] = rng.normal(size=(3, n_el, 1)) * 0.05 * abs(e0[0, 0, 0])
+        d = _increment(rng, e0, 0.4, 0.05)
         eps = eps + d
         cell.integrate(eps)
         fallback += cell.last_failed_plain
@@ -63,9 +71,7 @@ def test_a_point_keeps_its_fallbacks_until_the_step_ends():
     rng = np.random.default_rng(1)
     eps = e0.copy()
     for _ in range(20):
-        d = np.zeros_like(eps)
-        d[3:] = rng.normal(size=(3, n_el, 1)) * 0.4 * GT
-        d[:3] = rng.normal(size=(3, n_el, 1)) * 0.05 * abs(e0[0, 0, 0])
+        d = _increment(rng, e0, 0.4, 0.05)
         fresh, _ = cell.integrate(eps + 0.7 * d)
         plain = cell.last_failed_plain == 0
         cell.revert()
@@ -111,9 +117,7 @@ def test_sub_increments_converge_along_the_proportional_strain_path():
         rng = np.random.default_rng(4)
         eps = e0.copy()
         for step in range(4):
-            d = np.zeros_like(eps)
-            d[3:] = rng.normal(size=(3, n_el, 1)) * 0.3 * GT
-            d[:3] = rng.normal(size=(3, n_el, 1)) * 0.03 * abs(e0[0, 0, 0])
+            d = _increment(rng, e0, 0.3, 0.03)
             if step == 3:
                 for j in range(1, K):
                     cell.integrate(eps + j / K * d)
