@@ -225,6 +225,7 @@ def test_numbers_identical_to_sequential_runs(client, tmp_path):
         assert row["failure.gamma"] == e["failure"]["gamma"]
         assert row["G_max"] == e["G_max"]
         assert row["steps"] == e["steps"] and row["newton_iterations"] == e["newton_iterations"]
+        assert row["failed_iterations"] == e["failed_iterations"] and "failed_solves" not in row
         assert row["max_residual"] == e["max_residual"]
         assert row["medium.seed"] == r.scene["medium"]["seed"]
         assert row["loading.alpha"] == r.scene["loading"]["alpha"]

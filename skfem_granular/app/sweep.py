@@ -129,7 +129,7 @@ COLUMNS = _LEAD + _MEDIUM_COLUMNS + FAILURE_COLUMNS + ("traceback",)
 #: Seconds to wait for a scheduler given by address before the sweep gives up.
 CONNECT_TIMEOUT_S = 10.0
 #: Per-run summary entries too long for a table cell (they stay in the run's summary.json).
-_SKIP_ENTRY = ("parameters", "label", "newton_residuals", "element_first_slip")
+_SKIP_ENTRY = ("parameters", "label", "newton_residuals", "failed_solves", "element_first_slip")
 
 
 class SweepError(ValueError):
