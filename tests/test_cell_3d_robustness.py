@@ -64,7 +64,8 @@ def test_a_point_keeps_its_fallbacks_until_the_step_ends():
     where the plain solve would converge, and only those points differ from
     a fresh integration there; revert and commit forget it.  Found in the
     seeded batch of the first test: a step whose full increment needs
-    sub-increments at some point, and whose 0.7 × increment needs none."""
+    sub-increments at some point, and whose 0.7 × increment needs none.
+    The kept points are not given the plain solve again."""
     n_el = 200
     cell = _cell(n_el)
     e0 = cell.set_isotropic(1.0)
@@ -86,7 +87,13 @@ def test_a_point_keeps_its_fallbacks_until_the_step_ends():
         pytest.fail("no step of the batch needs sub-increments at its full increment only")
     sub, band = cell.step_subdivided.copy(), cell.step_band.copy()
     kept = np.flatnonzero(sub | (band > band.min()))
+    sizes = []                                           # the batches the point solve is given
+    robust = cell._robust_step
+    cell._robust_step = lambda comm, ea, band0: sizes.append(ea.shape[0]) or robust(comm, ea, band0)
     again, _ = cell.integrate(eps + 0.7 * d)            # a later iterate of the same step
+    del cell._robust_step
+    # the points kept in sub-increments skip the plain solve (it would be thrown away)
+    assert sizes[0] == cell.n - int(sub.sum()) and sum(sizes[1:]) >= int(sub.sum())
     assert cell.last_subdivided == int(sub.sum()) > 0 and cell.last_failed_plain == kept.size
     assert np.array_equal(cell.step_subdivided, sub) and np.all(cell.step_band >= band)
     diff = np.abs(again - fresh).max(axis=0)[:, 0] / cell.f          # (n_el,), relative to f σ0

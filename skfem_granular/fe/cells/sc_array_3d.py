@@ -982,9 +982,24 @@ class ArrayElementMaterial3D:
         ea = np.einsum("nij,nj->ni", self.Tr, eg)
         # the fallbacks each point has needed earlier in this step (Fallbacks 3)
         band0 = np.full(n, 1.0 - RHO_BAND) if self.step_band is None else self.step_band
-        ok, sax, Dax, trial, it, band = self._robust_step(comm, ea, band0)
-        if self.step_subdivided is not None:
-            ok &= ~self.step_subdivided
+        kept = self.step_subdivided
+        if kept is None or not np.any(kept):
+            ok, sax, Dax, trial, it, band = self._robust_step(comm, ea, band0)
+        else:
+            # the points kept in sub-increments skip the plain solve: it would
+            # be thrown away, and it costs the most at the points that need
+            # sub-increments (every point of a single-orientation box at failure)
+            pl = np.flatnonzero(~kept)
+            ok = np.zeros(n, dtype=bool)
+            sax = np.zeros((n, 6))
+            Dax = np.zeros((n, 6, 6))
+            band = band0.copy()
+            trial = self._take(comm, np.arange(n))
+            it = 0
+            if pl.size:
+                ok[pl], sax[pl], Dax[pl], t_p, it, band[pl] = self._robust_step(self._take(comm, pl), ea[pl],
+                                                                              band0[pl])
+                self._put(trial, pl, t_p)
         self.last_iterations = it
         self.last_failed_plain = int(np.sum(~ok | (band > 1.0 - RHO_BAND)))
         self.last_subdivided = int(np.sum(~ok))
