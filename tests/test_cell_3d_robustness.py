@@ -11,6 +11,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from skfem_granular.fe.cells import ArrayElementMaterial3D
+from skfem_granular.fe.cells.sc_array_3d import STRAIN_RANGE
 from skfem_granular.materials import QUARTZ_1964
 from skfem_granular.packings import regular_arrays as ra
 
@@ -178,3 +179,26 @@ def test_bad_max_subdivisions():
     for bad in (-1, 21, 1.5, True):
         with pytest.raises(ValueError, match="max_subdivisions"):
             _cell(1, max_subdivisions=bad)
+
+
+def test_a_strain_beyond_the_models_range_is_refused_before_any_solve():
+    """The arrays keep their geometry (small strain): a strain component
+    beyond STRAIN_RANGE at any point raises RuntimeError (the FE line search
+    backtracks it) before any point is solved, naming the range; a shear of
+    20 γ_t (gross slip in one of the three arrays; the others' normal strains
+    grow with it) and one just inside the range are solved."""
+    cell = _cell(3)
+    e0 = cell.set_isotropic(1.0)
+    e = e0.copy()
+    e[5] = 0.1 * STRAIN_RANGE                     # γxy = 20 γ_t
+    cell.integrate(e)
+    assert cell.fields("trial")["slip"].any()
+    cell.revert()
+    done = cell.iterations_total
+    largest = np.abs(cell.Tr[1] @ e[:, 1, 0]).max()        # element 1's largest component in its array's axes
+    e[:, 1] *= 1.01 * STRAIN_RANGE / largest
+    with pytest.raises(RuntimeError, match=r"range \|ε\| ≤ 0\.1 at 1 of 3 points \(first: point 1, element 1"):
+        cell.integrate(e)
+    assert cell.iterations_total == done
+    e[:, 1] *= 0.99 / 1.01                                  # just inside
+    cell.integrate(e)

@@ -115,6 +115,14 @@ new), ``last_widened``, ``last_subdivided`` and ``last_subincrements`` of
 the last integrate report their use; a point
 that fails at the smallest sub-increment raises RuntimeError.
 
+Strain range: a strain component beyond ``STRAIN_RANGE`` = 0.1 at any point
+raises RuntimeError before any solve.  The model keeps the arrays' geometry
+(small strain), so such a strain is outside it; FE iterates of 10⁸–10¹¹
+(a Newton step on the near singular tangent of a stress-controlled step
+past the limit load) were solved in sub-increments before, often "with
+success", at about 1 s per point each, and then refused by the line
+search.  Newton's line search halves a refused iterate (fe/newton.py).
+
 Consistent tangent: with x = (τ, λ_S) and the converged Jacobian J = ∂(R, φ)/∂x,
 dx = J⁻¹ (2R dγ − ∂(R, φ)/∂N dN), dN_i = −k_i 2R dε_ii (FE signs): the
 6 × 6 tangent has the Hertz diagonal k_i 2R/A, dτ/dγ = 2R (J⁻¹)_ττ and the
@@ -165,6 +173,11 @@ RHO_BAND = 1.0 - 1e-6
 WIDE_BANDS = (1e-4, 1e-3)
 #: largest step of the shears per point iteration, relative to f·max σ_ii
 TRUST = 0.25
+#: the model's strain range: the arrays keep their geometry (small strain,
+#: Hertz approach 2R|ε| ≪ R), so a strain component beyond this is outside
+#: the model; an FE iterate that asks for one (a Newton step on a near
+#: singular tangent past a limit load: 10⁸–10¹¹ seen) is refused at once
+STRAIN_RANGE = 0.1
 _H = 1e-30                      # complex step
 
 
@@ -980,6 +993,12 @@ class ArrayElementMaterial3D:
         comm = self.committed
         eg = np.moveaxis(strain, 0, -1).reshape(n, 6)
         ea = np.einsum("nij,nj->ni", self.Tr, eg)
+        big = np.abs(ea).max(axis=1) > STRAIN_RANGE
+        if np.any(big):
+            i = int(np.flatnonzero(big)[0])
+            raise RuntimeError(f"strain beyond the model's range |ε| ≤ {STRAIN_RANGE} at {int(big.sum())} of {n} "
+                               f"points (first: point {i}, element {i // self.n_qp}, "
+                               f"|ε| = {np.abs(ea[i]).max():.3g})")
         # the fallbacks each point has needed earlier in this step (Fallbacks 3)
         band0 = np.full(n, 1.0 - RHO_BAND) if self.step_band is None else self.step_band
         kept = self.step_subdivided
