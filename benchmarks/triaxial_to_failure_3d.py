@@ -17,8 +17,12 @@ how many solves the count of sub-incremented points fell from one integrate
 to the next that succeeded (a point that left its sub-increments: a jump of
 its stress that no tangent sees; the cell keeps a point's fallbacks within
 a step, so this is 0, and a rise is a point that needed them at a new
-iterate).  ``--json``: every solve (converged or failed) with its
-residuals and, per integrate, the widened and sub-incremented point counts.
+iterate); the integrates the cell could not finish (a point failed even in
+its smallest sub-increments: the line search backtracks them), their CPU
+and point sub-increments.  ``--json``: every solve (converged or failed)
+with its residuals, per integrate the widened and sub-incremented point
+counts and the point sub-increments solved, and per unfinished integrate
+its CPU seconds and point sub-increments.
 """
 from __future__ import annotations
 
@@ -36,31 +40,34 @@ from skfem_granular.loading.triaxial import triaxial
 
 def run(n, seed, easy):
     basis, mat, solver = build(n, seed)
-    integ = dict(cpu=0.0, counts=[])
+    integ = dict(cpu=0.0, counts=[], infeasible=[])
     solves = []
     plain_integrate, plain_newton = mat.integrate, solver.newton
 
     def integrate(strain):
-        c = time.process_time()
+        c, k = time.process_time(), mat.subincrements_total
         try:
             out = plain_integrate(strain)
         except RuntimeError:            # an infeasible trial (backtracked by the line search): not an iterate
-            integ["cpu"] += time.process_time() - c
+            dt = time.process_time() - c
+            integ["cpu"] += dt
+            integ["infeasible"].append((dt, mat.subincrements_total - k))
             raise
         integ["cpu"] += time.process_time() - c
-        integ["counts"].append((mat.last_widened, mat.last_subdivided))
+        integ["counts"].append((mat.last_widened, mat.last_subdivided, mat.subincrements_total - k))
         return out
 
     def newton(*a, **k):
-        c, integ["counts"] = time.process_time(), []
+        c, integ["counts"], integ["infeasible"] = time.process_time(), [], []
         try:
             rec = plain_newton(*a, **k)
         except NewtonFailure as exc:
             solves.append(dict(ok=False, iterations=exc.iterations, residuals=exc.residuals, reason=str(exc),
-                               cpu=time.process_time() - c, fallbacks=integ["counts"]))
+                               cpu=time.process_time() - c, fallbacks=integ["counts"],
+                               infeasible=integ["infeasible"]))
             raise
         solves.append(dict(ok=True, iterations=rec["iterations"], residuals=[float(x) for x in rec["residuals"]],
-                           cpu=time.process_time() - c, fallbacks=integ["counts"]))
+                           cpu=time.process_time() - c, fallbacks=integ["counts"], infeasible=integ["infeasible"]))
         return rec
 
     mat.integrate, solver.newton = integrate, newton
@@ -80,11 +87,15 @@ def run(n, seed, easy):
         return any(b < a for a, b in zip(sub, sub[1:]))
 
     fell_ok, fell_bad = sum(map(fell, ok)), sum(map(fell, bad))
+    inf = [t for s in solves for t in s["infeasible"]]
     print(f"\nrandom {n}^3, seed {seed}, {basis.N} DOFs: q_f = {r.failure and r.failure['q']:.4f} kgf/cm^2, "
           f"{r.steps} steps, {r.newton_iterations} Newton iterations (+{r.failed_iterations} failed), "
           f"{r.cut_steps} cut steps")
     print(f"CPU {cpu:.0f} s: converged solves {sum(s['cpu'] for s in ok):.0f} s, failed solves "
           f"{sum(s['cpu'] for s in bad):.0f} s, the cell's integrate {integ['cpu']:.0f} s")
+    print(f"integrates the cell could not finish (backtracked trials): {len(inf)}, {sum(t[0] for t in inf):.0f} s CPU, "
+          f"{sum(t[1] for t in inf)} point sub-increments; sub-increments in the finished integrates: "
+          f"{sum(c[2] for s in solves for c in s['fallbacks'])}")
     print(f"linear solver: {solver.linear.stats}")
     print(f"solves in which the sub-incremented count fell between integrates: {fell_ok} of {len(ok)} converged, "
           f"{fell_bad} of {len(bad)} failed")
