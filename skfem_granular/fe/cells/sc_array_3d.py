@@ -931,8 +931,9 @@ class ArrayElementMaterial3D:
         2^−max_subdivisions), one that converges is committed and the next
         one doubled (up to what is left).  Returns (stress, tangent of the
         last sub-increment, trial state, sub-increments (m,), the widest band
-        used (m,), at least ``band0`` (m,), the bands each sub-increment
-        starts from); RuntimeError if a point fails at the smallest
+        used (m,)); each sub-increment starts from the widest band the point
+        has needed so far (``band0`` (m,) at first: Fallbacks 3 within the
+        step).  RuntimeError if a point fails at the smallest
         sub-increment."""
         m = e0.shape[0]
         sax = np.zeros((m, 6))
@@ -951,7 +952,7 @@ class ArrayElementMaterial3D:
             s1 = np.where(1.0 - s1 < 1e-12, 1.0, s1)
             ej = e0[w] + s1[:, None] * (e1[w] - e0[w])
             sub = self._take(st, w)
-            ok, s_j, D_j, t_j, _, b_j = self._robust_step(sub, ej, band0[w])
+            ok, s_j, D_j, t_j, _, b_j = self._robust_step(sub, ej, band[w])
             self.subincrements_total += w.size
             band[w] = np.maximum(band[w], b_j)
             g = w[ok]
