@@ -115,6 +115,14 @@ new), ``last_widened``, ``last_subdivided`` and ``last_subincrements`` of
 the last integrate report their use; a point
 that fails at the smallest sub-increment raises RuntimeError.
 
+What they do not cure (docs/cost3d.md): a contact whose force turns at
+nearly constant |T| moves almost tangentially to the top group of circles
+of its law (a family through the current force); the law's displacement
+then changes steeply across a band of order |u|²/(2K) in force (u the
+move, K the circles' radius), and the point's Newton overshoots it from
+either side; the band narrows with the move, so sub-increments do not
+help.  Such a point fails at the smallest sub-increment (RuntimeError).
+
 Strain range: a strain component beyond ``STRAIN_RANGE`` = 0.1 at any point
 raises RuntimeError before any solve.  The model keeps the arrays' geometry
 (small strain), so such a strain is outside it; FE iterates of 10⁸–10¹¹
