@@ -202,3 +202,61 @@ def test_a_strain_beyond_the_models_range_is_refused_before_any_solve():
     assert cell.iterations_total == done
     e[:, 1] *= 0.99 / 1.01                                  # just inside
     cell.integrate(e)
+
+
+def _steep_band_point(**kw):
+    """A point found in a random 6³ box near failure (tests/data): its
+    contact 3's force turns at nearly constant |T| (|T|/fN = 0.95), so every
+    small move is nearly tangent to the top group of its law's circles, and
+    the law's δ(T) changes steeply across a band far narrower than a Newton
+    step (module docstring, Fallbacks 4).  Returns (cell with that committed
+    state, kept in sub-increments as it was there, target strain
+    (6, 1, 1)); identity orientation, axes = global."""
+    from pathlib import Path
+    from skfem_granular.contact.yield_cone import YieldConeState
+    from skfem_granular.fe.cells.sc_array_3d import ElementState3D
+    z = np.load(Path(__file__).parent / "data" / "cell3d_steep_band_point.npz")
+    cell = ArrayElementMaterial3D(np.eye(3)[None], 1, material=MAT, **kw)
+    cell.set_isotropic(1.0)
+    contacts = YieldConeState(*(z["contact_" + k] for k in ("N", "alpha", "T", "delta", "Q", "m", "lo", "hi", "ng",
+                                                            "slip", "st")))
+    cell.committed = ElementState3D(contacts=contacts, strain=z["e0"].reshape(6, 1, 1).copy(),
+                                    **{k: z["point_" + k].copy() for k in ("N", "tau", "slip", "limit", "tie", "open",
+                                                                           "lam")})
+    # it was kept in sub-increments from an earlier iterate of its step (Fallbacks 3)
+    cell.step_band, cell.step_subdivided = np.full(1, 1e-6), np.ones(1, dtype=bool)
+    return cell, z["e1"].reshape(6, 1, 1).copy()
+
+
+def test_a_point_cycling_at_a_steep_band_of_the_law_is_taken_at_its_backward_error(monkeypatch):
+    """The point's Newton cycles with its compatibility residual at ~10⁻⁶ of
+    the elastic slip; without Fallbacks 4 it fails even in sub-increments of
+    2⁻¹⁰ of its step (|Δε| = 3·10⁻⁶, 0.7 % of γ_t; checked here to 2⁻⁴,
+    each level costs a solve).  With it the step
+    completes, and the stress is the law's exact response (one force leg)
+    to a strain within BACKWARD_TOL · fN/H0 of the one asked: the
+    compatibility residual Σ P_iᵀ δ_i − 2Rγ of the result, recomputed from
+    the contacts' end displacements, is within that bound; the forces are
+    admissible."""
+    from skfem_granular.contact import hertz
+    from skfem_granular.fe.cells import sc_array_3d as sc
+    cell, e1 = _steep_band_point()
+    cell.integrate(e1)
+    assert cell.backward_total >= 1 and cell.last_subdivided == 1
+    cell.commit()
+    assert _admissible(cell)
+    st = cell.committed
+    delta = st.contacts.delta.reshape(3, 2)                                  # contact i, its two shears
+    R = np.zeros(3)
+    for i in range(3):
+        for a in range(2):
+            R[sc.SHEARS_OF[i, a]] += delta[i, a]
+    R -= 2 * cell.R * e1[sc.VOIGT_OF_SHEAR, 0, 0]
+    N = st.N[0]
+    slip = np.max(cell.f * N / hertz.tangential_stiffness(N, MAT, cell.R))    # the elastic slip fN/H0, cm
+    assert np.abs(R).max() <= sc.BACKWARD_TOL * slip
+    # the same point without Fallbacks 4 fails
+    monkeypatch.setattr(sc, "BACKWARD_TOL", 0.0)
+    cell, e1 = _steep_band_point(max_subdivisions=4)
+    with pytest.raises(RuntimeError, match="nor in sub-increments of 2\\^-4"):
+        cell.integrate(e1)

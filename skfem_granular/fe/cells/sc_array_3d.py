@@ -108,20 +108,30 @@ them no point of that benchmark, benchmarks/cell3d_robustness.py, fails):
    only in sub-increments at the next jumps between two partitions of its
    path (up to 8 % fσ above): the Newton residual of a random 10³ box near
    failure then stopped falling at 2–6·10⁻⁸ of the load (tol 10⁻⁸), the
-   plain/sub-incremented count flipping 0 ↔ 1 from iterate to iterate.
+   plain/sub-incremented count flipping 0 ↔ 1 from iterate to iterate;
+4. a point whose plain and widened-band solves fail (in a step or in a
+   sub-increment) but whose plain solve passed through an iterate of
+   backward error ≤ ``BACKWARD_TOL`` = 10⁻⁵ is taken at that iterate: its
+   compatibility residual is at most 10⁻⁵ of the elastic slip fN/H0 (and
+   its Coulomb rows at most 10⁻⁵ fN), i.e. its stress is the law's exact
+   response to a strain within ~10⁻⁵ γ_t of the one asked (force error of
+   that order: between the default band's 10⁻⁶ fN and the first wide
+   band's 10⁻⁴ fN); ``backward_total`` counts them.  It is for the steep
+   band below, where Newton cycles around a root it cannot reach.
 
 The counters ``last_failed_plain`` (points solved with a fallback, kept or
 new), ``last_widened``, ``last_subdivided`` and ``last_subincrements`` of
-the last integrate report their use; a point
+the last integrate (and ``backward_total``) report their use; a point
 that fails at the smallest sub-increment raises RuntimeError.
 
-What they do not cure (docs/cost3d.md): a contact whose force turns at
-nearly constant |T| moves almost tangentially to the top group of circles
-of its law (a family through the current force); the law's displacement
-then changes steeply across a band of order |u|²/(2K) in force (u the
-move, K the circles' radius), and the point's Newton overshoots it from
-either side; the band narrows with the move, so sub-increments do not
-help.  Such a point fails at the smallest sub-increment (RuntimeError).
+The steep band (docs/cost3d.md): a contact whose force turns at nearly
+constant |T| moves almost tangentially to the top group of circles of its
+law (a family through the current force); the law's displacement then
+changes steeply across a band of order |u|²/(2K) in force (u the move, K
+the circles' radius), and the point's Newton overshoots it from either
+side, its residual cycling at about 10⁻⁶ of the elastic slip; the band
+narrows with the move, so sub-increments alone do not help.  Before
+Fallback 4 such a point failed at the smallest sub-increment.
 
 Strain range: a strain component beyond ``STRAIN_RANGE`` = 0.1 at any point
 raises RuntimeError before any solve.  The model keeps the arrays' geometry
@@ -181,6 +191,11 @@ RHO_BAND = 1.0 - 1e-6
 WIDE_BANDS = (1e-4, 1e-3)
 #: largest step of the shears per point iteration, relative to f·max σ_ii
 TRUST = 0.25
+#: backward error accepted at a point whose Newton cycles (Fallbacks 4): the
+#: compatibility residual relative to the elastic slip fN/H0 (the stress is
+#: the law's exact response to a strain that far from the one asked), the
+#: Coulomb rows relative to fN
+BACKWARD_TOL = 1e-5
 #: the model's strain range: the arrays keep their geometry (small strain,
 #: Hertz approach 2R|ε| ≪ R), so a strain component beyond this is outside
 #: the model; an FE iterate that asks for one (a Newton step on a near
@@ -528,6 +543,7 @@ class ArrayElementMaterial3D:
         self.last_widened = 0               # points of the last integrate solved with a widened band
         self.last_failed_plain = 0          # points of the last integrate whose plain solve failed
         self.subincrements_total = 0        # point sub-increments solved so far
+        self.backward_total = 0             # points taken at their backward error so far (Fallbacks 4)
         self.step_band = None               # (n,) the widest band 1 − ρ_band each point has needed in this step
         self.step_subdivided = None         # (n,) the points solved in sub-increments in this step
 
@@ -685,6 +701,8 @@ class ArrayElementMaterial3D:
         base_rn = np.full(n, np.inf)
         base_t, base_dt, base_l, base_dl = (np.zeros((n, 3)) for _ in range(4))
         dead = np.zeros(n, dtype=bool)
+        best_e = np.full(n, np.inf)
+        best = [tau.copy(), lam.copy(), act.copy(), tie.copy()]
         it = 0
         for it in range(1, self.max_iterations + 1):
             idx = np.flatnonzero(~conv & ~dead)
@@ -713,6 +731,16 @@ class ArrayElementMaterial3D:
             # residual is halved (up to 6 times) from its base; the law's δ(T)
             # has kinks (a circle just touched), where Newton alone can cycle
             rn = np.abs(R[:, :3]).max(axis=1) / lam_scale[idx]
+            # the iterate of smallest backward error so far (Fallbacks 4)
+            rc = np.where(ai, np.abs(R[:, 3:]) / np.maximum(f * N[idx], 1e-300),
+                          np.where(tj >= 0, np.abs(R[:, 3:]) / lam_scale[idx, None], 0.0))
+            e_b = np.maximum(rn, rc.max(axis=1))
+            nb = e_b < best_e[idx]
+            if np.any(nb):
+                w = idx[nb]
+                best_e[w] = e_b[nb]
+                for arr, cur in zip(best, (ti, li, ai, tj)):
+                    arr[w] = cur[nb]
             bt = plain[idx] & (rn >= base_rn[idx]) & (fac[idx] > 1.0 / 64)
             if np.any(bt):
                 b = idx[bt]
@@ -808,6 +836,7 @@ class ArrayElementMaterial3D:
             floor = (err <= 1e4 * self.tol) & (err >= 0.5 * prev[idx])
             prev[idx] = np.where(change, np.inf, err)
             conv[idx] = ~change & (s == 1.0) & ((err <= self.tol) | floor)
+        self._last_best = (best_e, *best)
         return tau, lam, act, tie, opn, free, conv, it
 
     # ----------------------------------------------------------- integrate
@@ -825,18 +854,30 @@ class ArrayElementMaterial3D:
             getattr(st, k)[idx] = getattr(sub, k)
         return st
 
-    def _step(self, comm, ea, rb):
+    def _step(self, comm, ea, rb, accept=False):
         """One load step of m points from their state ``comm`` to the axes
         strain ea (m, 6) (FE signs, Voigt order of the module docstring).
         Returns (converged (m,) bool, stress (m, 6), tangent (m, 6, 6) in the
         array's axes, trial state of the converged points (the others keep
-        their committed state), iterations); kgf/cm²."""
+        their committed state), iterations); kgf/cm².  ``accept``: a point
+        that does not converge counts as converged at its iterate of
+        smallest backward error if that is ≤ BACKWARD_TOL (Fallbacks 4)."""
         m, R = ea.shape[0], self.R
         alpha = 2 * R * (-ea[:, :3])                                        # approaches (m, 3)
         N = hertz.force(alpha, self.material, R)
         k = hertz.stiffness(alpha, self.material, R)
         gam = ea[:, VOIGT_OF_SHEAR]                                        # γ12, γ13, γ23
         tau, lam, act, tie, opn, free, ok, it = self._solve(comm, N, gam, rb)
+        if accept:
+            # Fallbacks 4: a point that did not converge but passed through an
+            # iterate of backward error ≤ BACKWARD_TOL is taken there
+            be, bt_, bl, ba, btie = self._last_best
+            take = ~ok & (be <= BACKWARD_TOL)
+            if np.any(take):
+                tau, lam, act, tie = (np.where(take[:, None], x, y) for x, y in
+                                      ((bt_, tau), (bl, lam), (ba, act), (btie, tie)))
+                ok = ok | take
+            self.backward_total += int(np.sum(take))
         sax = np.zeros((m, 6))
         Dax = np.zeros((m, 6, 6))
         if np.all(ok):
@@ -899,8 +940,10 @@ class ArrayElementMaterial3D:
         the widest a point has needed in this step); the points that do not
         converge are solved again with the wider bands of WIDE_BANDS
         (module docstring), all at once; the narrowest that converges is
-        taken.  Returns (converged, stress, tangent, trial state,
-        iterations, band 1 − ρ_band used (m,))."""
+        taken; the points still failing are taken at their iterate of
+        smallest backward error if it is ≤ BACKWARD_TOL (Fallbacks 4).
+        Returns (converged, stress, tangent, trial state, iterations, band
+        1 − ρ_band used (m,))."""
         m = ea.shape[0]
         ok, sax, Dax, trial, it = self._step(comm, ea, 1.0 - band0)
         band = band0.copy()
@@ -927,6 +970,16 @@ class ArrayElementMaterial3D:
             sax[g], Dax[g], band[g] = s_w[sg], D_w[sg], wide[pick[got]]
             self._put(trial, g, self._take(t_w, sg))
             ok[g] = True
+        # Fallbacks 4: the points still failing, at their band, taken at their
+        # iterate of smallest backward error if it is ≤ BACKWARD_TOL
+        w = np.flatnonzero(~ok)
+        if w.size:
+            ok_a, s_a, D_a, t_a, _ = self._step(self._take(comm, w), ea[w], 1.0 - band0[w], accept=True)
+            a = w[ok_a]
+            if a.size:
+                sax[a], Dax[a] = s_a[ok_a], D_a[ok_a]
+                self._put(trial, a, self._take(t_a, np.flatnonzero(ok_a)))
+                ok[a] = True
         return ok, sax, Dax, trial, it, band
 
     def _subdivided(self, comm, e0, e1, band0):
