@@ -361,6 +361,12 @@ def check_rotations(rotations, tol=1e-10):
     return Q
 
 
+def _open_free(N):
+    """Open contacts (N ≤ 0) (m, 3) and the shears not fixed by one (m, 3)."""
+    opn = N <= 0
+    return opn, ~(opn[:, PAIR[:, 0]] | opn[:, PAIR[:, 1]])
+
+
 def _solve6(J, R):
     """x with J x = R for (m, 6, 6) and R (m, 6) or (m, 6, k); least squares
     (pseudo-inverse) where J is singular."""
@@ -670,11 +676,11 @@ class ArrayElementMaterial3D:
     def _solve(self, comm, N, gam, rb):
         """Newton with active set on (τ, λ) at every point of ``comm`` (module
         docstring).  Returns (τ, λ, S, tie, open, free, converged (n,) bool,
-        iterations)."""
+        iterations); keeps in ``_last_best`` (backward error (n,), τ, λ, S,
+        tie) each point's iterate of smallest backward error (Fallbacks 4)."""
         n, A, f = N.shape[0], self.area, self.f
         r3 = np.arange(n)
-        opn = N <= 0
-        free = ~(opn[:, PAIR[:, 0]] | opn[:, PAIR[:, 1]])
+        opn, free = _open_free(N)
         cap = rb[:, None] * f * np.where(opn, 0.0, N) / A                    # inside: |P_i τ| ≤ cap_i
         tau = np.where(free, comm.tau, 0.0)
         # a contact whose two shears are both fixed by open contacts carries no
@@ -854,30 +860,25 @@ class ArrayElementMaterial3D:
             getattr(st, k)[idx] = getattr(sub, k)
         return st
 
-    def _step(self, comm, ea, rb, accept=False):
+    def _step(self, comm, ea, rb, given=None):
         """One load step of m points from their state ``comm`` to the axes
         strain ea (m, 6) (FE signs, Voigt order of the module docstring).
         Returns (converged (m,) bool, stress (m, 6), tangent (m, 6, 6) in the
         array's axes, trial state of the converged points (the others keep
-        their committed state), iterations); kgf/cm².  ``accept``: a point
-        that does not converge counts as converged at its iterate of
-        smallest backward error if that is ≤ BACKWARD_TOL (Fallbacks 4)."""
+        their committed state), iterations); kgf/cm².  ``given`` = (τ, λ,
+        S, tie) (m, 3) each: no solve, the step is finished at that iterate
+        (Fallbacks 4)."""
         m, R = ea.shape[0], self.R
         alpha = 2 * R * (-ea[:, :3])                                        # approaches (m, 3)
         N = hertz.force(alpha, self.material, R)
         k = hertz.stiffness(alpha, self.material, R)
         gam = ea[:, VOIGT_OF_SHEAR]                                        # γ12, γ13, γ23
-        tau, lam, act, tie, opn, free, ok, it = self._solve(comm, N, gam, rb)
-        if accept:
-            # Fallbacks 4: a point that did not converge but passed through an
-            # iterate of backward error ≤ BACKWARD_TOL is taken there
-            be, bt_, bl, ba, btie = self._last_best
-            take = ~ok & (be <= BACKWARD_TOL)
-            if np.any(take):
-                tau, lam, act, tie = (np.where(take[:, None], x, y) for x, y in
-                                      ((bt_, tau), (bl, lam), (ba, act), (btie, tie)))
-                ok = ok | take
-            self.backward_total += int(np.sum(take))
+        if given is None:
+            tau, lam, act, tie, opn, free, ok, it = self._solve(comm, N, gam, rb)
+        else:
+            tau, lam, act, tie = given
+            opn, free = _open_free(N)
+            ok, it = np.ones(m, dtype=bool), 0
         sax = np.zeros((m, 6))
         Dax = np.zeros((m, 6, 6))
         if np.all(ok):
@@ -949,6 +950,7 @@ class ArrayElementMaterial3D:
         band = band0.copy()
         if np.all(ok):
             return ok, sax, Dax, trial, it, band
+        best = self._last_best                          # the plain solve's iterates of smallest backward error
         # every wider band at once (one batch of the failing points per band:
         # the iterations' cost hardly grows with the batch), the narrowest wins
         w = np.flatnonzero(~ok)
@@ -956,30 +958,29 @@ class ArrayElementMaterial3D:
         nb = wide.size
         tried = wide[:, None] > band0[w][None, :]       # (nb, w.size): only bands wider than the failed one
         bi, wi = np.nonzero(tried)
-        if bi.size == 0:
-            return ok, sax, Dax, trial, it, band
-        ok_b, s_w, D_w, t_w, _ = self._step(self._take(comm, w[wi]), ea[w[wi]], 1.0 - wide[bi])
-        ok_w = np.zeros((nb, w.size), bool)
-        ok_w[bi, wi] = ok_b
-        src = np.full((nb, w.size), -1)
-        src[bi, wi] = np.arange(bi.size)
-        pick = np.argmax(ok_w, axis=0)                  # the first (narrowest) band that converged
-        got = ok_w[pick, np.arange(w.size)]
-        g, sg = w[got], src[pick[got], np.flatnonzero(got)]
-        if g.size:
-            sax[g], Dax[g], band[g] = s_w[sg], D_w[sg], wide[pick[got]]
-            self._put(trial, g, self._take(t_w, sg))
-            ok[g] = True
-        # Fallbacks 4: the points still failing, at their band, taken at their
-        # iterate of smallest backward error if it is ≤ BACKWARD_TOL
-        w = np.flatnonzero(~ok)
-        if w.size:
-            ok_a, s_a, D_a, t_a, _ = self._step(self._take(comm, w), ea[w], 1.0 - band0[w], accept=True)
-            a = w[ok_a]
-            if a.size:
-                sax[a], Dax[a] = s_a[ok_a], D_a[ok_a]
-                self._put(trial, a, self._take(t_a, np.flatnonzero(ok_a)))
-                ok[a] = True
+        if bi.size:
+            ok_b, s_w, D_w, t_w, _ = self._step(self._take(comm, w[wi]), ea[w[wi]], 1.0 - wide[bi])
+            ok_w = np.zeros((nb, w.size), bool)
+            ok_w[bi, wi] = ok_b
+            src = np.full((nb, w.size), -1)
+            src[bi, wi] = np.arange(bi.size)
+            pick = np.argmax(ok_w, axis=0)              # the first (narrowest) band that converged
+            got = ok_w[pick, np.arange(w.size)]
+            g, sg = w[got], src[pick[got], np.flatnonzero(got)]
+            if g.size:
+                sax[g], Dax[g], band[g] = s_w[sg], D_w[sg], wide[pick[got]]
+                self._put(trial, g, self._take(t_w, sg))
+                ok[g] = True
+        # Fallbacks 4: the points still failing, at their band, taken at the
+        # plain solve's iterate of smallest backward error if it is ≤ BACKWARD_TOL
+        a = np.flatnonzero(~ok & (best[0] <= BACKWARD_TOL))
+        if a.size:
+            _, s_a, D_a, t_a, _ = self._step(self._take(comm, a), ea[a], 1.0 - band0[a],
+                                             given=tuple(x[a] for x in best[1:]))
+            sax[a], Dax[a] = s_a, D_a
+            self._put(trial, a, t_a)
+            ok[a] = True
+            self.backward_total += a.size
         return ok, sax, Dax, trial, it, band
 
     def _subdivided(self, comm, e0, e1, band0):
