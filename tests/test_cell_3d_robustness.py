@@ -5,13 +5,17 @@ sub-increments of the proportional strain path), the stresses stay
 admissible (|T_i| ≤ f N_i, Eq. 9), and the work done over closed strain
 cycles is non-negative (the law dissipates, report Eqs. 9–17)."""
 import itertools
+from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
 from skfem_granular.fe.cells import ArrayElementMaterial3D
-from skfem_granular.fe.cells.sc_array_3d import STRAIN_RANGE
+from skfem_granular.fe.cells import sc_array_3d as sc
+from skfem_granular.fe.cells.sc_array_3d import STRAIN_RANGE, ElementState3D
+from skfem_granular.contact import hertz
+from skfem_granular.contact.yield_cone import YieldConeState
 from skfem_granular.materials import QUARTZ_1964
 from skfem_granular.packings import regular_arrays as ra
 
@@ -212,9 +216,6 @@ def _steep_band_point(**kw):
     step (module docstring, Fallbacks 4).  Returns (cell with that committed
     state, kept in sub-increments as it was there, target strain
     (6, 1, 1)); identity orientation, axes = global."""
-    from pathlib import Path
-    from skfem_granular.contact.yield_cone import YieldConeState
-    from skfem_granular.fe.cells.sc_array_3d import ElementState3D
     z = np.load(Path(__file__).parent / "data" / "cell3d_steep_band_point.npz")
     cell = ArrayElementMaterial3D(np.eye(3)[None], 1, material=MAT, **kw)
     cell.set_isotropic(1.0)
@@ -238,8 +239,6 @@ def test_a_point_cycling_at_a_steep_band_of_the_law_is_taken_at_its_backward_err
     compatibility residual Σ P_iᵀ δ_i − 2Rγ of the result, recomputed from
     the contacts' end displacements, is within that bound; the forces are
     admissible."""
-    from skfem_granular.contact import hertz
-    from skfem_granular.fe.cells import sc_array_3d as sc
     cell, e1 = _steep_band_point()
     cell.integrate(e1)
     assert cell.backward_total >= 1 and cell.last_subdivided == 1
