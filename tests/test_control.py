@@ -8,7 +8,7 @@ import pytest
 from skfem_granular.fe.stability import det_sign
 from skfem_granular.fe.stepping import StrainControl
 from skfem_granular.loading.axes import gamma_weights, strain_vector
-from skfem_granular.fe.newton import Solver
+from skfem_granular.fe.newton import NewtonFailure, Solver
 from skfem_granular.fe.cells.sc_array import ArrayElementMaterial
 from skfem_granular.key_types import SceneError
 from skfem_granular.loading import (StepControl, cyclic_shear, cyclic_shear_strain, principal_to_fe, pure_shear,
@@ -162,6 +162,52 @@ def test_strain_cycle_matches_stress_cycle():
     assert got["G_secant"] == pytest.approx(ref["G_secant"], rel=1e-2)
     assert got["damping"] == pytest.approx(ref["damping"], rel=1e-2)
     assert all(x["loop_area"] > 0 for x in c2.cycles)           # a closed strain cycle dissipates
+
+
+def _fail_once(sol, at):
+    """Make the ``at``-th Newton solve of ``sol`` fail once (a stalled step,
+    as at a stick–slip corner); returns the list of attempted sizes."""
+    real, calls = sol.newton, []
+
+    def newton(*a, **k):
+        calls.append(1)
+        if len(calls) == at:
+            raise NewtonFailure("injected: no convergence", retryable=True)
+        return real(*a, **k)
+    sol.newton = newton
+    return calls
+
+
+@pytest.mark.parametrize("control", ["strain", "stress"])
+def test_a_fixed_step_leg_grows_back_after_a_cut(control):
+    """A cyclic leg of 24 steps per cycle whose 8th step (the 2nd of the
+    half-cycle leg to −τ_c) fails once (medium 1,
+    α = 45°, τ_c = 0.2 σ0 or its γ_c): the step is halved there and then
+    grows back (×1.5 on easy steps) to the nominal 1/24 of the cycle, never
+    beyond.  Before, a cut made every later step of the leg half as large
+    (and a leg cut at many corners took thousands of steps: the modulus-
+    reduction amplitudes that stopped at max_steps).  The loop is the same
+    as without the failure to the stepping's discretisation error."""
+    ctl = StepControl()
+    ref_sol, sol = solver("medium1"), solver("medium1")
+    if control == "strain":
+        run = lambda s: cyclic_shear_strain(s, 1.0, 45.0, 2.5e-4, 1, 24, ctl)
+    else:
+        run = lambda s: cyclic_shear(s, 1.0, 45.0, 0.2, 1, 24, ctl)
+    ref = run(ref_sol)
+    _fail_once(sol, 8)
+    got = run(sol)
+    assert got.cut_steps == ref.cut_steps + 1
+    # the failed step is taken in two halves, then 1.5× steps: a step or two
+    # more than the 6 + 24 of the reference (the first quarter + a cycle); a
+    # leg that stays at half steps after its 2nd takes 12 more
+    assert len(ref.rows) <= len(got.rows) <= len(ref.rows) + 2
+    key = "gamma" if control == "strain" else "tau"
+    x = np.abs(np.diff(got.array(key)))
+    nominal = np.abs(np.diff(ref.array(key))).max()
+    assert x.max() <= nominal * (1 + 1e-9)
+    assert got.cycles[-1]["G_secant"] == pytest.approx(ref.cycles[-1]["G_secant"], rel=1e-2)
+    assert got.cycles[-1]["damping"] == pytest.approx(ref.cycles[-1]["damping"], rel=2e-2)
 
 
 BASE = '[medium]\nname = "medium2"\n[loading]\npath = "{path}"\nsigma0 = [1.0]\n{extra}\n'

@@ -64,9 +64,11 @@ class StepControl:
                    easy_iterations=loading.easy_iterations)
 
     def fixed(self, steps):
-        """The same stepping in ``steps`` equal steps of a unit leg (cut when needed)."""
+        """The same stepping in ``steps`` equal steps of a unit leg: cut when
+        needed, and after a cut grown back (``grow``, on easy steps) to the
+        nominal 1/steps, never beyond it."""
         return StepControl(initial_step=1.0 / steps, max_step=1.0 / steps, min_step=self.min_step,
-                           failure_resolution=self.failure_resolution, max_steps=self.max_steps, grow=1.0,
+                           failure_resolution=self.failure_resolution, max_steps=self.max_steps, grow=self.grow,
                            easy_iterations=self.easy_iterations)
 
 
@@ -269,7 +271,8 @@ class StrainControl:
     at ``gamma_to`` (a leg's end, landed on exactly; γ may decrease), at
     ``gamma_end`` (monotonic), or — with neither — once τ has passed its
     maximum and γ ≥ ``stop_after_peak`` × γ at the peak.  ``fixed_steps``:
-    the leg in that many equal steps.  ``eig_every``: the symmetric-part
+    the leg in that many equal steps (a step cut at a corner grows back to
+    the nominal size on easy steps, as on any other leg).  ``eig_every``: the symmetric-part
     eigenvalue every that many steps (0: no stability records).
     ``origin``: γ is cᵀu − origin (a strain measured from the isotropic
     start when c measures a total strain, e.g. ε_z of a 3-D box);
@@ -310,8 +313,9 @@ class StrainControl:
 
     def first_step(self, ctl):
         if self.fixed_steps is not None:
+            # the nominal step is also the largest: a cut step grows back to it
             d = abs(self.gamma_to - self.gamma()) / self.fixed_steps
-            self.dmax, self.grow, self.dmin = d, 1.0, min(ctl.min_step * self.scale, d * 1e-3)
+            self.dmax, self.grow, self.dmin = d, ctl.grow, min(ctl.min_step * self.scale, d * 1e-3)
         else:
             d = ctl.initial_step * self.scale
             self.dmax, self.grow, self.dmin = ctl.max_step * self.scale, ctl.grow, ctl.min_step * self.scale
