@@ -240,10 +240,16 @@ def test_a_point_cycling_at_a_steep_band_of_the_law_is_taken_at_its_backward_err
     the contacts' end displacements, is within that bound; the forces are
     admissible."""
     cell, e1 = _steep_band_point()
+    before = cell.point_solve_report()
     cell.integrate(e1)
     assert cell.backward_total >= 1 and cell.last_subdivided == 1
     cell.commit()
     assert _admissible(cell)
+    # the committed state's fallbacks reach the run's report (summary.json point_solve)
+    rep = cell.point_solve_report()
+    assert rep["steps"] == before["steps"] + 1 and rep["steps_with_fallbacks"] == before["steps_with_fallbacks"] + 1
+    assert rep["points_subdivided_max"] == 1 and rep["subincrements_max"] > 1
+    assert rep["points_backward"] >= before["points_backward"] + 1 and rep["backward_tol"] == sc.BACKWARD_TOL
     st = cell.committed
     delta = st.contacts.delta.reshape(3, 2)                                  # contact i, its two shears
     R = np.zeros(3)

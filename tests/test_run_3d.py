@@ -64,6 +64,16 @@ def test_isotropic_box_has_the_hertz_strain_and_the_cubic_bulk_modulus(tmp_path)
         assert f'Name="{name}"' in vtu
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["runs"][0]["K_max"] == e["K_max"] and s["runs"][0]["dimension"] == 3
+    # the point solve's report: every committed step of the path, no contact
+    # sheared, so no fallback and the default band (10⁻⁶ fN)
+    ps = s["runs"][0]["point_solve"]
+    assert ps["points"] == 8 * 8 and ps["steps"] == e["steps"]
+    assert ps["steps_with_fallbacks"] == 0 and ps["points_backward"] == 0 and ps["widest_band"] == pytest.approx(1e-6)
+
+
+def test_a_2d_run_has_no_point_solve_report():
+    summary, _ = run_scene({"medium": {"name": "medium1"}, "loading": {"path": "isotropic", "targets": [1.5]}})
+    assert summary["runs"][0]["point_solve"] is None
 
 
 def _rotated_box(angle_deg=45.0):

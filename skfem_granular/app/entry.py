@@ -95,4 +95,15 @@ def run_entry(run, ctx, res, status, reason, wall):
                 failed_iterations=res.failed_iterations, failed_solves=res.failed_solves,
                 # tangential history of the committed state: groups per
                 # contact, merges and the merge error (relative, in δ)
-                history=solver.material.history())
+                history=solver.material.history(),
+                # a cell with a point solve of its own (the 3-D sc array): its
+                # fallbacks in the committed states and their error bounds
+                point_solve=point_solve_report(solver.material))
+
+
+def point_solve_report(cell):
+    """The cell's ``point_solve_report()`` (the optional member of the cell
+    protocol, :mod:`skfem_granular.fe.cells.protocol`), or None for a cell
+    without one."""
+    report = getattr(cell, "point_solve_report", None)
+    return report() if callable(report) else None

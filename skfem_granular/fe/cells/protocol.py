@@ -25,6 +25,11 @@ state and a total strain (calling it again replaces the trial);
 a failed Newton iteration or a cut step never touches committed history.
 :meth:`Cell.integrate` raises RuntimeError when the law cannot be integrated
 at that strain (the solver then reverts and cuts the step).
+
+Optional member: a cell whose points are solved by an iteration of their own
+with fallbacks (the 3-D sc array) may define ``point_solve_report() -> dict``,
+what those fallbacks did in its committed states and their error bounds;
+the run's summary.json carries it as ``point_solve`` (None without it).
 """
 from __future__ import annotations
 

@@ -481,6 +481,11 @@ def _weakest_in_series(act, tie, N):
     return act, tie, swapped
 
 
+def _empty_report():
+    return dict(steps=0, steps_with_fallbacks=0, points_widened_max=0, widest_band=1.0 - RHO_BAND,
+                points_subdivided_max=0, subincrements_max=1, points_backward=0, points_backward_max=0)
+
+
 class ArrayElementMaterial3D:
     """sc-array material (3-D) at every quadrature point of a mesh.
 
@@ -550,6 +555,9 @@ class ArrayElementMaterial3D:
         self.last_failed_plain = 0          # points of the last integrate whose plain solve failed
         self.subincrements_total = 0        # point sub-increments solved so far
         self.backward_total = 0             # points taken at their backward error so far (Fallbacks 4)
+        self.last_backward = 0              # points of the last integrate taken at their backward error
+        self.last_band = 1.0 - RHO_BAND     # the widest band of the last integrate
+        self._report = _empty_report()      # the fallbacks of the committed states (point_solve_report)
         self.step_band = None               # (n,) the widest band 1 − ρ_band each point has needed in this step
         self.step_subdivided = None         # (n,) the points solved in sub-increments in this step
 
@@ -574,13 +582,39 @@ class ArrayElementMaterial3D:
                                         lam=z.copy())
         self.trial = None
         self._forget_fallbacks()
+        self._report = _empty_report()
         return strain.copy()
 
     def commit(self):
         if self.trial is None:
             raise RuntimeError("commit() without a trial state: call integrate() first")
         self.committed, self.trial = self.trial, None
+        r = self._report
+        r["steps"] += 1
+        if self.last_failed_plain or self.last_backward:
+            r["steps_with_fallbacks"] += 1
+        r["points_widened_max"] = max(r["points_widened_max"], self.last_widened)
+        r["widest_band"] = max(r["widest_band"], self.last_band)
+        r["points_subdivided_max"] = max(r["points_subdivided_max"], self.last_subdivided)
+        r["subincrements_max"] = max(r["subincrements_max"], self.last_subincrements)
+        r["points_backward"] += self.last_backward
+        r["points_backward_max"] = max(r["points_backward_max"], self.last_backward)
         self._forget_fallbacks()
+
+    def point_solve_report(self):
+        """What the point solve's fallbacks (module docstring) did in the
+        committed states since :meth:`set_isotropic` — the error indicators
+        of a run: ``steps`` committed; ``steps_with_fallbacks``, those in
+        which some point needed one; ``points_widened_max``, the most points
+        of one committed state on a widened band, and ``widest_band`` (force
+        error bound of a contact in the band, relative to fN: 10⁻⁶ is the
+        default band, 10⁻⁴ and 10⁻³ the wide ones); ``points_subdivided_max``
+        and ``subincrements_max``, points solved in sub-increments and the
+        most sub-increments of one point; ``points_backward`` (summed over
+        the committed states) and ``points_backward_max``, points taken at
+        their backward error, bounded by ``backward_tol`` (of the elastic
+        slip fN/H0)."""
+        return dict(self._report, backward_tol=BACKWARD_TOL, points=self.n)
 
     def revert(self):
         self.trial = None
@@ -1054,6 +1088,7 @@ class ArrayElementMaterial3D:
             raise ValueError("strain must be finite")
         n = self.n
         comm = self.committed
+        backward0 = self.backward_total
         eg = np.moveaxis(strain, 0, -1).reshape(n, 6)
         ea = np.einsum("nij,nj->ni", self.Tr, eg)
         big = np.abs(ea).max(axis=1) > STRAIN_RANGE
@@ -1100,6 +1135,8 @@ class ArrayElementMaterial3D:
         else:
             self.last_subincrements = 1
         self.last_widened = int(np.sum(band > 1.0 - RHO_BAND))
+        self.last_band = float(band.max(initial=1.0 - RHO_BAND))
+        self.last_backward = self.backward_total - backward0
         self.step_band, self.step_subdivided = band, ~ok
         sg = np.einsum("nji,nj->ni", self.Tr, sax)
         # D = Tεᵀ D_axes Tε by two batched matmuls (a three-operand einsum loops
