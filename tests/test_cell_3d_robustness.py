@@ -216,7 +216,13 @@ def _steep_band_point(**kw):
     step (module docstring, Fallbacks 4).  Returns (cell with that committed
     state, kept in sub-increments as it was there, target strain
     (6, 1, 1)); identity orientation, axes = global."""
-    z = np.load(Path(__file__).parent / "data" / "cell3d_steep_band_point.npz")
+    return _recorded_point("cell3d_steep_band_point.npz", 1e-6, **kw)
+
+
+def _recorded_point(name, band, **kw):
+    """The recorded point of tests/data/``name`` (its committed state, target
+    axes strain), kept in sub-increments on the band ``band`` as it was."""
+    z = np.load(Path(__file__).parent / "data" / name)
     cell = ArrayElementMaterial3D(np.eye(3)[None], 1, material=MAT, **kw)
     cell.set_isotropic(1.0)
     contacts = YieldConeState(*(z["contact_" + k] for k in ("N", "alpha", "T", "delta", "Q", "m", "lo", "hi", "ng",
@@ -225,8 +231,46 @@ def _steep_band_point(**kw):
                                     **{k: z["point_" + k].copy() for k in ("N", "tau", "slip", "limit", "tie", "open",
                                                                            "lam")})
     # it was kept in sub-increments from an earlier iterate of its step (Fallbacks 3)
-    cell.step_band, cell.step_subdivided = np.full(1, 1e-6), np.ones(1, dtype=bool)
+    cell.step_band, cell.step_subdivided = np.full(1, band), np.ones(1, dtype=bool)
     return cell, z["e1"].reshape(6, 1, 1).copy()
+
+
+def _compatibility_residual(cell, e1):
+    """Σ P_iᵀ δ_i − 2Rγ of the committed state (cm), recomputed from the
+    contacts' end displacements, and the elastic slip max fN/H0 (cm)."""
+    st = cell.committed
+    delta = st.contacts.delta.reshape(3, 2)                                  # contact i, its two shears
+    R = np.zeros(3)
+    for i in range(3):
+        for a in range(2):
+            R[sc.SHEARS_OF[i, a]] += delta[i, a]
+    R -= 2 * cell.R * e1[sc.VOIGT_OF_SHEAR, 0, 0]
+    N = st.N[0]
+    return R, np.max(cell.f * N / hertz.tangential_stiffness(N, MAT, cell.R))
+
+
+def test_a_point_cycling_at_a_band_edge_is_taken_within_its_band(monkeypatch):
+    """A point of a random 8³ box near its peak under strain control
+    (tests/data): contact 1 sits on the edge of the band 10⁻³ it was kept
+    on, and its Newton cycles between joining S (the band's force, a jump of
+    10⁻³ fN: residual 2.6·10⁻³ cm) and leaving it (5·10⁻⁸ cm), failing even
+    in sub-increments of 2⁻¹⁰ of its step.  Fallbacks 4 at the band: the
+    step completes at an iterate whose backward error is above BACKWARD_TOL
+    (the rule for the default band could not take it) and within the band
+    (a force error ≤ 10⁻³ fN, the band's own class); the forces are
+    admissible; with Fallbacks 4 off it fails."""
+    cell, e1 = _recorded_point("cell3d_band_edge_point.npz", 1e-3)
+    cell.integrate(e1)
+    cell.commit()
+    assert _admissible(cell)
+    rep = cell.point_solve_report()
+    assert rep["points_backward"] >= 1 and rep["points_subdivided_max"] == 1
+    R, slip = _compatibility_residual(cell, e1)
+    assert sc.BACKWARD_TOL * slip < np.abs(R).max() <= 1e-3 * slip
+    monkeypatch.setattr(sc, "BACKWARD_TOL", 0.0)
+    cell, e1 = _recorded_point("cell3d_band_edge_point.npz", 1e-3, max_subdivisions=4)
+    with pytest.raises(RuntimeError, match="nor in sub-increments of 2\\^-4"):
+        cell.integrate(e1)
 
 
 def test_a_point_cycling_at_a_steep_band_of_the_law_is_taken_at_its_backward_error(monkeypatch):
@@ -250,15 +294,7 @@ def test_a_point_cycling_at_a_steep_band_of_the_law_is_taken_at_its_backward_err
     assert rep["steps"] == before["steps"] + 1 and rep["steps_with_fallbacks"] == before["steps_with_fallbacks"] + 1
     assert rep["points_subdivided_max"] == 1 and rep["subincrements_max"] > 1
     assert rep["points_backward"] >= before["points_backward"] + 1 and rep["backward_tol"] == sc.BACKWARD_TOL
-    st = cell.committed
-    delta = st.contacts.delta.reshape(3, 2)                                  # contact i, its two shears
-    R = np.zeros(3)
-    for i in range(3):
-        for a in range(2):
-            R[sc.SHEARS_OF[i, a]] += delta[i, a]
-    R -= 2 * cell.R * e1[sc.VOIGT_OF_SHEAR, 0, 0]
-    N = st.N[0]
-    slip = np.max(cell.f * N / hertz.tangential_stiffness(N, MAT, cell.R))    # the elastic slip fN/H0, cm
+    R, slip = _compatibility_residual(cell, e1)                               # slip: the elastic slip fN/H0, cm
     assert np.abs(R).max() <= sc.BACKWARD_TOL * slip
     # the same point without Fallbacks 4 fails
     monkeypatch.setattr(sc, "BACKWARD_TOL", 0.0)

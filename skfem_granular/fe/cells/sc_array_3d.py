@@ -117,7 +117,18 @@ them no point of that benchmark, benchmarks/cell3d_robustness.py, fails):
    response to a strain within ~10⁻⁵ γ_t of the one asked (force error of
    that order: between the default band's 10⁻⁶ fN and the first wide
    band's 10⁻⁴ fN); ``backward_total`` counts them.  It is for the steep
-   band below, where Newton cycles around a root it cannot reach.
+   band below, where Newton cycles around a root it cannot reach.  A point
+   on a band b (10⁻⁴, 10⁻³: its own solve, or a wide band tried for it) is
+   taken at that band's iterate of smallest backward error when it is ≤ b:
+   a backward error e (of the elastic slip) is a force error ≤ e fN, the
+   law's tangential stiffness being at most the virgin H0, so the point's
+   force is within 2b fN, the class of its band.  This is for a contact
+   just on a band's edge whose solve cycles between joining S (the band's
+   force ρ f N, above the edge's ρ_b f N: a jump of b fN) and leaving it
+   (a point of a random 8³ box near its peak under strain control: its
+   residual 5·10⁻⁸ cm inside, 2.6·10⁻³ in S, period 9; best backward
+   error 1.1·10⁻⁴ at the band 10⁻³; it failed at sub-increments of 2⁻¹⁰).
+   ``BACKWARD_TOL`` = 0 switches Fallbacks 4 off.
 
 The counters ``last_failed_plain`` (points solved with a fallback, kept or
 new), ``last_widened``, ``last_subdivided`` and ``last_subincrements`` of
@@ -992,8 +1003,10 @@ class ArrayElementMaterial3D:
         nb = wide.size
         tried = wide[:, None] > band0[w][None, :]       # (nb, w.size): only bands wider than the failed one
         bi, wi = np.nonzero(tried)
+        best_w = None
         if bi.size:
             ok_b, s_w, D_w, t_w, _ = self._step(self._take(comm, w[wi]), ea[w[wi]], 1.0 - wide[bi])
+            best_w = self._last_best                    # the wide bands' iterates of smallest backward error
             ok_w = np.zeros((nb, w.size), bool)
             ok_w[bi, wi] = ok_b
             src = np.full((nb, w.size), -1)
@@ -1005,9 +1018,11 @@ class ArrayElementMaterial3D:
                 sax[g], Dax[g], band[g] = s_w[sg], D_w[sg], wide[pick[got]]
                 self._put(trial, g, self._take(t_w, sg))
                 ok[g] = True
-        # Fallbacks 4: the points still failing, at their band, taken at the
-        # plain solve's iterate of smallest backward error if it is ≤ BACKWARD_TOL
-        a = np.flatnonzero(~ok & (best[0] <= BACKWARD_TOL))
+        # Fallbacks 4: the points still failing taken at the plain solve's
+        # iterate of smallest backward error if it is ≤ max(BACKWARD_TOL, its
+        # band), else at a wide band's if it is ≤ that band (the narrowest)
+        on = BACKWARD_TOL > 0                           # 0 switches Fallbacks 4 off
+        a = np.flatnonzero(~ok & (best[0] <= np.maximum(BACKWARD_TOL, band0)) & on)
         if a.size:
             _, s_a, D_a, t_a, _ = self._step(self._take(comm, a), ea[a], 1.0 - band0[a],
                                              given=tuple(x[a] for x in best[1:]))
@@ -1015,6 +1030,20 @@ class ArrayElementMaterial3D:
             self._put(trial, a, t_a)
             ok[a] = True
             self.backward_total += a.size
+        if on and best_w is not None and not np.all(ok):
+            fit = (best_w[0] <= wide[bi]) & ~ok[w[wi]]               # (bi.size,): attempts within their band
+            if np.any(fit):
+                # the narrowest fitting band of each point (attempts are ordered band-major)
+                k_all = np.flatnonzero(fit)
+                pts, first = np.unique(wi[k_all], return_index=True)
+                k = k_all[first]
+                a = w[pts]
+                _, s_a, D_a, t_a, _ = self._step(self._take(comm, a), ea[a], 1.0 - wide[bi[k]],
+                                                 given=tuple(x[k] for x in best_w[1:]))
+                sax[a], Dax[a], band[a] = s_a, D_a, wide[bi[k]]
+                self._put(trial, a, t_a)
+                ok[a] = True
+                self.backward_total += a.size
         return ok, sax, Dax, trial, it, band
 
     def _subdivided(self, comm, e0, e1, band0):
