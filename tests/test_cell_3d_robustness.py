@@ -94,7 +94,7 @@ def test_a_point_keeps_its_fallbacks_until_the_step_ends():
     kept = np.flatnonzero(sub | (band > band.min()))
     sizes = []                                           # the batches the point solve is given
     robust = cell._robust_step
-    cell._robust_step = lambda comm, ea, band0: sizes.append(ea.shape[0]) or robust(comm, ea, band0)
+    cell._robust_step = lambda comm, ea, band0, **kw: sizes.append(ea.shape[0]) or robust(comm, ea, band0, **kw)
     again, _ = cell.integrate(eps + 0.7 * d)            # a later iterate of the same step
     del cell._robust_step
     # the points kept in sub-increments skip the plain solve (it would be thrown away)
@@ -254,17 +254,18 @@ def test_a_point_cycling_at_a_band_edge_is_taken_within_its_band(monkeypatch):
     (tests/data): contact 1 sits on the edge of the band 10⁻³ it was kept
     on, and its Newton cycles between joining S (the band's force, a jump of
     10⁻³ fN: residual 2.6·10⁻³ cm) and leaving it (5·10⁻⁸ cm), failing even
-    in sub-increments of 2⁻¹⁰ of its step.  Fallbacks 4 at the band: the
-    step completes at an iterate whose backward error is above BACKWARD_TOL
+    in sub-increments of 2⁻¹⁰ of its step.  Fallbacks 5 (at the band, for a
+    point failing at the smallest sub-increment): the step completes at an iterate whose backward error is above BACKWARD_TOL
     (the rule for the default band could not take it) and within the band
     (a force error ≤ 10⁻³ fN, the band's own class); the forces are
-    admissible; with Fallbacks 4 off it fails."""
+    admissible; the report names it; with Fallbacks 4 and 5 off it fails."""
     cell, e1 = _recorded_point("cell3d_band_edge_point.npz", 1e-3)
     cell.integrate(e1)
     cell.commit()
     assert _admissible(cell)
     rep = cell.point_solve_report()
     assert rep["points_backward"] >= 1 and rep["points_subdivided_max"] == 1
+    assert rep["points_at_band"] == 1 and rep["backward_tol"] == pytest.approx(1e-3)      # Fallbacks 5, reported
     R, slip = _compatibility_residual(cell, e1)
     assert sc.BACKWARD_TOL * slip < np.abs(R).max() <= 1e-3 * slip
     monkeypatch.setattr(sc, "BACKWARD_TOL", 0.0)

@@ -117,18 +117,25 @@ them no point of that benchmark, benchmarks/cell3d_robustness.py, fails):
    response to a strain within ~10⁻⁵ γ_t of the one asked (force error of
    that order: between the default band's 10⁻⁶ fN and the first wide
    band's 10⁻⁴ fN); ``backward_total`` counts them.  It is for the steep
-   band below, where Newton cycles around a root it cannot reach.  A point
-   on a band b (10⁻⁴, 10⁻³: its own solve, or a wide band tried for it) is
-   taken at that band's iterate of smallest backward error when it is ≤ b:
-   a backward error e (of the elastic slip) is a force error ≤ e fN, the
-   law's tangential stiffness being at most the virgin H0, so the point's
-   force is within 2b fN, the class of its band.  This is for a contact
-   just on a band's edge whose solve cycles between joining S (the band's
-   force ρ f N, above the edge's ρ_b f N: a jump of b fN) and leaving it
-   (a point of a random 8³ box near its peak under strain control: its
-   residual 5·10⁻⁸ cm inside, 2.6·10⁻³ in S, period 9; best backward
-   error 1.1·10⁻⁴ at the band 10⁻³; it failed at sub-increments of 2⁻¹⁰).
-   ``BACKWARD_TOL`` = 0 switches Fallbacks 4 off.
+   band below, where Newton cycles around a root it cannot reach.
+   ``BACKWARD_TOL`` = 0 switches Fallbacks 4 (and 5) off;
+5. a point that still fails at the smallest sub-increment is given that
+   sub-increment once more, and is then taken at a band b's iterate
+   (10⁻⁴, 10⁻³: its own band, or a wide band tried for it) of smallest
+   backward error if that is ≤ b, at this and at its later sub-increments
+   of the step.  A backward error e (of the elastic slip) is a force
+   error ≤ e fN, the law's tangential stiffness being at most the virgin
+   H0, so the point's force is within 2b fN, the class of its band.  It is
+   for a contact on a band's edge whose solve cycles between joining S
+   (the band's force ρ f N, above the edge's ρ_b f N: a jump of b fN) and
+   leaving it (a point of a random 8³ box near its peak under strain
+   control: residual 5·10⁻⁸ cm inside, 2.6·10⁻³ in S, period 9; best
+   backward error 1.1·10⁻⁴ at the band 10⁻³, growing along its
+   sub-increments).  Only a point that would otherwise fail gets it:
+   taking every point within its band at once, instead of in
+   sub-increments, moved a random 6³ box's stress-controlled limit from
+   1.6513 to a false limit at 1.6044 σ0, where the global Newton stalled
+   at 7.8·10⁻⁸ (docs/cost3d.md).
 
 The counters ``last_failed_plain`` (points solved with a fallback, kept or
 new), ``last_widened``, ``last_subdivided`` and ``last_subincrements`` of
@@ -494,7 +501,8 @@ def _weakest_in_series(act, tie, N):
 
 def _empty_report():
     return dict(steps=0, steps_with_fallbacks=0, points_widened_max=0, widest_band=1.0 - RHO_BAND,
-                points_subdivided_max=0, subincrements_max=1, points_backward=0, points_backward_max=0)
+                points_subdivided_max=0, subincrements_max=1, points_backward=0, points_backward_max=0,
+                points_at_band=0, backward_tol=BACKWARD_TOL)
 
 
 class ArrayElementMaterial3D:
@@ -567,6 +575,8 @@ class ArrayElementMaterial3D:
         self.subincrements_total = 0        # point sub-increments solved so far
         self.backward_total = 0             # points taken at their backward error so far (Fallbacks 4)
         self.last_backward = 0              # points of the last integrate taken at their backward error
+        self.last_resort = 0                # points of the last integrate given Fallbacks 5
+        self._resort = 0
         self.last_band = 1.0 - RHO_BAND     # the widest band of the last integrate
         self._report = _empty_report()      # the fallbacks of the committed states (point_solve_report)
         self.step_band = None               # (n,) the widest band 1 − ρ_band each point has needed in this step
@@ -610,6 +620,9 @@ class ArrayElementMaterial3D:
         r["subincrements_max"] = max(r["subincrements_max"], self.last_subincrements)
         r["points_backward"] += self.last_backward
         r["points_backward_max"] = max(r["points_backward_max"], self.last_backward)
+        r["points_at_band"] += self.last_resort
+        if self.last_resort:
+            r["backward_tol"] = max(r["backward_tol"], self.last_band)
         self._forget_fallbacks()
 
     def point_solve_report(self):
@@ -624,8 +637,9 @@ class ArrayElementMaterial3D:
         most sub-increments of one point; ``points_backward`` (summed over
         the committed states) and ``points_backward_max``, points taken at
         their backward error, bounded by ``backward_tol`` (of the elastic
-        slip fN/H0)."""
-        return dict(self._report, backward_tol=BACKWARD_TOL, points=self.n)
+        slip fN/H0: BACKWARD_TOL, or the widest band of a committed state
+        with ``points_at_band``, the points given Fallbacks 5)."""
+        return dict(self._report, points=self.n)
 
     def revert(self):
         self.trial = None
@@ -981,13 +995,15 @@ class ArrayElementMaterial3D:
                                open=opn, lam=np.where(lim, lam, 0.0))
         return sax, Dax, trial
 
-    def _robust_step(self, comm, ea, band0):
+    def _robust_step(self, comm, ea, band0, at_band=None):
         """:meth:`_step` with the bands 1 − ρ_band = ``band0`` (m,) (10⁻⁶, or
         the widest a point has needed in this step); the points that do not
         converge are solved again with the wider bands of WIDE_BANDS
         (module docstring), all at once; the narrowest that converges is
         taken; the points still failing are taken at their iterate of
-        smallest backward error if it is ≤ BACKWARD_TOL (Fallbacks 4).
+        smallest backward error if it is ≤ BACKWARD_TOL (Fallbacks 4), and
+        those of ``at_band`` (m,) bool also at a band b's iterate if it is
+        ≤ b (Fallbacks 5).
         Returns (converged, stress, tangent, trial state, iterations, band
         1 − ρ_band used (m,))."""
         m = ea.shape[0]
@@ -1021,8 +1037,9 @@ class ArrayElementMaterial3D:
         # Fallbacks 4: the points still failing taken at the plain solve's
         # iterate of smallest backward error if it is ≤ max(BACKWARD_TOL, its
         # band), else at a wide band's if it is ≤ that band (the narrowest)
-        on = BACKWARD_TOL > 0                           # 0 switches Fallbacks 4 off
-        a = np.flatnonzero(~ok & (best[0] <= np.maximum(BACKWARD_TOL, band0)) & on)
+        on = BACKWARD_TOL > 0                           # 0 switches Fallbacks 4 (and 5) off
+        lenient = np.zeros(m, dtype=bool) if at_band is None else at_band
+        a = np.flatnonzero(~ok & (best[0] <= np.where(lenient, np.maximum(BACKWARD_TOL, band0), BACKWARD_TOL)) & on)
         if a.size:
             _, s_a, D_a, t_a, _ = self._step(self._take(comm, a), ea[a], 1.0 - band0[a],
                                              given=tuple(x[a] for x in best[1:]))
@@ -1030,8 +1047,9 @@ class ArrayElementMaterial3D:
             self._put(trial, a, t_a)
             ok[a] = True
             self.backward_total += a.size
-        if on and best_w is not None and not np.all(ok):
-            fit = (best_w[0] <= wide[bi]) & ~ok[w[wi]]               # (bi.size,): attempts within their band
+        if on and best_w is not None and not np.all(ok | ~lenient):
+            # Fallbacks 5: at a band b, an iterate of backward error ≤ b
+            fit = (best_w[0] <= wide[bi]) & ~ok[w[wi]] & lenient[w[wi]]   # (bi.size,): attempts within their band
             if np.any(fit):
                 # the narrowest fitting band of each point (attempts are ordered band-major)
                 k_all = np.flatnonzero(fit)
@@ -1069,6 +1087,7 @@ class ArrayElementMaterial3D:
         count = np.zeros(m, dtype=int)
         band = band0.copy()
         hmin = 0.5 ** self.max_subdivisions
+        lenient = np.zeros(m, dtype=bool)           # points given Fallbacks 5 in this step
         while True:
             w = np.flatnonzero(done < 1.0)
             if w.size == 0:
@@ -1077,7 +1096,7 @@ class ArrayElementMaterial3D:
             s1 = np.where(1.0 - s1 < 1e-12, 1.0, s1)
             ej = e0[w] + s1[:, None] * (e1[w] - e0[w])
             sub = self._take(st, w)
-            ok, s_j, D_j, t_j, _, b_j = self._robust_step(sub, ej, band[w])
+            ok, s_j, D_j, t_j, _, b_j = self._robust_step(sub, ej, band[w], at_band=lenient[w])
             self.subincrements_total += w.size
             band[w] = np.maximum(band[w], b_j)
             g = w[ok]
@@ -1088,6 +1107,26 @@ class ArrayElementMaterial3D:
                 count[g] += 1
                 h[g] = np.minimum(2 * h[g], 1.0)
             f = w[~ok]
+            L = np.flatnonzero(~ok & ~lenient[w])
+            last = L[h[w[L]] <= hmin]
+            if last.size:
+                # Fallbacks 5: failed at the smallest sub-increment: that
+                # sub-increment again, taken within its band if need be
+                j = w[last]
+                ok_l, s_l, D_l, t_l, _, b_l = self._robust_step(self._take(sub, last), ej[last], band[j],
+                                                                at_band=np.ones(j.size, dtype=bool))
+                self.subincrements_total += j.size
+                lenient[j] = True                   # and at its later sub-increments of the step
+                g = j[ok_l]
+                if g.size:
+                    self._put(st, g, self._take(t_l, np.flatnonzero(ok_l)))
+                    sax[g], Dax[g] = s_l[ok_l], D_l[ok_l]
+                    done[g] = s1[last[ok_l]]
+                    count[g] += 1
+                    band[g] = np.maximum(band[g], b_l[ok_l])
+                    h[g] = np.minimum(2 * h[g], 1.0)
+                    self._resort += g.size
+                f = np.setdiff1d(f, g)
             h[f] *= 0.5
             if np.any(h[f] < hmin):
                 raise RuntimeError(f"sc-array 3-D point solve did not converge in {self.max_iterations} "
@@ -1118,6 +1157,7 @@ class ArrayElementMaterial3D:
         n = self.n
         comm = self.committed
         backward0 = self.backward_total
+        self._resort = 0
         eg = np.moveaxis(strain, 0, -1).reshape(n, 6)
         ea = np.einsum("nij,nj->ni", self.Tr, eg)
         big = np.abs(ea).max(axis=1) > STRAIN_RANGE
@@ -1166,6 +1206,7 @@ class ArrayElementMaterial3D:
         self.last_widened = int(np.sum(band > 1.0 - RHO_BAND))
         self.last_band = float(band.max(initial=1.0 - RHO_BAND))
         self.last_backward = self.backward_total - backward0
+        self.last_resort = self._resort
         self.step_band, self.step_subdivided = band, ~ok
         sg = np.einsum("nji,nj->ni", self.Tr, sax)
         # D = Tεᵀ D_axes Tε by two batched matmuls (a three-operand einsum loops
