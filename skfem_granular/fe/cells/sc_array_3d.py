@@ -1088,6 +1088,20 @@ class ArrayElementMaterial3D:
         band = band0.copy()
         hmin = 0.5 ** self.max_subdivisions
         lenient = np.zeros(m, dtype=bool)           # points given Fallbacks 5 in this step
+
+        def advance(w, s1, pts, ok_p, t_p, s_p, D_p, b_p):
+            """Commit the sub-increment to s1 of the points w[pts] that
+            converged (ok_p over pts); returns their indices."""
+            g = w[pts[ok_p]]
+            if g.size:
+                self._put(st, g, self._take(t_p, np.flatnonzero(ok_p)))
+                sax[g], Dax[g] = s_p[ok_p], D_p[ok_p]
+                done[g] = s1[pts[ok_p]]
+                count[g] += 1
+                band[g] = np.maximum(band[g], b_p[ok_p])
+                h[g] = np.minimum(2 * h[g], 1.0)
+            return g
+
         while True:
             w = np.flatnonzero(done < 1.0)
             if w.size == 0:
@@ -1099,13 +1113,7 @@ class ArrayElementMaterial3D:
             ok, s_j, D_j, t_j, _, b_j = self._robust_step(sub, ej, band[w], at_band=lenient[w])
             self.subincrements_total += w.size
             band[w] = np.maximum(band[w], b_j)
-            g = w[ok]
-            if g.size:
-                self._put(st, g, self._take(t_j, np.flatnonzero(ok)))
-                sax[g], Dax[g] = s_j[ok], D_j[ok]
-                done[g] = s1[ok]
-                count[g] += 1
-                h[g] = np.minimum(2 * h[g], 1.0)
+            advance(w, s1, np.arange(w.size), ok, t_j, s_j, D_j, b_j)
             f = w[~ok]
             L = np.flatnonzero(~ok & ~lenient[w])
             last = L[h[w[L]] <= hmin]
@@ -1117,15 +1125,8 @@ class ArrayElementMaterial3D:
                                                                 at_band=np.ones(j.size, dtype=bool))
                 self.subincrements_total += j.size
                 lenient[j] = True                   # and at its later sub-increments of the step
-                g = j[ok_l]
-                if g.size:
-                    self._put(st, g, self._take(t_l, np.flatnonzero(ok_l)))
-                    sax[g], Dax[g] = s_l[ok_l], D_l[ok_l]
-                    done[g] = s1[last[ok_l]]
-                    count[g] += 1
-                    band[g] = np.maximum(band[g], b_l[ok_l])
-                    h[g] = np.minimum(2 * h[g], 1.0)
-                    self._resort += g.size
+                g = advance(w, s1, last, ok_l, t_l, s_l, D_l, b_l)
+                self._resort += g.size
                 f = np.setdiff1d(f, g)
             h[f] *= 0.5
             if np.any(h[f] < hmin):
