@@ -1035,8 +1035,9 @@ class ArrayElementMaterial3D:
                 self._put(trial, g, self._take(t_w, sg))
                 ok[g] = True
         # Fallbacks 4: the points still failing taken at the plain solve's
-        # iterate of smallest backward error if it is ≤ max(BACKWARD_TOL, its
-        # band), else at a wide band's if it is ≤ that band (the narrowest)
+        # iterate of smallest backward error if it is ≤ BACKWARD_TOL; those
+        # given Fallbacks 5 (at_band) if it is ≤ max(BACKWARD_TOL, their band),
+        # else at a wide band's iterate if it is ≤ that band (the narrowest)
         on = BACKWARD_TOL > 0                           # 0 switches Fallbacks 4 (and 5) off
         lenient = np.zeros(m, dtype=bool) if at_band is None else at_band
         a = np.flatnonzero(~ok & (best[0] <= np.where(lenient, np.maximum(BACKWARD_TOL, band0), BACKWARD_TOL)) & on)
