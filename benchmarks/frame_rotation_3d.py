@@ -118,12 +118,11 @@ def main():
         (out_rot if kind == "rotation" else out_seed).append((q, phi))
         if k == 0:
             out_seed.append((q, phi))
-    if not out_rot:
-        return
-    qr, pr = np.array(out_rot).T
-    print(f"rotations ({len(Rs)}) of seed {seeds[0]}: q_f spread (max−min)/mean = {100 * spread(qr):.2f} %, "
-          f"φ_f {pr.min():.3f}–{pr.max():.3f} deg (range {pr.max() - pr.min():.3f}); std/mean "
-          f"{100 * qr.std(ddof=1) / qr.mean() if qr.size > 1 else 0:.2f} %")
+    if len(out_rot) > 1:          # a spread needs two runs (not so with --only a single case)
+        qr, pr = np.array(out_rot).T
+        print(f"rotations ({len(out_rot)}) of seed {seeds[0]}: q_f spread (max−min)/mean = {100 * spread(qr):.2f} %, "
+              f"φ_f {pr.min():.3f}–{pr.max():.3f} deg (range {pr.max() - pr.min():.3f}); std/mean "
+              f"{100 * qr.std(ddof=1) / qr.mean():.2f} %")
     if len(out_seed) > 1:
         qs, ps = np.array(out_seed).T
         print(f"seeds {seeds} (identity): q_f spread {100 * spread(qs):.2f} %, φ_f {ps.min():.3f}–{ps.max():.3f} "
