@@ -255,8 +255,9 @@ def test_a_point_cycling_at_a_band_edge_is_taken_within_its_band(monkeypatch):
     on, and its Newton cycles between joining S (the band's force, a jump of
     10⁻³ fN: residual 2.6·10⁻³ cm) and leaving it (5·10⁻⁸ cm), failing even
     in sub-increments of 2⁻¹⁰ of its step.  Fallbacks 5 (at the band, for a
-    point failing at the smallest sub-increment): the step completes at an iterate whose backward error is above BACKWARD_TOL
-    (the rule for the default band could not take it) and within the band
+    point failing at the smallest sub-increment): the step completes at an
+    iterate whose backward error is above BACKWARD_TOL (the rule for the
+    default band could not take it) and within the band
     (a force error ≤ 10⁻³ fN, the band's own class); the forces are
     admissible; the report names it; with Fallbacks 4 and 5 off it fails."""
     cell, e1 = _recorded_point("cell3d_band_edge_point.npz", 1e-3)

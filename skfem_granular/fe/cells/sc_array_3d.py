@@ -576,7 +576,6 @@ class ArrayElementMaterial3D:
         self.backward_total = 0             # points taken at their backward error so far (Fallbacks 4)
         self.last_backward = 0              # points of the last integrate taken at their backward error
         self.last_resort = 0                # points of the last integrate given Fallbacks 5
-        self._resort = 0
         self.last_band = 1.0 - RHO_BAND     # the widest band of the last integrate
         self._report = _empty_report()      # the fallbacks of the committed states (point_solve_report)
         self.step_band = None               # (n,) the widest band 1 − ρ_band each point has needed in this step
@@ -1038,16 +1037,19 @@ class ArrayElementMaterial3D:
         # iterate of smallest backward error if it is ≤ BACKWARD_TOL; those
         # given Fallbacks 5 (at_band) if it is ≤ max(BACKWARD_TOL, their band),
         # else at a wide band's iterate if it is ≤ that band (the narrowest)
+        def take_best(a, b, given):
+            """The points a taken at the iterates ``given`` (τ, λ, S, tie) on the bands b."""
+            _, s_a, D_a, t_a, _ = self._step(self._take(comm, a), ea[a], 1.0 - b, given=given)
+            sax[a], Dax[a], band[a] = s_a, D_a, b
+            self._put(trial, a, t_a)
+            ok[a] = True
+            self.backward_total += a.size
+
         on = BACKWARD_TOL > 0                           # 0 switches Fallbacks 4 (and 5) off
         lenient = np.zeros(m, dtype=bool) if at_band is None else at_band
         a = np.flatnonzero(~ok & (best[0] <= np.where(lenient, np.maximum(BACKWARD_TOL, band0), BACKWARD_TOL)) & on)
         if a.size:
-            _, s_a, D_a, t_a, _ = self._step(self._take(comm, a), ea[a], 1.0 - band0[a],
-                                             given=tuple(x[a] for x in best[1:]))
-            sax[a], Dax[a] = s_a, D_a
-            self._put(trial, a, t_a)
-            ok[a] = True
-            self.backward_total += a.size
+            take_best(a, band0[a], tuple(x[a] for x in best[1:]))
         if on and best_w is not None and not np.all(ok | ~lenient):
             # Fallbacks 5: at a band b, an iterate of backward error ≤ b
             fit = (best_w[0] <= wide[bi]) & ~ok[w[wi]] & lenient[w[wi]]   # (bi.size,): attempts within their band
@@ -1056,13 +1058,7 @@ class ArrayElementMaterial3D:
                 k_all = np.flatnonzero(fit)
                 pts, first = np.unique(wi[k_all], return_index=True)
                 k = k_all[first]
-                a = w[pts]
-                _, s_a, D_a, t_a, _ = self._step(self._take(comm, a), ea[a], 1.0 - wide[bi[k]],
-                                                 given=tuple(x[k] for x in best_w[1:]))
-                sax[a], Dax[a], band[a] = s_a, D_a, wide[bi[k]]
-                self._put(trial, a, t_a)
-                ok[a] = True
-                self.backward_total += a.size
+                take_best(w[pts], wide[bi[k]], tuple(x[k] for x in best_w[1:]))
         return ok, sax, Dax, trial, it, band
 
     def _subdivided(self, comm, e0, e1, band0):
@@ -1127,7 +1123,7 @@ class ArrayElementMaterial3D:
                 self.subincrements_total += j.size
                 lenient[j] = True                   # and at its later sub-increments of the step
                 g = advance(w, s1, last, ok_l, t_l, s_l, D_l, b_l)
-                self._resort += g.size
+                self.last_resort += g.size
                 f = np.setdiff1d(f, g)
             h[f] *= 0.5
             if np.any(h[f] < hmin):
@@ -1159,7 +1155,7 @@ class ArrayElementMaterial3D:
         n = self.n
         comm = self.committed
         backward0 = self.backward_total
-        self._resort = 0
+        self.last_resort = 0
         eg = np.moveaxis(strain, 0, -1).reshape(n, 6)
         ea = np.einsum("nij,nj->ni", self.Tr, eg)
         big = np.abs(ea).max(axis=1) > STRAIN_RANGE
@@ -1208,7 +1204,6 @@ class ArrayElementMaterial3D:
         self.last_widened = int(np.sum(band > 1.0 - RHO_BAND))
         self.last_band = float(band.max(initial=1.0 - RHO_BAND))
         self.last_backward = self.backward_total - backward0
-        self.last_resort = self._resort
         self.step_band, self.step_subdivided = band, ~ok
         sg = np.einsum("nji,nj->ni", self.Tr, sax)
         # D = Tεᵀ D_axes Tε by two batched matmuls (a three-operand einsum loops
