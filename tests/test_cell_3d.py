@@ -230,7 +230,12 @@ def test_commit_revert_and_fields():
     ea = ea0 + np.array([0, 0, 0, 0.7 * GT, -0.5 * GT, 0.6 * GT])
     with pytest.raises(RuntimeError):
         cell.commit()
+    with pytest.raises(RuntimeError, match="no trial state"):
+        cell.stress_error()
     cell.integrate(_axes_strain(cell, ea))
+    # every point solved exactly, no contact on its cap: no stress error
+    # (the Newton solver's residual floor, fe.newton.FLOOR_MAX, is 0)
+    assert cell.last_backward == 0 and np.all(cell.stress_error() == 0.0)
     cell.commit()
     before = cell.fields()
     hist = cell.history()

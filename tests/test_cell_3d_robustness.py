@@ -262,6 +262,7 @@ def test_a_point_cycling_at_a_band_edge_is_taken_within_its_band(monkeypatch):
     admissible; the report names it; with Fallbacks 4 and 5 off it fails."""
     cell, e1 = _recorded_point("cell3d_band_edge_point.npz", 1e-3)
     cell.integrate(e1)
+    bound = cell.stress_error()                # what the Newton solver is told (its residual floor)
     cell.commit()
     assert _admissible(cell)
     rep = cell.point_solve_report()
@@ -269,6 +270,12 @@ def test_a_point_cycling_at_a_band_edge_is_taken_within_its_band(monkeypatch):
     assert rep["points_at_band"] == 1 and rep["backward_tol"] == pytest.approx(1e-3)      # Fallbacks 5, reported
     R, slip = _compatibility_residual(cell, e1)
     assert sc.BACKWARD_TOL * slip < np.abs(R).max() <= 1e-3 * slip
+    # the stress error bound covers the backward error taken (a force error
+    # ≤ e f N per contact) and the band's own b f N, and stays in the band's class
+    fN = cell.f * cell.committed.N.max()
+    assert bound.shape == (6, 1, 1) and np.all(bound == bound[0])
+    assert np.sqrt(6) * (np.abs(R).max() / slip + 1e-3) * fN / cell.area <= bound[0, 0, 0] \
+        <= np.sqrt(6) * 2e-3 * fN / cell.area
     monkeypatch.setattr(sc, "BACKWARD_TOL", 0.0)
     cell, e1 = _recorded_point("cell3d_band_edge_point.npz", 1e-3, max_subdivisions=4)
     with pytest.raises(RuntimeError, match="nor in sub-increments of 2\\^-4"):

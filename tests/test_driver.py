@@ -405,3 +405,54 @@ def test_a_stalled_newton_fails_early_and_changes_nothing_else():
     assert f5 < 0.8 * f0
     assert len(h5.failed_solves) == h5.cut_steps and h5.failed_iterations < 0.8 * h0.failed_iterations
     assert "stalled" in h5.failure["reason"] or "diverging" in h5.failure["reason"]
+
+
+def test_a_cell_with_a_stated_stress_error_is_converged_at_its_residual_floor():
+    """A cell whose stress carries a discontinuous error of at most η (a
+    sign that flips every 10⁻¹² of εxx: a Newton iterate cannot resolve it,
+    as at a 3-D point taken at a backward error) and says so through
+    ``stress_error()``.  Plain Newton (``floor_max = 0``) stalls above tol;
+    with the floor the step converges there, its record carries the floor,
+    and the iterate is an equilibrium of the error-free law to within the
+    floor: its exact residual ‖∫Bᵀσ_exact − f‖/‖f‖ ≤ residual + floor (the
+    triangle inequality the floor is built on, checked here).  With η = 0
+    the floor is 0 and Newton converges below tol as before."""
+    from skfem_granular.fe.cells import LinearElasticCell
+    from skfem_granular.fe.newton import FLOOR_MAX, NewtonFailure
+    E, nu, eta = 100.0, 0.2, 1e-8
+
+    class Jittery(LinearElasticCell):
+        def __init__(self, *a, eta=eta):
+            super().__init__(*a)
+            self.eta = eta
+
+        def integrate(self, strain):
+            s, D = super().integrate(strain)
+            flip = np.where(np.floor(np.asarray(strain)[0] * 1e12) % 2 == 0, 1.0, -1.0)
+            s = s + self.eta * flip
+            self.trial = (self.trial[0], s)
+            return s, D
+
+        def stress_error(self):
+            return np.full((3, self.n_el, self.n_qp), self.eta)
+
+    m = fe.MeshQuad.init_tensor(np.linspace(0, 1, 5), np.linspace(0, 1, 4))
+    b = fe.Basis(m, fe.ElementVector(fe.ElementQuadS2()), intorder=3)
+    sig0 = np.array([-1.0, -0.7, 0.2])
+    args = (E, nu, b.nelems, b.X.shape[1], 2)
+    plain = Solver(b, Jittery(*args), L=1.0, corner_retry=False, floor_max=0.0)
+    with pytest.raises(NewtonFailure):
+        plain.solve_step(sig0)
+    s = Solver(b, Jittery(*args), L=1.0, corner_retry=False)
+    rec = s.solve_step(sig0)
+    assert rec["at_floor"] == 1 and s.tol < rec["floor"] <= FLOOR_MAX
+    assert s.tol <= rec["residuals"][-1] < rec["floor"]
+    exact = Solver(b, LinearElasticCell(*args), L=1.0)
+    sig, _ = exact.material.integrate(exact.asm.strain(s.u_trial))
+    fr = s.free
+    r_exact = exact.asm.force(sig) - s.external(sig0)
+    fnorm = np.linalg.norm(s.external(sig0)[fr])
+    assert np.linalg.norm(r_exact[fr]) / fnorm <= rec["residuals"][-1] + rec["floor"]
+    smooth = Solver(b, Jittery(*args, eta=0.0), L=1.0, corner_retry=False)
+    rec0 = smooth.solve_step(sig0)
+    assert rec0["floor"] == 0.0 and rec0["at_floor"] == 0 and rec0["residuals"][-1] < smooth.tol

@@ -69,11 +69,14 @@ def test_isotropic_box_has_the_hertz_strain_and_the_cubic_bulk_modulus(tmp_path)
     ps = s["runs"][0]["point_solve"]
     assert ps["points"] == 8 * 8 and ps["steps"] == e["steps"]
     assert ps["steps_with_fallbacks"] == 0 and ps["points_backward"] == 0 and ps["widest_band"] == pytest.approx(1e-6)
+    # no point off its smooth law: no step accepted at a residual floor
+    assert s["runs"][0]["floor_steps"] == 0 and s["runs"][0]["residual_floor"] == 0.0
 
 
 def test_a_2d_run_has_no_point_solve_report():
     summary, _ = run_scene({"medium": {"name": "medium1"}, "loading": {"path": "isotropic", "targets": [1.5]}})
     assert summary["runs"][0]["point_solve"] is None
+    assert summary["runs"][0]["floor_steps"] == 0 and summary["runs"][0]["residual_floor"] == 0.0
 
 
 def _rotated_box(angle_deg=45.0):

@@ -87,6 +87,9 @@ def run_entry(run, ctx, res, status, reason, wall):
                 corner_iterations=res.corner_iterations, corner_retries=res.corner_retries,
                 retry_failed_iterations=res.retry_failed_iterations, cap_error=res.cap_error,
                 retries_polished=res.retries_polished, retries_continued=res.retries_continued,
+                # steps accepted at the cells' residual floor (a 3-D cell's fallbacks bound
+                # how far the residual can fall, fe.newton.FLOOR_MAX) and the largest floor
+                floor_steps=res.floor_steps, residual_floor=res.residual_floor,
                 max_residual=res.max_residual, message=res.message, n_elements=mm.n_elements,
                 element_first_slip=res.element_first_slip.tolist() if res.element_first_slip is not None else None,
                 newton_residuals=res.residual_log,

@@ -107,6 +107,16 @@ class Assembler:
         fe_ = np.einsum("aieq,aeq,eq->ie", self.B, sig, self.dx, optimize=True)
         return np.bincount(self.dofs.ravel(), fe_.ravel(), minlength=self.N)
 
+    def force_bound(self, s):
+        """Componentwise bound on |∫ Bᵀ δσ dx| for stress errors
+        |δσ_a| ≤ s_a (s: (n_v, nel, nqp), ≥ 0): ∫ |B|ᵀ s dx, summed over the
+        elements where s is nonzero only."""
+        e = np.flatnonzero(np.any(s > 0, axis=(0, 2)))
+        if e.size == 0:
+            return np.zeros(self.N)
+        fe_ = np.einsum("aieq,aeq,eq->ie", np.abs(self.B[:, :, e]), s[:, e], self.dx[e], optimize=True)
+        return np.bincount(self.dofs[:, e].ravel(), fe_.ravel(), minlength=self.N)
+
     def element_stiffness(self, D):
         """Element tangents K_e = Σ_q B_qᵀ D_q B_q dx_q, shape (nel, nloc, nloc),
         for D of shape (n_v, n_v, nel, nqp) (units of D × area)."""

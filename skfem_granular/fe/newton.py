@@ -27,7 +27,16 @@ cannot integrate (a point solve that does not converge) or with a
 non-finite residual is halved as a rising merit is, also on the first
 iteration (the halvings count as ``line_search_cuts``).  Converged: ‖r‖/‖f‖ < tol and
 h_rel < tol after at least one iteration (and, under load control, a
-relative increment below ``tol_u`` or ‖r‖/‖f‖ < 10⁻³ tol).  A failed
+relative increment below ``tol_u`` or ‖r‖/‖f‖ < 10⁻³ tol).  A cell that
+states a bound on the error of its stress (``stress_error()``, the optional
+member of the cell protocol: the 3-D sc array's points taken at a backward
+error or on a band's edge, whose stress is not a smooth function of the
+strain) sets a residual floor, floor = ‖∫|B|ᵀ s dx‖/‖f‖ on the free DOFs:
+once an iteration no longer divides the residual by 10, ‖r‖/‖f‖ below
+min(floor, :data:`FLOOR_MAX`) is converged too (and tol_u is raised to the
+same), the iterate then being an equilibrium of the error-free law to
+within residual + floor; the record carries ``floor`` and ``at_floor``
+(1 when the residual was above tol).  A failed
 integration (of the start, or of the last trial of a line search), a
 non-finite residual there, a singular tangent, divergence or the
 iteration cap raise :class:`NewtonFailure` with the cells reverted to their
@@ -77,7 +86,7 @@ from skfem_granular.fe.linear_solve import LinearSolver, SingularTangent
 
 __all__ = ["NewtonFailure", "Solver", "LoadControl", "LinearConstraint", "ArcLength", "LINE_SEARCH_CUTS",
            "CAP_REGULARISATION", "CAP_ERROR_MAX", "CORNER_RETRY_ITERATIONS", "CAP_CONTINUATION", "CAP_STEP_DOWN",
-           "CAP_STEP_DOWN_MIN", "CAP_STEP_DOWN_LEVELS"]
+           "CAP_STEP_DOWN_MIN", "CAP_STEP_DOWN_LEVELS", "FLOOR_MAX"]
 
 #: Halvings of a Newton increment that does not lower the merit (stress,
 #: strain and arc-length control); the last trial is taken.
@@ -90,6 +99,15 @@ LINE_SEARCH_CUTS = 4
 #: strain and arc-length control the line search can still break a cycle
 #: through the constraint, and no stall is declared).
 STALL_FACTOR = 0.5
+
+#: The largest residual floor a Newton solve may be accepted at (relative,
+#: as ``tol``): a cell with a ``stress_error()`` (the 3-D sc array, whose
+#: fallback points are taken at a backward error or on a band's edge) bounds
+#: how far the residual can fall at an iterate; a solve is converged when
+#: ‖r‖/‖f‖ is below max(tol, min(floor, FLOOR_MAX)) once an iteration no longer
+#: divides the residual by 10, floor = ‖∫|B|ᵀ s dx‖/‖f‖
+#: on the free DOFs (s: that bound), and its record carries the floor.
+FLOOR_MAX = 1e-6
 
 #: Regularisations ε_c of the Coulomb cap tried in turn by the corner retry
 #: of a step: the shear stiffness of a point in gross slip, relative to its
@@ -270,7 +288,7 @@ class Solver:
 
     def __init__(self, basis, material, L, tol=1e-8, tol_u=1e-8, max_iterations=25,
                  linear_solver="auto", stall_window=5, corner_retry=True, cap_regularisation=CAP_REGULARISATION,
-                 cap_error_max=CAP_ERROR_MAX, cap_continuation=CAP_CONTINUATION):
+                 cap_error_max=CAP_ERROR_MAX, cap_continuation=CAP_CONTINUATION, floor_max=FLOOR_MAX):
         self.asm = Assembler(basis)
         self.material = material
         self.L = float(L)
@@ -292,6 +310,9 @@ class Solver:
                                          or stall_window < 1):
             raise ValueError(f"stall_window must be None or an integer >= 1, got {stall_window!r}")
         self.stall_window = stall_window
+        if isinstance(floor_max, bool) or not isinstance(floor_max, (int, float)) or not 0.0 <= floor_max <= 1e-4:
+            raise ValueError(f"floor_max must be a number in [0, 1e-4] (0: no residual floor), got {floor_max!r}")
+        self.floor_max = float(floor_max)
         self.on_isotropic = None                    # callback(σ0) after set_isotropic (a run's step 0)
         regs = (cap_regularisation,) if isinstance(cap_regularisation, (int, float)) else tuple(cap_regularisation)
         cont = (cap_continuation,) if isinstance(cap_continuation, (int, float)) else tuple(cap_continuation)
@@ -525,7 +546,14 @@ class Solver:
             h, hn = constraint.residual(u[fr], u[fr] - uc[fr])
             if not np.isfinite(rn):
                 raise _Infeasible("residual is not finite")
+            floor[0] = 0.0
+            if bound is not None and self.floor_max > 0:
+                floor[0] = float(np.linalg.norm(self.asm.force_bound(bound())[fr]) / fnorm)
             return r, rn, h, hn, D
+
+        bound = getattr(mat, "stress_error", None)
+        bound = bound if callable(bound) else None
+        floor = [0.0]                                # the residual floor of the last evaluated iterate
 
         t0 = time.perf_counter()
         st0 = dict(self.linear.stats)
@@ -546,9 +574,12 @@ class Solver:
         du_norms = []
         cuts = 0
         for it in range(max_iterations + 1):
-            if rn < self.tol and hn < self.tol and (it > 0 or rn == 0.0):
-                small = (not constraint.needs_small_increment or not du_norms or du_norms[-1] < self.tol_u
-                         or rn < 1e-3 * self.tol)
+            # the cells' floor (FLOOR_MAX): below it, once an iteration no
+            # longer divides the residual by 10, the residual is not resolved
+            fl = min(floor[0], self.floor_max) if it > 0 and rn > 0.1 * res[-2] else 0.0
+            if rn < max(self.tol, fl) and hn < self.tol and (it > 0 or rn == 0.0):
+                small = (not constraint.needs_small_increment or not du_norms
+                         or du_norms[-1] < max(self.tol_u, fl) or rn < 1e-3 * self.tol)
                 if small:
                     self.u_trial = u
                     self.timing["iterations"] += it
@@ -557,7 +588,7 @@ class Solver:
                     return dict(lam=lam, iterations=it, residuals=res, du=du_norms, line_search_cuts=cuts,
                                 corner_iterations=watch.corner_iterations, corner_retries=0, cap_error=0.0,
                                 eps_c=0.0, polished=0, continued=0, failed_iterations=0,
-                                linear=st, u=u, D=D)
+                                floor=fl, at_floor=int(rn >= self.tol), linear=st, u=u, D=D)
             if it == max_iterations:
                 break
             if it >= 3 and rn > 10 * res[1] and rn > 1e-3:

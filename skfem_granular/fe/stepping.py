@@ -91,6 +91,8 @@ class LoadHistory:
     cap_error: float = 0.0        # largest cap error of those steps (relative to the cap f N_weak)
     retries_polished: int = 0     # of those steps: polished to an equilibrium of the report's cap (cap error 0)
     retries_continued: int = 0    # of those steps: solved by the continuation in ε_c (fe.newton)
+    floor_steps: int = 0          # steps accepted above tol, at the cells' residual floor (fe.newton.FLOOR_MAX)
+    residual_floor: float = 0.0   # the largest residual floor of the accepted iterates (relative, as tol)
     message: str = ""
     residual_log: list = field(default_factory=list)   # Newton residual norms of every step
     failed_solves: list = field(default_factory=list)  # every failed attempt: step, size, iterations, residuals, reason
@@ -134,6 +136,8 @@ class LoadHistory:
         self.cap_error = max(self.cap_error, leg.cap_error)
         self.retries_polished += leg.retries_polished
         self.retries_continued += leg.retries_continued
+        self.floor_steps += leg.floor_steps
+        self.residual_floor = max(self.residual_floor, leg.residual_floor)
         self.wall_time_s += leg.wall_time_s
         if first_slip and leg.element_first_slip is not None:
             if self.element_first_slip is None:
@@ -189,6 +193,8 @@ def march(control, ctl: StepControl, observe, on_step=None, step0=0, label=""):
         res.cap_error = max(res.cap_error, rec["cap_error"])
         res.retries_polished += rec["polished"]
         res.retries_continued += rec["continued"]
+        res.floor_steps += rec.get("at_floor", 0)
+        res.residual_floor = max(res.residual_floor, rec.get("floor", 0.0))
         tau, stress = control.tau(), control.stress()
         row, slip_el = observe(step0 + step, tau, stress, rec)
         first[(first < 0) & slip_el] = step0 + step

@@ -29,7 +29,11 @@ at that strain (the solver then reverts and cuts the step).
 Optional member: a cell whose points are solved by an iteration of their own
 with fallbacks (the 3-D sc array) may define ``point_solve_report() -> dict``,
 what those fallbacks did in its committed states and their error bounds;
-the run's summary.json carries it as ``point_solve`` (None without it).
+the run's summary.json carries it as ``point_solve`` (None without it);
+and ``stress_error() -> ndarray`` (n_v, n_el, n_qp), a bound (kgf/cm², every
+component) on the error of the last integrate's stress where it is not a
+smooth function of the strain, from which the Newton solver takes the
+residual floor it may converge at (:data:`skfem_granular.fe.newton.FLOOR_MAX`).
 """
 from __future__ import annotations
 

@@ -342,7 +342,9 @@ class ElementState3D:
     limit (n, 3): contacts at their limit T = ρ f N n (the active set S,
     gross slip or the band); tie (n, 3): the contact of S a contact at its
     limit is tied to (in series along one shear), −1 if none; lam (n, 3): the slip multipliers λ_i (cm) of
-    the last step."""
+    the last step; err (n,): the backward error (relative to the contacts'
+    f N) of the iterate a point was taken at in the last step, at any of its
+    sub-increments (Fallbacks 4 and 5; 0 for a converged solve)."""
 
     contacts: object
     strain: np.ndarray
@@ -353,10 +355,15 @@ class ElementState3D:
     tie: np.ndarray
     open: np.ndarray
     lam: np.ndarray
+    err: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.err is None:
+            self.err = np.zeros(self.N.shape[0])
 
 
-#: the per-point fields of :class:`ElementState3D` (n, 3)
-_POINT_FIELDS = ("N", "tau", "slip", "limit", "tie", "open", "lam")
+#: the per-point fields of :class:`ElementState3D` ((n, 3); err (n,))
+_POINT_FIELDS = ("N", "tau", "slip", "limit", "tie", "open", "lam", "err")
 
 
 def check_rotations(rotations, tol=1e-10):
@@ -599,7 +606,7 @@ class ArrayElementMaterial3D:
                                         strain=strain, N=np.full((self.n, 3), N0), tau=z.copy(),
                                         slip=np.zeros((self.n, 3), bool), limit=np.zeros((self.n, 3), bool),
                                         tie=np.full((self.n, 3), -1), open=np.zeros((self.n, 3), bool),
-                                        lam=z.copy())
+                                        lam=z.copy(), err=np.zeros(self.n))
         self.trial = None
         self._forget_fallbacks()
         self._report = _empty_report()
@@ -639,6 +646,33 @@ class ArrayElementMaterial3D:
         slip fN/H0: BACKWARD_TOL, or the widest band of a committed state
         with ``points_at_band``, the points given Fallbacks 5)."""
         return dict(self._report, points=self.n)
+
+    def stress_error(self):
+        """A bound on the error of the stress of the last :meth:`integrate`
+        (6, n_el, n_qp), kgf/cm², every component: the optional member of the
+        cell protocol by which the Newton solver knows how far its residual
+        can fall (:mod:`skfem_granular.fe.newton`).  Where a point's stress
+        is not a smooth function of its strain, a Newton iterate cannot
+        resolve it: at a point taken at an iterate of backward error e
+        (Fallbacks 4, 5: a force error ≤ e f N per contact, the stored
+        ``err``), and at a contact on the edge of its band b (in S without
+        gross slip, or outside S within 2b f N of its cap: joining or
+        leaving S moves its force by up to b f N).  Per point the force
+        error bound e_i f N_i of its contacts, e_i = err + b on the band's
+        edge, bounds each shear by max_i e_i f N_i / A and the stress tensor
+        (Frobenius, three shears) by √6 of that.  Zero at a point solved
+        exactly inside its bands."""
+        st = self.trial
+        if st is None:
+            raise RuntimeError("no trial state (integrate first)")
+        band = np.full(self.n, 1.0 - RHO_BAND) if self.step_band is None else self.step_band
+        fN = self.f * np.where(st.open, 0.0, st.N)
+        tv = self.area * st.tau[:, SHEARS_OF]
+        Tn = np.sqrt(np.sum(tv * tv, axis=2))
+        edge = ~st.open & ((st.limit & ~st.slip) | (~st.limit & (Tn >= (1.0 - 2.0 * band[:, None]) * fN)))
+        e = st.err[:, None] + np.where(edge, band[:, None], 0.0)
+        s = np.sqrt(6.0) * np.max(e * fN, axis=1) / self.area
+        return np.broadcast_to(s.reshape(self.n_el, self.n_qp), (6, self.n_el, self.n_qp))
 
     def revert(self):
         self.trial = None
@@ -991,7 +1025,7 @@ class ArrayElementMaterial3D:
         Dax[:, V[:, None], V[None, :]] = dtau_dgam
         Dax[:, V[:, None], np.arange(3)[None, :]] = dtau_dN * (-k * 2 * R)[:, None, :]
         trial = ElementState3D(contacts=states, strain=None, N=Nl, tau=tau, slip=slip, limit=lim, tie=tie,
-                               open=opn, lam=np.where(lim, lam, 0.0))
+                               open=opn, lam=np.where(lim, lam, 0.0), err=np.zeros(n))
         return sax, Dax, trial
 
     def _robust_step(self, comm, ea, band0, at_band=None):
@@ -1037,9 +1071,11 @@ class ArrayElementMaterial3D:
         # iterate of smallest backward error if it is ≤ BACKWARD_TOL; those
         # given Fallbacks 5 (at_band) if it is ≤ max(BACKWARD_TOL, their band),
         # else at a wide band's iterate if it is ≤ that band (the narrowest)
-        def take_best(a, b, given):
-            """The points a taken at the iterates ``given`` (τ, λ, S, tie) on the bands b."""
+        def take_best(a, b, given, e):
+            """The points a taken at the iterates ``given`` (τ, λ, S, tie) of
+            backward error e on the bands b."""
             _, s_a, D_a, t_a, _ = self._step(self._take(comm, a), ea[a], 1.0 - b, given=given)
+            t_a.err = e + b
             sax[a], Dax[a], band[a] = s_a, D_a, b
             self._put(trial, a, t_a)
             ok[a] = True
@@ -1049,7 +1085,7 @@ class ArrayElementMaterial3D:
         lenient = np.zeros(m, dtype=bool) if at_band is None else at_band
         a = np.flatnonzero(~ok & (best[0] <= np.where(lenient, np.maximum(BACKWARD_TOL, band0), BACKWARD_TOL)) & on)
         if a.size:
-            take_best(a, band0[a], tuple(x[a] for x in best[1:]))
+            take_best(a, band0[a], tuple(x[a] for x in best[1:]), best[0][a])
         if on and best_w is not None and not np.all(ok | ~lenient):
             # Fallbacks 5: at a band b, an iterate of backward error ≤ b
             fit = (best_w[0] <= wide[bi]) & ~ok[w[wi]] & lenient[w[wi]]   # (bi.size,): attempts within their band
@@ -1058,7 +1094,7 @@ class ArrayElementMaterial3D:
                 k_all = np.flatnonzero(fit)
                 pts, first = np.unique(wi[k_all], return_index=True)
                 k = k_all[first]
-                take_best(w[pts], wide[bi[k]], tuple(x[k] for x in best_w[1:]))
+                take_best(w[pts], wide[bi[k]], tuple(x[k] for x in best_w[1:]), best_w[0][k])
         return ok, sax, Dax, trial, it, band
 
     def _subdivided(self, comm, e0, e1, band0):
@@ -1079,6 +1115,7 @@ class ArrayElementMaterial3D:
         sax = np.zeros((m, 6))
         Dax = np.zeros((m, 6, 6))
         st = self._take(comm, np.arange(m))
+        st.err = np.zeros(m)                        # the largest backward error taken on the way
         done = np.zeros(m)                          # s reached
         h = np.full(m, 0.5)                         # the plain step (h = 1) has failed
         count = np.zeros(m, dtype=int)
@@ -1091,7 +1128,9 @@ class ArrayElementMaterial3D:
             converged (ok_p over pts); returns their indices."""
             g = w[pts[ok_p]]
             if g.size:
+                e_before = st.err[g]
                 self._put(st, g, self._take(t_p, np.flatnonzero(ok_p)))
+                st.err[g] = np.maximum(st.err[g], e_before)
                 sax[g], Dax[g] = s_p[ok_p], D_p[ok_p]
                 done[g] = s1[pts[ok_p]]
                 count[g] += 1
