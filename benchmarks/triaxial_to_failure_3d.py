@@ -90,7 +90,8 @@ def run(n, seed, easy):
     inf = [t for s in solves for t in s["infeasible"]]
     print(f"\nrandom {n}^3, seed {seed}, {basis.N} DOFs: q_f = {r.failure and r.failure['q']:.4f} kgf/cm^2, "
           f"{r.steps} steps, {r.newton_iterations} Newton iterations (+{r.failed_iterations} failed), "
-          f"{r.cut_steps} cut steps")
+          f"{r.cut_steps} cut steps; {r.floor_steps} steps converged at the cells' residual floor "
+          f"(largest {r.residual_floor:.1e})")
     print(f"CPU {cpu:.0f} s: converged solves {sum(s['cpu'] for s in ok):.0f} s, failed solves "
           f"{sum(s['cpu'] for s in bad):.0f} s, the cell's integrate {integ['cpu']:.0f} s")
     print(f"integrates the cell could not finish (backtracked trials): {len(inf)}, {sum(t[0] for t in inf):.0f} s CPU, "

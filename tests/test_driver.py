@@ -456,3 +456,6 @@ def test_a_cell_with_a_stated_stress_error_is_converged_at_its_residual_floor():
     smooth = Solver(b, Jittery(*args, eta=0.0), L=1.0, corner_retry=False)
     rec0 = smooth.solve_step(sig0)
     assert rec0["floor"] == 0.0 and rec0["at_floor"] == 0 and rec0["residuals"][-1] < smooth.tol
+    for bad in (-1e-7, 1e-3, True, "1e-6"):
+        with pytest.raises(ValueError, match=r"floor_max must be a number in \[0, 1e-4\]"):
+            Solver(b, Jittery(*args), L=1.0, floor_max=bad)

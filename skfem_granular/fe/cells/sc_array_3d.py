@@ -142,6 +142,18 @@ new), ``last_widened``, ``last_subdivided`` and ``last_subincrements`` of
 the last integrate (and ``backward_total``) report their use; a point
 that fails at the smallest sub-increment raises RuntimeError.
 
+The error the fallbacks leave, stated to the Newton solver
+(:meth:`ArrayElementMaterial3D.stress_error`, an optional member of the cell
+protocol): a point taken at an iterate of backward error e (Fallbacks 4, 5;
+its ``err``, the largest over its sub-increments) has its contact forces
+off by at most e f N, and a contact on the edge of its band b (in S without
+gross slip, or outside S within 2b f N of its cap) can move by b f N as it
+joins or leaves S.  Neither is a smooth function of the strain, so the
+global residual stops falling near the force error they carry (a random 4³
+box under strain control: at 3·10⁻⁸–10⁻⁶ of the load, with one to a few
+points at a backward error in every iterate); the solver converges there
+within the stated bound (:data:`skfem_granular.fe.newton.FLOOR_MAX`).
+
 The steep band (docs/cost3d.md): a contact whose force turns at nearly
 constant |T| moves almost tangentially to the top group of circles of its
 law (a family through the current force); the law's displacement then
