@@ -193,8 +193,8 @@ def march(control, ctl: StepControl, observe, on_step=None, step0=0, label=""):
         res.cap_error = max(res.cap_error, rec["cap_error"])
         res.retries_polished += rec["polished"]
         res.retries_continued += rec["continued"]
-        res.floor_steps += rec.get("at_floor", 0)
-        res.residual_floor = max(res.residual_floor, rec.get("floor", 0.0))
+        res.floor_steps += rec["at_floor"]
+        res.residual_floor = max(res.residual_floor, rec["floor"])
         tau, stress = control.tau(), control.stress()
         row, slip_el = observe(step0 + step, tau, stress, rec)
         first[(first < 0) & slip_el] = step0 + step

@@ -367,7 +367,7 @@ class ElementState3D:
     tie: np.ndarray
     open: np.ndarray
     lam: np.ndarray
-    err: np.ndarray | None = None
+    err: np.ndarray | None = None                   # None: zeros (a state without fallbacks)
 
     def __post_init__(self):
         if self.err is None:
@@ -618,7 +618,7 @@ class ArrayElementMaterial3D:
                                         strain=strain, N=np.full((self.n, 3), N0), tau=z.copy(),
                                         slip=np.zeros((self.n, 3), bool), limit=np.zeros((self.n, 3), bool),
                                         tie=np.full((self.n, 3), -1), open=np.zeros((self.n, 3), bool),
-                                        lam=z.copy(), err=np.zeros(self.n))
+                                        lam=z.copy())
         self.trial = None
         self._forget_fallbacks()
         self._report = _empty_report()
@@ -677,7 +677,7 @@ class ArrayElementMaterial3D:
         st = self.trial
         if st is None:
             raise RuntimeError("no trial state (integrate first)")
-        band = np.full(self.n, 1.0 - RHO_BAND) if self.step_band is None else self.step_band
+        band = self.step_band                       # set by every integrate
         fN = self.f * np.where(st.open, 0.0, st.N)
         tv = self.area * st.tau[:, SHEARS_OF]
         Tn = np.sqrt(np.sum(tv * tv, axis=2))
@@ -1037,7 +1037,7 @@ class ArrayElementMaterial3D:
         Dax[:, V[:, None], V[None, :]] = dtau_dgam
         Dax[:, V[:, None], np.arange(3)[None, :]] = dtau_dN * (-k * 2 * R)[:, None, :]
         trial = ElementState3D(contacts=states, strain=None, N=Nl, tau=tau, slip=slip, limit=lim, tie=tie,
-                               open=opn, lam=np.where(lim, lam, 0.0), err=np.zeros(n))
+                               open=opn, lam=np.where(lim, lam, 0.0))
         return sax, Dax, trial
 
     def _robust_step(self, comm, ea, band0, at_band=None):
