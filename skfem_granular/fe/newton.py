@@ -546,14 +546,14 @@ class Solver:
             h, hn = constraint.residual(u[fr], u[fr] - uc[fr])
             if not np.isfinite(rn):
                 raise _Infeasible("residual is not finite")
-            floor[0] = 0.0
-            if bound is not None and self.floor_max > 0:
-                floor[0] = float(np.linalg.norm(self.asm.force_bound(bound())[fr]) / fnorm)
             return r, rn, h, hn, D
 
         bound = getattr(mat, "stress_error", None)
-        bound = bound if callable(bound) else None
-        floor = [0.0]                                # the residual floor of the last evaluated iterate
+        bound = bound if callable(bound) and self.floor_max > 0 else None
+
+        def floor():
+            # the residual floor of the last evaluated iterate (the current one)
+            return float(np.linalg.norm(self.asm.force_bound(bound())[fr]) / fnorm)
 
         t0 = time.perf_counter()
         st0 = dict(self.linear.stats)
@@ -576,7 +576,9 @@ class Solver:
         for it in range(max_iterations + 1):
             # the cells' floor (FLOOR_MAX): below it, once an iteration no
             # longer divides the residual by 10, the residual is not resolved
-            fl = min(floor[0], self.floor_max) if it > 0 and rn > 0.1 * res[-2] else 0.0
+            fl = 0.0
+            if bound is not None and it > 0 and rn < self.floor_max and rn > 0.1 * res[-2]:
+                fl = min(floor(), self.floor_max)
             if rn < max(self.tol, fl) and hn < self.tol and (it > 0 or rn == 0.0):
                 small = (not constraint.needs_small_increment or not du_norms
                          or du_norms[-1] < max(self.tol_u, fl) or rn < 1e-3 * self.tol)
