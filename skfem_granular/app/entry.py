@@ -90,6 +90,10 @@ def run_entry(run, ctx, res, status, reason, wall):
                 # steps accepted at the cells' residual floor (a 3-D cell's fallbacks bound
                 # how far the residual can fall, fe.newton.FLOOR_MAX) and the largest floor
                 floor_steps=res.floor_steps, residual_floor=res.residual_floor,
+                # strain-controlled steps without quasi-static continuation, completed as
+                # stick–slip events (fe.slip_events): count, substeps, largest stress drop
+                slip_events=res.slip_events, relaxation_substeps=res.relaxation_substeps,
+                slip_event_drop=res.slip_event_drop,
                 max_residual=res.max_residual, message=res.message, n_elements=mm.n_elements,
                 element_first_slip=res.element_first_slip.tolist() if res.element_first_slip is not None else None,
                 newton_residuals=res.residual_log,

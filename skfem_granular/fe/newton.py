@@ -590,7 +590,8 @@ class Solver:
                     return dict(lam=lam, iterations=it, residuals=res, du=du_norms, line_search_cuts=cuts,
                                 corner_iterations=watch.corner_iterations, corner_retries=0, cap_error=0.0,
                                 eps_c=0.0, polished=0, continued=0, failed_iterations=0,
-                                floor=fl, at_floor=int(rn >= self.tol), linear=st, u=u, D=D)
+                                floor=fl, at_floor=int(rn >= self.tol), relaxation_substeps=0, linear=st,
+                                u=u, D=D)
             if it == max_iterations:
                 break
             if it >= 3 and rn > 10 * res[1] and rn > 1e-3:

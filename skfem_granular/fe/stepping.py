@@ -20,6 +20,13 @@ the control objects:
 * :class:`ArcLengthControl` — the first step is strain-controlled and fixes
   ρ = ‖Δu‖/Δγ; later steps prescribe the arc length Δs = ρ·Δγ.
 
+Under strain (and arc-length) control a step that still fails when cut
+below ``min_step`` is a state without quasi-static continuation of the
+report's law: it is completed as a stick–slip event, by relaxation at the
+prescribed strain to an exact equilibrium with a lower stress
+(:mod:`skfem_granular.fe.slip_events`; ``StrainControl.relax_events``),
+counted in ``slip_events`` with the largest stress drop ``slip_event_drop``.
+
 Step sizes are fractions of the leg's scale (σ0 in shear, the target in
 isotropic legs, σ0/G_max for γ).
 """
@@ -31,6 +38,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from skfem_granular.fe.newton import LINE_SEARCH_CUTS, ArcLength, LinearConstraint, NewtonFailure
+from skfem_granular.fe.slip_events import can_relax, relax_step
 from skfem_granular.fe.stability import state_stability
 from skfem_granular.key_types import Stepping, default_of
 
@@ -93,6 +101,9 @@ class LoadHistory:
     retries_continued: int = 0    # of those steps: solved by the continuation in ε_c (fe.newton)
     floor_steps: int = 0          # steps accepted above tol, at the cells' residual floor (fe.newton.FLOOR_MAX)
     residual_floor: float = 0.0   # the largest residual floor of the accepted iterates (relative, as tol)
+    slip_events: int = 0          # steps completed as stick–slip events (fe.slip_events): no quasi-static continuation
+    relaxation_substeps: int = 0  # the relaxation substeps of those events
+    slip_event_drop: float = 0.0  # the largest |Δτ| of an event (kgf/cm²; the path's load measure)
     message: str = ""
     residual_log: list = field(default_factory=list)   # Newton residual norms of every step
     failed_solves: list = field(default_factory=list)  # every failed attempt: step, size, iterations, residuals, reason
@@ -138,6 +149,9 @@ class LoadHistory:
         self.retries_continued += leg.retries_continued
         self.floor_steps += leg.floor_steps
         self.residual_floor = max(self.residual_floor, leg.residual_floor)
+        self.slip_events += leg.slip_events
+        self.relaxation_substeps += leg.relaxation_substeps
+        self.slip_event_drop = max(self.slip_event_drop, leg.slip_event_drop)
         self.wall_time_s += leg.wall_time_s
         if first_slip and leg.element_first_slip is not None:
             if self.element_first_slip is None:
@@ -175,16 +189,27 @@ def march(control, ctl: StepControl, observe, on_step=None, step0=0, label=""):
             res.failed_solves.append(dict(step=step0 + step + 1, size=float(dd), iterations=int(exc.iterations),
                                           residuals=[float(x) for x in exc.residuals], reason=str(exc)))
             d = 0.5 * dd
-            if control.give_up(d, dd, exc, res, ctl):
+            if not control.give_up(d, dd, exc, res, ctl):
+                continue
+            # no step converges: a state without quasi-static continuation
+            # (strain control: a stick–slip event, fe.slip_events), or the end
+            rec = control.relax(dd, res)
+            if rec is None:
                 break
-            continue
-        if control.overshoots(rec, dd, ctl):
+            res.message = ""
+        event = rec["relaxation_substeps"] > 0
+        if not event and control.overshoots(rec, dd, ctl):
             sol.revert()
             res.cut_steps += 1
             d = 0.5 * dd
             continue
+        tau_before = control.tau()
         control.accept(rec)
         step += 1
+        if event:
+            res.slip_events += 1
+            res.relaxation_substeps += rec["relaxation_substeps"]
+            res.slip_event_drop = max(res.slip_event_drop, abs(control.tau() - tau_before))
         res.newton_iterations += rec["iterations"]
         res.line_search_cuts += rec["line_search_cuts"]
         res.corner_iterations += rec["corner_iterations"]
@@ -253,6 +278,11 @@ class StressControl:
     def overshoots(self, rec, d, ctl):
         return False
 
+    def relax(self, d, res):
+        """A stress-controlled step without continuation is the limit load:
+        never relaxed (None)."""
+        return None
+
     def accept(self, rec):
         self.solver.commit()
         self.lam = self.lam + self._d
@@ -280,6 +310,10 @@ class StrainControl:
     the leg in that many equal steps (a step cut at a corner grows back to
     the nominal size on easy steps, as on any other leg).  ``eig_every``: the symmetric-part
     eigenvalue every that many steps (0: no stability records).
+    ``relax_events`` (class attribute, default True): a step that fails
+    below ``min_step`` is completed as a stick–slip event where the cells
+    allow it and the solver's ``corner_retry`` (the regularised cap) is on
+    (:meth:`relax`).
     ``origin``: γ is cᵀu − origin (a strain measured from the isotropic
     start when c measures a total strain, e.g. ε_z of a 3-D box);
     ``load_key``, ``strain_key``: the history row's names of τ and γ (the
@@ -287,6 +321,7 @@ class StrainControl:
     origin itself, the axial strain from the isotropic start)."""
 
     line_search = LINE_SEARCH_CUTS
+    relax_events = True
 
     def __init__(self, solver, s_base, g_fe, c, scale, tau_of=None, lam0=0.0, gamma_end=None, gamma_to=None,
                  fixed_steps=None, stop_after_peak=2.0, eig_every=1, label="", origin=0.0, load_key="tau",
@@ -368,6 +403,23 @@ class StrainControl:
             return True
         self.rising = not turned
         return False
+
+    def relax(self, d, res):
+        """The step of size ``d`` that failed below ``min_step``, completed
+        as a stick–slip event (:func:`skfem_granular.fe.slip_events.relax_step`)
+        at γ + d with λ free: the record of the exact equilibrium it reaches
+        (the message of the failure cleared), or None (the run stops at the
+        failure) when the cells cannot relax or the relaxation finds none
+        (its reason then added to ``res.message``)."""
+        if not (self.relax_events and self.solver.corner_retry and can_relax(self.solver.material)):
+            return None
+        try:
+            rec = relax_step(self.solver, self.f0, self.g, self.lam, self._constraint(d), self.line_search)
+        except NewtonFailure as exc:
+            res.message += f"; not a stick–slip event either: {exc}"
+            return None
+        self.rising = False            # a stress drop: on a monotonic path the peak lies behind
+        return rec
 
     def accept(self, rec):
         self.du_prev = (rec["u"] - self.solver.u)[self.solver.free]

@@ -32,6 +32,7 @@ Results do not depend on the sphere radius R.
 """
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -174,6 +175,21 @@ class ArrayElementMaterial:
     def revert(self):
         old, self.trial = self.trial, None
         self._recycle(old)
+
+    def snapshot(self):
+        """A copy of the committed state, for :meth:`restore` (the
+        relaxation of a stick–slip event commits states it may have to
+        throw away: :mod:`skfem_granular.fe.slip_events`)."""
+        if self.committed is None:
+            raise RuntimeError("snapshot() before the initial state (set_isotropic)")
+        return copy.deepcopy(self.committed)
+
+    def restore(self, snap):
+        """Make a :meth:`snapshot` the committed state again (the trial is
+        thrown away)."""
+        self.trial = None
+        self._spare = None
+        self.committed = copy.deepcopy(snap)
 
     def _recycle(self, st):
         """Keep the contact-state storage of a discarded state for the next
