@@ -8,7 +8,8 @@ Per run, one JSON line as soon as it ends: the medium (``random_medium``,
 β uniform, by seed), α, the peak τ/σ0 and γ at the peak, γ_end/γ_peak
 (≥ the target ``--past`` when the run completed), steps, Newton
 iterations, iterations of failed first attempts, the cap error, the
-message of a run that stopped, and its CPU seconds.  Pure shear at
+stick–slip events (count, largest stress drop, kgf/cm²), the message of
+a run that stopped, and its CPU seconds.  Pure shear at
 constant mean stress σ0 = 1 kgf/cm², the scene's default stepping and
 ``max_iterations`` (docs/scenes.md), the Solver's default linear solver.
 Units kgf/cm², strain dimensionless.
@@ -54,7 +55,8 @@ def run(n, seed, alpha, past):
     return dict(cells=n, seed=seed, alpha=alpha, peak=f.get("tau"), gamma_peak=f.get("gamma"),
                 end_over_peak=float(g[-1] / f["gamma"]) if f.get("gamma") else None,
                 completed=not r.message, steps=r.steps, newton=r.newton_iterations,
-                failed=r.retry_failed_iterations, cap_error=r.cap_error, message=(r.message or "")[:400],
+                failed=r.retry_failed_iterations, cap_error=r.cap_error, slip_events=r.slip_events,
+                slip_event_drop=r.slip_event_drop, message=(r.message or "")[:400],
                 cpu_s=round(time.process_time() - t, 1))
 
 

@@ -70,6 +70,10 @@ kept with its cap error (≤ the bound), and under stress control (the load
 prescribed, its limit the output) the step fails, so limit loads are never
 raised by the regularisation (nor is the continuation used there: it would
 move the limit of the default scene).
+A strain-controlled step that fails even below the stepping's ``min_step``
+has no quasi-static continuation of the report's law; the stepping
+completes it as a stick–slip event (:mod:`skfem_granular.fe.slip_events`,
+relaxation at the step's strain to an exact equilibrium).
 
 Signs: tension positive (FE convention).  Units kgf/cm², cm.
 """

@@ -34,6 +34,12 @@ and ``stress_error() -> ndarray`` (n_v, n_el, n_qp), a bound (kgf/cm², every
 component) on the error of the last integrate's stress where it is not a
 smooth function of the strain, from which the Newton solver takes the
 residual floor it may converge at (:data:`skfem_granular.fe.newton.FLOOR_MAX`).
+A cell with a regularised Coulomb cap (the 2-D sc array) has
+``cap_regularisation`` (an attribute, ε_c, 0 for the report's law) and
+``cap_error(which)``, used by the corner retry of
+:class:`skfem_granular.fe.newton.Solver`; with ``snapshot()`` (a copy of
+the committed state) and ``restore(snapshot)`` it also takes part in the
+stick–slip events of :mod:`skfem_granular.fe.slip_events`.
 """
 from __future__ import annotations
 
