@@ -241,6 +241,10 @@ def _run_table_2d(entries):
                   f"{e['newton_iterations']:6d} {e['max_residual']:8.1e} {me:9.1e} {e['wall_time_s']:7.2f}")
         if e.get("message"):
             print(f"  {e['message']}")
+        if e.get("slip_events"):
+            print(f"  {e['slip_events']} stick–slip event(s): steps without quasi-static continuation, relaxed at "
+                  f"their strain to an equilibrium of the report's cap; largest stress drop "
+                  f"{e['slip_event_drop']:.3g} kgf/cm² (docs/failure.md)")
     print("  tau_f, s0 in kgf/cm²; max res: largest relative Newton residual of a converged step; "
           "merge err: bound of the history merges (relative, in δ; docs/history.md); time s: the computation")
 
