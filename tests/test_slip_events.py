@@ -18,12 +18,15 @@ from skfem_granular.loading import StepControl, principal_to_fe, strain_controll
 GAMMA_MAX = 3e-3
 
 
-def _path(monkeypatch, relax, events=None):
-    """The case's path; ``events`` collects, at each event, the start (γ,
-    λ), the target, what plain Newton does there and the event's result."""
+def _path(monkeypatch, relax, events=None, relax_unpolished=False):
+    """The case's path; ``relax``: events where no step converges below
+    min_step; ``relax_unpolished``: events in place of regularised
+    equilibria the polish does not bring to the report's cap (the default).
+    ``events`` collects, at each event at min_step, the start (γ, λ), the
+    target, what plain Newton does there and the event's result."""
     mm = build_mesh(random_medium(cells=(4, 4), seed=2))
     b = mm.basis()
-    sol = Solver(b, ArrayElementMaterial(mm.beta, b.X.shape[1]), mm.L)
+    sol = Solver(b, ArrayElementMaterial(mm.beta, b.X.shape[1]), mm.L, relax_unpolished=relax_unpolished)
     f0 = sol.external(principal_to_fe(1.0, 1.0, 45.0))[sol.free]
     g = sol.external(principal_to_fe(1.0, -1.0, 45.0))[sol.free]
     exact = []
@@ -65,7 +68,9 @@ def _path(monkeypatch, relax, events=None):
 
 
 def test_a_state_without_continuation_is_passed_as_a_stick_slip_event(monkeypatch):
-    """Without events the path stops past its peak: no step in the leg's
+    """With regularised equilibria accepted where the polish fails
+    (``relax_unpolished=False``) and without events the path stops past its
+    peak: no step in the leg's
     direction converges, down to min_step.  The state it stops at is a
     regularised equilibrium accepted with its cap error (≤ 1e-3): the
     report's law has no equilibrium near it, plain Newton fails for the
@@ -96,6 +101,23 @@ def test_a_state_without_continuation_is_passed_as_a_stick_slip_event(monkeypatc
     i = int(np.flatnonzero(np.isclose(g1, ev["gamma"] + ev["d"], rtol=0, atol=1e-15))[0])
     assert exact[i]
     assert h1.max_residual < sol1.tol
+
+
+def test_relaxing_unpolished_steps_makes_every_step_exact(monkeypatch):
+    """The default (``relax_unpolished``): a retried step whose regularised
+    equilibrium does not polish is relaxed at its strain to an equilibrium
+    of the report's cap instead of being accepted with its cap error, so no
+    committed state carries the regularisation's overstress.  The same case
+    reaches γ = 3e-3 with every step an equilibrium of the report's cap
+    (residual below tol, recomputed from the committed stresses; cap error
+    0), its events counted; accepting regularised equilibria instead leaves
+    a cap error > 0 on the path."""
+    sol, h, exact = _path(monkeypatch, True, relax_unpolished=True)
+    assert h.message == "" and h.array("gamma")[-1] == pytest.approx(GAMMA_MAX, rel=1e-9)
+    assert all(exact) and h.cap_error == 0.0 and h.retries_polished == h.corner_retries >= 1
+    assert h.slip_events >= 1 and h.max_residual < sol.tol
+    _, h0, exact0 = _path(monkeypatch, True, relax_unpolished=False)
+    assert h0.cap_error > 0.0 and not all(exact0)
 
 
 def test_a_failed_relaxation_restores_the_step_start():

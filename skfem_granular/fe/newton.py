@@ -65,8 +65,12 @@ previous regularised equilibrium, until the cap error is within the bound.
 Every retried step is then polished: plain Newton from the regularised
 equilibrium (:meth:`Solver._polish`).  When it converges the step is an
 equilibrium of the report's cap (cap error 0, ``polished``); when it does
-not, under strain and arc-length control the regularised equilibrium is
-kept with its cap error (≤ the bound), and under stress control (the load
+not, under strain control the step is relaxed at its strain to an
+equilibrium of the report's cap (a stick–slip event,
+:mod:`skfem_granular.fe.slip_events`; ``polished`` too, and
+``relaxation_substeps`` > 0), and only where that fails — and under
+arc-length control — the regularised equilibrium is
+kept with its cap error (≤ the bound); under stress control (the load
 prescribed, its limit the output) the step fails, so limit loads are never
 raised by the regularisation (nor is the continuation used there: it would
 move the limit of the default scene).
@@ -287,12 +291,16 @@ class Solver:
     accepted cap error; ``cap_continuation``: the larger ε_c (each in
     (0, 0.1]) from which the continuation in ε_c starts when none of
     ``cap_regularisation`` gives an equilibrium within the bound (empty: no
-    continuation).
+    continuation).  ``relax_unpolished``: under strain control, a retried
+    step whose polish fails is relaxed at its strain to an equilibrium of the
+    report's cap (:mod:`skfem_granular.fe.slip_events`) instead of being
+    accepted with its cap error (kept only when the relaxation fails).
     """
 
     def __init__(self, basis, material, L, tol=1e-8, tol_u=1e-8, max_iterations=25,
                  linear_solver="auto", stall_window=5, corner_retry=True, cap_regularisation=CAP_REGULARISATION,
-                 cap_error_max=CAP_ERROR_MAX, cap_continuation=CAP_CONTINUATION, floor_max=FLOOR_MAX):
+                 cap_error_max=CAP_ERROR_MAX, cap_continuation=CAP_CONTINUATION, floor_max=FLOOR_MAX,
+                 relax_unpolished=True):
         self.asm = Assembler(basis)
         self.material = material
         self.L = float(L)
@@ -330,6 +338,7 @@ class Solver:
         self.cap_regularisation = tuple(float(r) for r in regs)
         self.cap_error_max = float(cap_error_max)
         self.cap_continuation = tuple(float(r) for r in cont)
+        self.relax_unpolished = bool(relax_unpolished)
 
     def set_isotropic(self, sigma0):
         """Exact initial state under isotropic compression σ0 (kgf/cm²):
@@ -482,12 +491,33 @@ class Solver:
                                     residuals=first.residuals) from None
             spent += exc.iterations
             corners += exc.corner_iterations
-            out = self._restore(rec)
+            out = self._relaxed(f0, g, lam, constraint, line_search, rec) if self.relax_unpolished else None
+            if out is None:
+                out = self._restore(rec)
+            else:
+                spent += rec["iterations"] + out["failed_iterations"]
+                out["polished"] = 1
         out["failed_iterations"] = spent
         out["corner_iterations"] += corners
         out["corner_retries"] = 1
         out["continued"] = continued
         return out
+
+    def _relaxed(self, f0, g, lam, constraint, line_search, rec):
+        """A retried strain-controlled step whose regularised equilibrium
+        ``rec`` the polish did not bring to the report's cap, relaxed at its
+        strain to an equilibrium of that cap instead
+        (:func:`skfem_granular.fe.slip_events.relax_step`, from the step's
+        start): that record, or None (the cells back at the step's start)
+        when the constraint is not a prescribed strain, the cells cannot
+        relax or no exact equilibrium is found."""
+        from skfem_granular.fe import slip_events          # it builds on this module
+        if not (isinstance(constraint, LinearConstraint) and slip_events.can_relax(self.material)):
+            return None
+        try:
+            return slip_events.relax_step(self, f0, g, lam, constraint, line_search)
+        except NewtonFailure:
+            return None
 
     def _polish(self, f0, g, constraint, line_search, rec):
         """Plain Newton (the report's cap) from a regularised equilibrium

@@ -23,9 +23,12 @@ the control objects:
 Under strain (and arc-length) control a step that still fails when cut
 below ``min_step`` is a state without quasi-static continuation of the
 report's law: it is completed as a stick–slip event, by relaxation at the
-prescribed strain to an exact equilibrium with a lower stress
-(:mod:`skfem_granular.fe.slip_events`; ``StrainControl.relax_events``),
-counted in ``slip_events`` with the largest stress drop ``slip_event_drop``.
+prescribed strain to an exact equilibrium
+(:mod:`skfem_granular.fe.slip_events`; ``StrainControl.relax_events``);
+so is, already in Newton's corner retry, a strain-controlled step whose
+regularised equilibrium does not polish (``Solver.relax_unpolished``).
+Events are counted in ``slip_events`` with the largest stress change
+``slip_event_drop``; the step of an event is not cut as a step past a peak.
 
 Step sizes are fractions of the leg's scale (σ0 in shear, the target in
 isotropic legs, σ0/G_max for γ).
@@ -198,7 +201,7 @@ def march(control, ctl: StepControl, observe, on_step=None, step0=0, label=""):
                 break
             res.message = ""
         event = rec["relaxation_substeps"] > 0
-        if not event and control.overshoots(rec, dd, ctl):
+        if control.overshoots(rec, dd, ctl):
             sol.revert()
             res.cut_steps += 1
             d = 0.5 * dd
@@ -396,6 +399,9 @@ class StrainControl:
     def overshoots(self, rec, d, ctl):
         """A step in which τ turned down on a monotonic path: a local maximum
         lies inside it — cut it until below failure_resolution × γ."""
+        if rec["relaxation_substeps"] > 0:    # a stick–slip event: not a step to cut
+            self.rising = self.tau_of(rec["lam"]) >= self.tau_of(self.lam)
+            return False
         tau_new = self.tau_of(rec["lam"])
         turned = tau_new < self.tau_of(self.lam)
         if self.refine and self.rising and turned and d > ctl.failure_resolution * max(abs(self.gamma()),
@@ -418,7 +424,6 @@ class StrainControl:
         except NewtonFailure as exc:
             res.message += f"; not a stick–slip event either: {exc}"
             return None
-        self.rising = False            # a stress drop: on a monotonic path the peak lies behind
         return rec
 
     def accept(self, rec):
