@@ -12,6 +12,16 @@ unloading — converges: the quasi-static path ends there.  A stiff testing
 machine shows it as a sudden stress drop at (nearly) fixed strain; the
 elastic energy released is dissipated by sliding.
 
+A regularised equilibrium accepted with its cap error (the corner retry of
+:class:`skfem_granular.fe.newton.Solver` when its polish fails) is no
+equilibrium of the report's law either: the overstress ε_c k_el e rides on
+the slip e of the step and is gone when the state is integrated again at
+its own strain, and from such a state no step of either law need converge.
+So both are relaxed here: a step that fails below the stepping's
+``min_step`` (:meth:`skfem_granular.fe.stepping.StrainControl.relax`) and,
+in the corner retry, a strain-controlled step whose polish fails
+(``Solver.relax_unpolished``, default).
+
 :func:`relax_step` computes that drop.  From the step's start it takes
 *relaxation substeps* at the step's target strain: each is an equilibrium
 with the regularised cap ε_c (``T = ±(f N_weak + ε_c k_el e)``, e the slip
