@@ -106,7 +106,7 @@ class LoadHistory:
     residual_floor: float = 0.0   # the largest residual floor of the accepted iterates (relative, as tol)
     slip_events: int = 0          # steps completed as stick–slip events (fe.slip_events): no quasi-static continuation
     relaxation_substeps: int = 0  # the relaxation substeps of those events
-    slip_event_drop: float = 0.0  # the largest |Δτ| of an event (kgf/cm²; the path's load measure)
+    slip_event_drop: float = 0.0  # the largest |Δτ| over an event's step (kgf/cm²; the path's load measure)
     message: str = ""
     residual_log: list = field(default_factory=list)   # Newton residual norms of every step
     failed_solves: list = field(default_factory=list)  # every failed attempt: step, size, iterations, residuals, reason
