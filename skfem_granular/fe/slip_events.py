@@ -34,9 +34,11 @@ largest ε_c k_el e/(f N_weak) — is below the previous substep's), and every
 the committed substep at the same target; the first that converges is the
 step's solution, an equilibrium of the report's law to the Newton tolerance
 (cap error 0).  The substeps in between are not equilibria of that law and
-are not recorded as steps; the history shows the event as one step at the
-same strain with the stress dropped.  If no exact equilibrium is found
-within :data:`RELAX_SUBSTEPS` substeps, or a substep does not converge, the
+are not recorded as steps; the history shows the event as the one step
+it completes (below ``min_step`` a step at nearly the same strain, with
+the stress dropped).  ε_c adapts in :data:`RELAX_EPS_RANGE`.  If no exact
+equilibrium is found within :data:`RELAX_SUBSTEPS` substeps, or a substep
+does not converge at the largest ε_c, the
 cells and the displacement are restored to the step's start (the cell's
 ``snapshot`` / ``restore``) and the step fails as before.
 
