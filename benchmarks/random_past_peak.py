@@ -9,7 +9,8 @@ Per run, one JSON line as soon as it ends: the medium (``random_medium``,
 (≥ the target ``--past`` when the run completed), steps, Newton
 iterations, iterations of failed first attempts, the cap error, the
 stick–slip events (count, largest stress drop, kgf/cm²), the message of
-a run that stopped, and its CPU seconds.  Pure shear at
+a run that stopped, and its CPU seconds; with ``--progress k`` also a
+line (step, τ, γ, CPU s) every k steps while it runs.  Pure shear at
 constant mean stress σ0 = 1 kgf/cm², the scene's default stepping and
 ``max_iterations`` (docs/scenes.md), the Solver's default linear solver.
 Units kgf/cm², strain dimensionless.
@@ -38,7 +39,7 @@ def _ints(text):
     return out
 
 
-def run(n, seed, alpha, past):
+def run(n, seed, alpha, past, progress_every=0):
     sc = validate_scene({"medium": {"name": "random", "cells": [n, n], "seed": seed},
                          "loading": {"path": "pure-shear", "sigma0": SIGMA0, "alpha": alpha, "control": "strain"}})
     r0 = sc.runs()[0]
@@ -49,7 +50,16 @@ def run(n, seed, alpha, past):
                                law_options=r0.contact.options)
     solver = Solver(basis, mat, mm.L, tol=ld.tol, max_iterations=ld.max_iterations, linear_solver=ld.linear_solver)
     t = time.process_time()
-    r = strain_controlled_pure_shear(solver, SIGMA0, alpha, StepControl.of(ld), stop_after_peak=past, eig_every=0)
+
+    def on_step(row, _solver):
+        # a progress line every progress_every steps: an interrupted run keeps what it reached
+        if progress_every and row["step"] % progress_every == 0:
+            print(json.dumps(dict(progress=True, seed=seed, alpha=alpha, step=int(row["step"]),
+                                  tau=float(row["tau"]), gamma=float(row["gamma"]),
+                                  cpu_s=round(time.process_time() - t, 1))), flush=True)
+
+    r = strain_controlled_pure_shear(solver, SIGMA0, alpha, StepControl.of(ld), stop_after_peak=past, eig_every=0,
+                                     on_step=on_step)
     f = r.failure or {}
     g = r.array("gamma")
     return dict(cells=n, seed=seed, alpha=alpha, peak=f.get("tau"), gamma_peak=f.get("gamma"),
@@ -66,12 +76,13 @@ def main():
     ap.add_argument("--seeds", default="0-19", help="e.g. 0-19 or 0,3,5")
     ap.add_argument("--alphas", default="0,45")
     ap.add_argument("--past", type=float, default=3.0, help="stop at this × γ at the peak")
+    ap.add_argument("--progress", type=int, default=0, help="a progress line (step, τ, γ) every this many steps")
     args = ap.parse_args()
     alphas = [float(a) for a in args.alphas.split(",")]
     done = []
     for seed in _ints(args.seeds):
         for alpha in alphas:
-            row = run(args.cells, seed, alpha, args.past)
+            row = run(args.cells, seed, alpha, args.past, args.progress)
             done.append(row)
             print(json.dumps(row), flush=True)
     ok = sum(r["completed"] for r in done)
