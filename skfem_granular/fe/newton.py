@@ -512,9 +512,7 @@ class Solver:
         when the constraint is not a prescribed strain, the cells cannot
         relax or no exact equilibrium is found."""
         from skfem_granular.fe import slip_events          # it builds on this module
-        if not (isinstance(constraint, LinearConstraint) and slip_events.can_relax(self.material)):
-            return None
-        try:
+        try:       # relax_step itself refuses a constraint or a cell it cannot relax
             return slip_events.relax_step(self, f0, g, lam, constraint, line_search)
         except NewtonFailure:
             return None
