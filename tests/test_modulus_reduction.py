@@ -219,3 +219,62 @@ def test_band_over_runs_is_their_min_and_max():
     np.testing.assert_allclose(b["G_ratio_min"], [0.98, 0.8, 0.5])
     np.testing.assert_allclose(b["G_ratio_max"], [0.99, 0.9, 0.5])
     np.testing.assert_allclose(b["damping_max"], [0.002, 0.03, 0.1])
+
+
+# ------------------------------------------------------- cycles until stable, graded reversals
+def test_max_cycles_and_reversal_step_are_checked():
+    with pytest.raises(SceneError, match=r"^loading\.max_cycles.*>= loading\.cycles = 3"):
+        load_scene(_scene([1e-4], cycles=3, max_cycles=2))
+    with pytest.raises(SceneError, match=r"^loading\.max_cycles"):
+        load_scene(_scene([1e-4], max_cycles=0))
+    for bad in (0.0, -1e-5, 0.02):
+        with pytest.raises(SceneError, match=r"^loading\.reversal_step"):
+            load_scene(_scene([1e-4], reversal_step=bad))
+
+
+def test_an_unstable_amplitude_gets_cycles_until_it_is_stable():
+    """With `max_cycles` an amplitude that is not stable after the minimum
+    `cycles` gets more cycles, up to the first whose change from the one
+    before is below `stable_tol` (or `max_cycles`).  Two cycles are never
+    enough here: the first, from the virgin branch, dissipates ~20 % more
+    than the steady loop."""
+    amps = [GAMMA_T / 10, 0.6 * GAMMA_T]
+    _, e = _run(amps, cycles=2, max_cycles=8)
+    _, e2 = _run(amps, cycles=2)
+    for r, r2 in zip(e["modulus_reduction"], e2["modulus_reduction"]):
+        assert r["status"] == r2["status"] == "ok"
+        loops = r["loops"]
+        assert len(loops) == r["cycles_done"] and 2 < r["cycles_done"] <= 8
+        changes = [max(c["damping_change"], abs(c["G_secant"] - p["G_secant"]) / p["G_secant"])
+                   for p, c in zip(loops, loops[1:])]
+        if r["stable"]:                                    # stopped at the first stable cycle
+            assert changes[-1] < 0.01 and all(x >= 0.01 for x in changes[:-1]), changes
+        else:
+            assert r["cycles_done"] == 8 and all(x >= 0.01 for x in changes), changes
+        # the minimum alone: reported unstable
+        assert r2["cycles_done"] == 2 and r2["stable"] is False
+    # the first amplitude's first two cycles are those of the minimum-only run
+    for a, b in zip(e2["modulus_reduction"][0]["loops"], e["modulus_reduction"][0]["loops"][:2]):
+        assert a["damping"] == pytest.approx(b["damping"], rel=1e-9)
+
+
+def test_a_graded_reversal_starts_each_half_cycle_small():
+    """`reversal_step`: every half cycle starts with that Δγ and grows ×1.5 a
+    step up to the nominal 2γ_c/(steps_per_cycle/2), landing on ∓γ_c; the
+    quarter cycle to the first tip (no reversal) keeps equal steps."""
+    g = GAMMA_T / 10
+    nominal = 2 * g / (FAST["steps_per_cycle"] // 2)
+    first = nominal / 20
+    s, h = run_scene(_scene([g], reversal_step=first))
+    gam = np.concatenate([[0.0], h[s["runs"][0]["label"]]["gamma"]])   # from the consolidated start
+    tips = np.flatnonzero(np.isclose(np.abs(gam), g, rtol=1e-9, atol=0))
+    assert len(tips) >= 1 + 2 * FAST["cycles"]
+    for a, b in zip(tips[1:], tips[2:]):                # the half cycles, tip to tip
+        d = np.abs(np.diff(gam[a:b + 1]))
+        assert d.sum() == pytest.approx(2 * g, rel=1e-9)
+        assert d[0] == pytest.approx(first, rel=1e-9)
+        for x, y in zip(d[:-2], d[1:-1]):                # the last step is clipped onto the tip
+            assert y == pytest.approx(min(1.5 * x, nominal), rel=1e-9)
+        assert d[-1] <= nominal * (1 + 1e-9)
+    q = np.abs(np.diff(gam[:tips[0] + 1]))[-(FAST["steps_per_cycle"] // 4):]
+    np.testing.assert_allclose(q, g / (FAST["steps_per_cycle"] // 4), rtol=1e-9)

@@ -311,7 +311,12 @@ class StrainControl:
     ``gamma_end`` (monotonic), or — with neither — once τ has passed its
     maximum and γ ≥ ``stop_after_peak`` × γ at the peak.  ``fixed_steps``:
     the leg in that many equal steps (a step cut at a corner grows back to
-    the nominal size on easy steps, as on any other leg).  ``eig_every``: the symmetric-part
+    the nominal size on easy steps, as on any other leg).  ``first`` (with
+    ``fixed_steps``): a graded start — the first step's Δγ when it is
+    smaller than the nominal step; the steps then grow by ``grow`` each step
+    to the nominal, whatever their iteration counts (a planned grading: the
+    small steps after a reversal of a cycle, where τ(γ) turns fastest); a
+    cut ends the grading, and the leg goes on as an adaptive one.  ``eig_every``: the symmetric-part
     eigenvalue every that many steps (0: no stability records).
     ``relax_events`` (class attribute, default True): a step that fails
     below ``min_step`` is completed as a stick–slip event where the cells
@@ -328,7 +333,7 @@ class StrainControl:
 
     def __init__(self, solver, s_base, g_fe, c, scale, tau_of=None, lam0=0.0, gamma_end=None, gamma_to=None,
                  fixed_steps=None, stop_after_peak=2.0, eig_every=1, label="", origin=0.0, load_key="tau",
-                 strain_key="gamma"):
+                 strain_key="gamma", first=None):
         self.solver = solver
         self.origin = float(origin)
         self.load_key, self.strain_key = load_key, strain_key
@@ -342,6 +347,10 @@ class StrainControl:
         self.lam = lam0
         self.gamma_end, self.gamma_to = gamma_end, gamma_to
         self.fixed_steps = fixed_steps
+        if first is not None and not first > 0:
+            raise ValueError(f"first (the first step's Δγ) must be > 0, got {first!r}")
+        self.first = first
+        self.graded = None      # the planned size of a graded start's current step (None: not grading)
         self.stop_after_peak = stop_after_peak
         self.eig_every = int(eig_every)
         self.K0_scale = None
@@ -359,7 +368,10 @@ class StrainControl:
         if self.fixed_steps is not None:
             # the nominal step is also the largest: a cut step grows back to it
             d = abs(self.gamma_to - self.gamma()) / self.fixed_steps
-            self.dmax, self.grow, self.dmin = d, ctl.grow, min(ctl.min_step * self.scale, d * 1e-3)
+            self.dmax, self.grow = d, ctl.grow
+            if self.first is not None and self.first < d:      # a graded start
+                d = self.graded = self.first
+            self.dmin = min(ctl.min_step * self.scale, d * 1e-3)
         else:
             d = ctl.initial_step * self.scale
             self.dmax, self.grow, self.dmin = ctl.max_step * self.scale, ctl.grow, ctl.min_step * self.scale
@@ -456,6 +468,13 @@ class StrainControl:
             self.peak = (row[self.load_key], gam, step)
 
     def next_step(self, d, rec, ctl):
+        if self.graded is not None:
+            if d >= self.graded * (1.0 - 1e-12):     # a graded step, not cut: the next one as planned
+                self.graded = min(d * self.grow, self.dmax)
+                if self.graded >= self.dmax:
+                    self.graded = None
+                return min(d * self.grow, self.dmax)
+            self.graded = None                       # cut: adaptive from here on
         return min(d * self.grow, self.dmax) if rec["iterations"] <= ctl.easy_iterations else d
 
 

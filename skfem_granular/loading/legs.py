@@ -82,14 +82,15 @@ def shear_under_strain(solver, sigma0, alpha, ctl, g_dir, tau_of, gamma_max=None
 
 
 def strain_leg(solver, control_from, gamma_to, steps, ctl, alpha, on_step=None, step0=0, label="cyclic-shear",
-               observe=None):
+               observe=None, first=None):
     """A strain-controlled leg of the pure-shear load direction to γ = gamma_to
-    in ``steps`` equal steps, continuing ``control_from`` (a StrainControl:
+    in ``steps`` equal steps (``first``: a graded start from a first step of
+    that Δγ, :class:`~skfem_granular.fe.stepping.StrainControl`), continuing ``control_from`` (a StrainControl:
     its λ and stability scale carry over).  ``observe``: the history rows, as
     :func:`stress_leg`.  Returns (history, the leg's control)."""
     c = control_from
     control = StrainControl(solver, c.s_base, c.g_fe, c.c, c.scale, tau_of=c.tau_of, lam0=c.lam, gamma_to=gamma_to,
-                            fixed_steps=steps, eig_every=c.eig_every, label=label)
+                            fixed_steps=steps, eig_every=c.eig_every, label=label, first=first)
     control.K0_scale = c.K0_scale
     obs = observer(solver, alpha) if observe is None else observe
     return march(control, ctl, obs, on_step=on_step, step0=step0, label=label), control

@@ -45,11 +45,11 @@ from pathlib import Path
 from typing import Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from skfem_granular.fe.stepping import StepControl, StrainControl
 from skfem_granular.figures.dynamic import plot_dynamic
-from skfem_granular.key_types import Stepping, choice, integer, log_range_values, real
+from skfem_granular.key_types import Stepping, choice, integer, key_error, log_range_values, real
 from skfem_granular.loading.axes import gamma_weights, principal_to_fe, strain_vector
 from skfem_granular.loading.cyclic_shear import loops
 from skfem_granular.loading.history import ModulusReductionHistory
@@ -91,9 +91,22 @@ class ModulusReductionLoading(Stepping):
     stable_tol: real(gt=0.0, lt=1.0) = Field(0.01, description="an amplitude is stable when G_sec and damping "
                                                                "change by less than this (relative) between "
                                                                "its last two cycles")
+    max_cycles: integer(1, 1000) | None = Field(
+        None, description="cycles until stable: after `cycles` cycles an amplitude that is not stable gets "
+                          "more, up to this many in all (absent: exactly `cycles`)")
+    reversal_step: real(gt=0.0, lt=0.01, unit="Δγ, dimensionless") | None = Field(
+        None, description="a graded start of every half cycle: its first step's Δγ, the next ones 1.5 times "
+                          "larger each up to the nominal step 2γ_c/(steps_per_cycle/2) (absent: equal steps)")
     after_stop: choice("next", "stop") = Field(
         "next", description="when an amplitude stops (no step converges): 'next' — go on to the next "
                             "amplitude from the state reached; 'stop' — record the rest as skipped")
+
+    @model_validator(mode="after")
+    def _cycles(self):
+        if self.max_cycles is not None and self.max_cycles < self.cycles:
+            raise key_error("max_cycles", f"must be >= loading.cycles = {self.cycles} (the cycles every amplitude "
+                            f"gets), got {self.max_cycles!r}", f"integer in [{self.cycles}, 1000]")
+        return self
 
 
 def _rel(a, b):
@@ -112,20 +125,30 @@ def _amplitude_row(gc, cycles, Gmax, cyc, status, reason, steps, iterations, cut
                damping=last["damping"] if last else nan, loop_area=last["loop_area"] if last else nan,
                tau_c=last["amplitude"] if last else nan, gamma_amplitude=last["gamma_amplitude"] if last else nan,
                G_change=None, damping_change=None, stable=None, loops=cyc)
-    if len(cyc) >= 2:
-        row["G_change"] = _rel(cyc[-1]["G_secant"], cyc[-2]["G_secant"])
-        row["damping_change"] = _rel(cyc[-1]["damping"], cyc[-2]["damping"])
-        row["stable"] = bool(row["G_change"] < stable_tol and row["damping_change"] < stable_tol)
+    row["G_change"], row["damping_change"], row["stable"] = _changes(cyc, stable_tol)
     return row
 
 
+def _changes(cyc, stable_tol):
+    """(G_change, damping_change, stable) of the last two of the cycles'
+    loop measures ``cyc`` (None, None, None with fewer than two)."""
+    if len(cyc) < 2:
+        return None, None, None
+    dG = _rel(cyc[-1]["G_secant"], cyc[-2]["G_secant"])
+    dl = _rel(cyc[-1]["damping"], cyc[-2]["damping"])
+    return dG, dl, bool(dG < stable_tol and dl < stable_tol)
+
+
 def modulus_reduction(solver, sigma0, alpha, amplitudes, cycles, steps_per_cycle, ctl: StepControl, on_step=None,
-                      stable_tol=0.01, after_stop="next"):
+                      stable_tol=0.01, after_stop="next", max_cycles=None, reversal_step=None):
     """The modulus-reduction job (module docstring): σ0 (kgf/cm²) isotropic,
     G_max by the small-strain probe (τ = 1e-4 σ0,
     :func:`~skfem_granular.loading.history.small_strain_shear_modulus`), then
     each strain amplitude of ``amplitudes`` (increasing) for ``cycles``
-    cycles in ``steps_per_cycle`` steps per cycle, on the same specimen.
+    cycles in ``steps_per_cycle`` steps per cycle, on the same specimen —
+    and, with ``max_cycles``, more cycles until the amplitude is stable
+    (``stable_tol``) or has had ``max_cycles``.  ``reversal_step``: the first
+    step's Δγ of every half cycle, the steps growing ×1.5 to the nominal.
 
     Returns a :class:`~skfem_granular.loading.history.ModulusReductionHistory`:
     every step's row, ``G_max`` and ``amplitudes`` — one dict per requested
@@ -136,6 +159,11 @@ def modulus_reduction(solver, sigma0, alpha, amplitudes, cycles, steps_per_cycle
     amps = [float(a) for a in amplitudes]
     if not amps or any(not a > 0 for a in amps) or any(b <= a for a, b in zip(amps, amps[1:])):
         raise ValueError(f"amplitudes must be > 0 and strictly increasing, got {amps!r}")
+    most = cycles if max_cycles is None else int(max_cycles)
+    if most < cycles:
+        raise ValueError(f"max_cycles must be >= cycles = {cycles}, got {max_cycles!r}")
+    if reversal_step is not None and not reversal_step > 0:
+        raise ValueError(f"reversal_step must be > 0 (a strain increment Δγ), got {reversal_step!r}")
     Gmax, gref = shear_start(solver, sigma0, alpha)
     c = StrainControl(solver, principal_to_fe(sigma0, sigma0, alpha), principal_to_fe(1.0, -1.0, alpha),
                       strain_vector(solver, gamma_weights(alpha)), gref, eig_every=0, label="modulus-reduction")
@@ -151,18 +179,28 @@ def modulus_reduction(solver, sigma0, alpha, amplitudes, cycles, steps_per_cycle
                                                  0, 0, 0, stable_tol))
             continue
         first, it0, cut0 = len(out.rows), out.newton_iterations, out.cut_steps
-        legs = [(gc, q)] + [(b, h) for _ in range(cycles) for b in (-gc, gc)]
-        marks, msg = [], ""
-        for j, (target, n) in enumerate(legs):
+        marks, msg, cyc = [], "", []
+
+        def leg(target, n, graded):
+            nonlocal c
             r, c = strain_leg(solver, c, g0 + target, n, ctl, alpha, on_step=on_step, step0=len(out.rows),
-                              label=f"modulus-reduction γ_c = {gc:g}")
+                              label=f"modulus-reduction γ_c = {gc:g}", first=reversal_step if graded else None)
             out.add(r)
-            if r.message:
-                msg = r.message
-                break
-            if j % 2 == 0:                     # at +γ_c: the end of the first leg and of every cycle
+            return r.message
+
+        msg = leg(gc, q, False)                # +γ_prev → +γ_c: no reversal
+        if not msg:
+            marks.append(len(out.rows) - 1)
+        k = 0
+        while not msg and (k < cycles or (k < most and not _changes(cyc, stable_tol)[2])):
+            for b in (-gc, gc):
+                msg = leg(b, h, True)
+                if msg:
+                    break
+            if not msg:                        # at +γ_c: the end of a cycle
                 marks.append(len(out.rows) - 1)
-        cyc = loops(out.array("tau"), out.array("gamma"), marks, Gmax) if len(marks) > 1 else []
+                k += 1
+                cyc = loops(out.array("tau"), out.array("gamma"), marks, Gmax)
         status = "stopped" if msg else "ok"
         if msg:
             stopped.append((gc, msg))
@@ -230,7 +268,8 @@ def curve_points(rows):
 def _run(ctx):
     r, ld = ctx.run, ctx.run.loading
     return modulus_reduction(ctx.solver, r.sigma0, r.alpha, ld.amplitudes, ld.cycles, ld.steps_per_cycle, ctx.ctl,
-                             on_step=ctx.on_step, stable_tol=ld.stable_tol, after_stop=ld.after_stop)
+                             on_step=ctx.on_step, stable_tol=ld.stable_tol, after_stop=ld.after_stop,
+                             max_cycles=ld.max_cycles, reversal_step=ld.reversal_step)
 
 
 def _summary(ctx, res, hist):
