@@ -305,6 +305,41 @@ def test_singular_tangent_is_a_newton_failure():
     assert issubclass(SingularTangent, RuntimeError) and not issubclass(SingularTangent, NewtonFailure)
 
 
+def test_a_tangent_singular_to_rounding_is_caught_by_the_solve():
+    """A mechanism whose pivot rounds to ~1e-16 instead of exactly 0 (as a
+    boundary node of elements that all slide in its direction does in a
+    random 32 × 32 medium): the factorisation succeeds, and the raw solution
+    is of size ~1/rounding with an O(1) relative residual.  The solve checks
+    its residual and raises SingularTangent instead (counted); a regular
+    tangent passes the check."""
+    from skfem_granular.fe.linear_solve import DIRECT_RTOL, SingularTangent
+    xy = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    b = np.array([1.0, 0.5, 1.0])
+    for name in ["splu", "splu-colamd", "splu-nd"] + (["pardiso"] if pardiso_available() else []):
+        found = 0
+        for a, c in [(0.1, 0.3), (0.7, 0.9), (1.1, 2.3), (0.3, 0.7), (1.7, 0.3), (2.9, 1.3)]:
+            A = scipy.sparse.csr_matrix(np.array([[a, c, 0.0], [c, c * c / a, 0.0], [0.0, 0.0, 1.0]]))
+            ls = linear_solve.LinearSolver(name, coords=xy)
+            try:
+                ls.factor(A)
+            except SingularTangent:                 # exactly singular in this pivot order
+                continue
+            raw = ls.direct.solve(b)
+            assert np.linalg.norm(A @ raw - b) > DIRECT_RTOL * np.linalg.norm(b)    # the case exists
+            with pytest.raises(SingularTangent, match="singular to rounding"):
+                ls.solve(b)
+            with pytest.raises(SingularTangent):
+                ls.solve(np.column_stack([b, 2 * b]))      # the bordered system's two columns
+            assert ls.stats["singular_solves"] == 2
+            found += 1
+        assert found, name
+        ls = linear_solve.LinearSolver(name, coords=xy)
+        A = scipy.sparse.csr_matrix(np.array([[2.0, 1.0, 0.0], [1.0, 3.0, 0.0], [0.0, 0.0, 1.0]]))
+        ls.factor(A)
+        np.testing.assert_allclose(A @ ls.solve(b), b, rtol=1e-14)
+        assert ls.stats["singular_solves"] == 0
+
+
 def test_non_finite_material_tangent_is_a_newton_failure_before_any_factorisation():
     """A cell whose tangent has a NaN at one point (a diverging iterate) ends
     the Newton solve with NewtonFailure naming it, the trial state reverted,

@@ -278,3 +278,25 @@ def test_a_graded_reversal_starts_each_half_cycle_small():
         assert d[-1] <= nominal * (1 + 1e-9)
     q = np.abs(np.diff(gam[:tips[0] + 1]))[-(FAST["steps_per_cycle"] // 4):]
     np.testing.assert_allclose(q, g / (FAST["steps_per_cycle"] // 4), rtol=1e-9)
+
+
+def test_graded_reversals_remove_the_step_error_of_a_large_loop():
+    """At γ_c = 10⁻² a nominal step of 16 per cycle (Δγ = 2.5·10⁻³) is
+    several times the elastic range after a reversal (2τ_f/G_max ≈ 6·10⁻⁴),
+    so the trapezoids of ∮τ dγ cut the loop's corners.  Starting each half
+    cycle at Δγ = γ_t/20 and growing ×1.5 a step (15 % more steps) gives the
+    loop of 128 equal steps per cycle; equal steps do not.  One cycle from
+    the consolidated state: its loop is a deterministic function of the
+    path (later cycles at this amplitude carry stick–slip events, whose
+    sequence depends on the steps and moves λ by a few points,
+    docs/modulus_reduction.md)."""
+    def lam(**kw):
+        _, e = _run([1e-2], cycles=1, **kw)
+        r = e["modulus_reduction"][0]
+        assert r["status"] == "ok"
+        return r["damping"], e["steps"]
+    ref, n_ref = lam(steps_per_cycle=128)
+    equal, n_equal = lam(steps_per_cycle=16)
+    graded, n_graded = lam(steps_per_cycle=16, reversal_step=GAMMA_T / 20)
+    assert abs(graded - ref) < 0.1 * abs(equal - ref), (ref, equal, graded)
+    assert n_graded < n_ref / 2

@@ -18,8 +18,15 @@ from skfem_granular.key_types import LINEAR_SOLVERS  # noqa: F401  (the names an
 # finite-element run (--help, arrays, scm, schema, contact) need not pay.
 
 
+#: A direct solve whose relative residual ‖A x − b‖/‖b‖ exceeds this met a
+#: tangent singular to rounding (a backward-stable LU leaves ~ε·cond(A):
+#: 1e-6 is cond ≈ 1e10; docs/linear_solve.md has the measured residuals).
+DIRECT_RTOL = 1e-6
+
+
 class SingularTangent(RuntimeError):
-    """The factorisation met a zero pivot (or PARDISO had to perturb one)."""
+    """The factorisation met a zero pivot (or PARDISO had to perturb one), or
+    a direct solve's residual shows a pivot zero to rounding (DIRECT_RTOL)."""
 
 
 # --------------------------------------------------------------------------- #
@@ -393,7 +400,7 @@ class LinearSolver:
         self._A = None                    # the current tangent
         self._current = False             # the factors are those of the current tangent
         self.stats = dict(factorizations=0, solves=0, krylov_iterations=0, refactorizations=0,
-                          amg_setups=0, direct_fallbacks=0, lu_preconditioned_solves=0)
+                          amg_setups=0, direct_fallbacks=0, lu_preconditioned_solves=0, singular_solves=0)
 
     def _amg_stats(self):
         a = self.amg.stats
@@ -433,7 +440,7 @@ class LinearSolver:
             finally:
                 self._amg_stats()
         if self._current:
-            return self.direct.solve(b)
+            return self._checked(self.direct.solve(b), b)
         cols = b.reshape(b.shape[0], -1)
         xs = []
         for j in range(cols.shape[1]):
@@ -441,9 +448,28 @@ class LinearSolver:
             if x is None:                 # too many iterations: refactor on this tangent
                 self.stats["refactorizations"] += 1
                 self._factor(self._A)
-                return self.direct.solve(b)
+                return self._checked(self.direct.solve(b), b)
             xs.append(x)
         return xs[0] if b.ndim == 1 else np.column_stack(xs)
+
+    def _checked(self, x, b):
+        """x of a direct solve, after the check ‖A x − b‖ ≤ DIRECT_RTOL ‖b‖
+        (per column; one product with A).  A factorisation with a pivot
+        that is zero to rounding but not exactly 0 (a mechanism of the
+        tangent: e.g. a boundary node whose elements all slide in its
+        direction) returns a solution of size ~1/rounding with no error:
+        that tangent is singular, and raises :class:`SingularTangent` as an
+        exactly singular one does (``stats["singular_solves"]``)."""
+        A = self._A
+        X, B = x.reshape(x.shape[0], -1), b.reshape(b.shape[0], -1)
+        res = np.linalg.norm(A @ X - B, axis=0)
+        ok = np.all(np.isfinite(X)) and np.all(res <= DIRECT_RTOL * np.linalg.norm(B, axis=0))
+        if not ok:
+            self.stats["singular_solves"] += 1
+            worst = float(np.max(res / np.maximum(np.linalg.norm(B, axis=0), 1e-300)))
+            raise SingularTangent(f"{self.name}: the solution's relative residual is {worst:.2e} "
+                                  f"(> {DIRECT_RTOL:g}): the tangent is singular to rounding")
+        return x
 
     def factor_of_current(self):
         """The direct solver when it holds a SuperLU factorisation of the

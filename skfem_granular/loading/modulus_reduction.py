@@ -12,8 +12,16 @@ of each amplitude are those of its last cycle.
 Per amplitude γ_c (after the previous one ended at its tip +γ_prev):
 γ − γ_iso = +γ_prev → +γ_c (a quarter-cycle's ``steps_per_cycle/4`` steps),
 then ``cycles`` × (+γ_c → −γ_c → +γ_c), γ = ε1 − ε2 measured from the
-consolidated (isotropic) start along the axes at α.  Continuing on the
-specimen rather than restarting from the consolidated state: a contact of
+consolidated (isotropic) start along the axes at α; with ``max_cycles``,
+one more cycle at a time while the amplitude is not ``stable`` (below), up
+to ``max_cycles`` in all.  ``reversal_step``: every half cycle starts at a
+step of that Δγ, each next one 1.5× larger up to the nominal
+2γ_c/(steps_per_cycle/2) — the small steps where τ(γ) turns fastest, right
+after a reversal, whose trapezoids would otherwise cut the loop's corners
+once the nominal step exceeds the elastic range of the reversal.
+
+Continuing on the specimen rather than restarting from the consolidated
+state: a contact of
 the element is a Mindlin–Deresiewicz contact, whose memory of smaller loops
 is erased by a larger one (Masing's rules, as the contact algorithm of the
 report's Appendix C keeps them); the loop at
