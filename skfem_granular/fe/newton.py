@@ -94,7 +94,8 @@ from skfem_granular.fe.linear_solve import LinearSolver, SingularTangent
 
 __all__ = ["NewtonFailure", "Solver", "LoadControl", "LinearConstraint", "ArcLength", "LINE_SEARCH_CUTS",
            "CAP_REGULARISATION", "CAP_ERROR_MAX", "CORNER_RETRY_ITERATIONS", "CAP_CONTINUATION", "CAP_STEP_DOWN",
-           "CAP_STEP_DOWN_MIN", "CAP_STEP_DOWN_LEVELS", "FLOOR_MAX"]
+           "CAP_STEP_DOWN_MIN", "CAP_STEP_DOWN_LEVELS", "FLOOR_MAX", "STALL_FACTOR", "PROGRESS_WINDOW",
+           "PROGRESS_FACTOR"]
 
 #: Halvings of a Newton increment that does not lower the merit (stress,
 #: strain and arc-length control); the last trial is taken.
@@ -107,6 +108,16 @@ LINE_SEARCH_CUTS = 4
 #: strain and arc-length control the line search can still break a cycle
 #: through the constraint, and no stall is declared).
 STALL_FACTOR = 0.5
+
+#: Under strain and arc-length control (line search on, no stall test) a
+#: Newton loop fails once the best residual of its last ``PROGRESS_WINDOW``
+#: iterations is not below ``PROGRESS_FACTOR`` × the best before them: a loop
+#: that cycles (the regularised cap's solves at a stick–slip corner repeat a
+#: period of 3–5 iterates to 6 digits) or wanders makes no progress, and at the
+#: rate a loop needs to reach ``tol`` within its cap (10⁻⁶ in 60: 0.79 a step)
+#: ten iterations divide the residual by 10, not by 1.1.
+PROGRESS_WINDOW = 10
+PROGRESS_FACTOR = 0.9
 
 #: The largest residual floor a Newton solve may be accepted at (relative,
 #: as ``tol``): a cell with a ``stress_error()`` (the 3-D sc array, whose
@@ -633,6 +644,10 @@ class Solver:
             if w and stall_test and it >= 2 * w and min(res[-w:]) > STALL_FACTOR * min(res[:-w]):
                 raise fail(f"stalled after {it} iterations (residual {rn:.3e}: the best of the last {w} "
                                     f"is not below {STALL_FACTOR} × the best before)")
+            p = PROGRESS_WINDOW
+            if w and not stall_test and it >= 2 * p and min(res[-p:]) > PROGRESS_FACTOR * min(res[:-p]):
+                raise fail(f"no progress after {it} iterations (residual {rn:.3e}: the best of the last {p} "
+                           f"is not below {PROGRESS_FACTOR} × the best before)")
             if not np.all(np.isfinite(D)):
                 # a cell's tangent with NaN/inf (a diverging iterate): fail as a
                 # singular tangent does, before a factorisation meets it
