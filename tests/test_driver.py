@@ -442,6 +442,36 @@ def test_a_stalled_newton_fails_early_and_changes_nothing_else():
     assert "stalled" in h5.failure["reason"] or "diverging" in h5.failure["reason"]
 
 
+def test_a_newton_without_progress_fails_early_under_strain_control():
+    """Under strain control (line search, no stall test) a loop whose best
+    residual of the last PROGRESS_WINDOW iterations is not below
+    PROGRESS_FACTOR × the best before fails there: the regularised solves
+    of the corner retry that cycle at a stick–slip corner stop early.  A
+    random 4 × 4 medium past its peak (corner retries and two stick–slip
+    events) gives the same history row for row, the same peak and the same
+    converged iterations, with fewer failed ones; without the test
+    (``stall_window = None``, which also switches the load-control stall
+    test off) no failure says "no progress"."""
+    from skfem_granular.fe.media import random_medium
+    from skfem_granular.loading.pure_shear import strain_controlled_pure_shear
+    out = {}
+    for w in (5, None):
+        mm = build_mesh(random_medium(cells=(4, 4), seed=0))
+        b = mm.basis()
+        s = Solver(b, ArrayElementMaterial(mm.beta, b.X.shape[1]), mm.L, max_iterations=30, stall_window=w)
+        out[w] = strain_controlled_pure_shear(s, 1.0, 45.0, StepControl(), gamma_max=3e-3, eig_every=0)
+    h, h0 = out[5], out[None]
+    assert not h.message and not h0.message and h.slip_events == h0.slip_events >= 1
+    assert [r["gamma"] for r in h.rows] == [r["gamma"] for r in h0.rows]
+    np.testing.assert_allclose([r["tau"] for r in h.rows], [r["tau"] for r in h0.rows], rtol=0, atol=1e-12)
+    assert h.failure["tau"] == h0.failure["tau"] and h.newton_iterations == h0.newton_iterations
+    failed = h.failed_iterations + h.retry_failed_iterations
+    failed0 = h0.failed_iterations + h0.retry_failed_iterations
+    assert failed < 0.6 * failed0, (failed, failed0)
+    assert any("no progress" in f["reason"] for f in h.failed_solves)
+    assert not any("no progress" in f["reason"] for f in h0.failed_solves)
+
+
 def test_a_cell_with_a_stated_stress_error_is_converged_at_its_residual_floor():
     """A cell whose stress carries a discontinuous error of at most η (a
     sign that flips every 10⁻¹² of εxx: a Newton iterate cannot resolve it,

@@ -294,7 +294,10 @@ class Solver:
     resolved to), reported in each run's summary.  ``stall_window``: a
     Newton loop under load control or without line search fails once the best residual of its
     last ``stall_window`` iterations is not below :data:`STALL_FACTOR` × the
-    best before them (None: only divergence and ``max_iterations`` end it).
+    best before them, and under strain or arc-length control (line search,
+    no stall test) once it makes no progress (:data:`PROGRESS_WINDOW`,
+    :data:`PROGRESS_FACTOR`) (None: only divergence and ``max_iterations``
+    end it).
     ``corner_retry``: solve a step whose plain Newton fails again with
     the regularised cap (module docstring), for cells that have one
     (attribute ``cap_regularisation``); ``cap_regularisation``: the ε_c tried
