@@ -164,6 +164,25 @@ def test_every_loop_dissipates_and_the_last_cycles_are_stable(curve):
             assert r["stable"] is True and r["G_change"] < 0.01 and r["damping_change"] < 0.01, r
 
 
+def test_the_scatter_of_the_loops_is_over_the_cycles_after_the_first(curve):
+    """G_ratio_mean/std and damping_mean/std: mean and sample standard
+    deviation over cycles 2 … n (the first starts at the previous tip); with
+    the default 3 cycles that is the last two, and the std is then
+    |x3 − x2|/√2, which the stabilisation measure bounds."""
+    _, _, e, out = curve
+    for r in e["modulus_reduction"]:
+        lp = r["loops"][1:]
+        for k in ("G_ratio", "damping"):
+            v = np.array([c[k] for c in lp])
+            assert r[k + "_mean"] == pytest.approx(v.mean(), rel=1e-12)
+            assert r[k + "_std"] == pytest.approx(v.std(ddof=1), rel=1e-12, abs=1e-15)
+        assert r["damping_std"] == pytest.approx(r["damping_change"] * lp[-1]["damping"] / math.sqrt(2), rel=1e-9)
+    rows = read_table(out / e["label"] / TABLE_NAME)
+    assert [x["damping_mean"] for x in rows] == [pytest.approx(r["damping_mean"]) for r in e["modulus_reduction"]]
+    _, one = _run([1e-5], cycles=2)
+    assert one["modulus_reduction"][0]["damping_mean"] is None          # one cycle after the first: no spread
+
+
 def test_the_table_has_every_amplitude(curve):
     amps, s, e, out = curve
     rows = read_table(out / e["label"] / TABLE_NAME)

@@ -34,7 +34,13 @@ Loop measures of a cycle (:func:`skfem_granular.loading.cyclic_shear.loops`):
 τ_c and γ_c half the peak-to-peak τ and γ, G_sec = τ_c/γ_c, ΔW = ∮ τ dγ,
 damping λ = ΔW/(2π τ_c γ_c).  Stabilisation: the relative changes of G_sec
 and of λ between the last two cycles; an amplitude is ``stable`` when both
-are below ``stable_tol`` (None with ``cycles = 1``).
+are below ``stable_tol`` (None with ``cycles = 1``).  The scatter of the loops: the
+mean and the sample standard deviation of G_sec/G_max and of λ over the
+cycles after the first (which starts from the previous amplitude's tip),
+with at least two of them (``G_ratio_mean``, ``G_ratio_std``,
+``damping_mean``, ``damping_std``; None with fewer than three cycles) —
+above a few γ_t the loops of a sliding aggregate drift and scatter from
+cycle to cycle by more than ``stable_tol``, and the spread says by how much.
 
 An amplitude whose leg fails (no step converges above ``min_step``) is
 recorded with status "stopped" and the stepping's message; with
@@ -75,8 +81,8 @@ TABLE_NAME = "modulus_reduction.csv"
 FIGURE_NAME = "modulus_reduction.png"
 #: Columns of :data:`TABLE_NAME` (units: kgf/cm² for tau_c, G_sec, G_max, loop_area; the rest dimensionless).
 TABLE_COLUMNS = ("gamma_c", "status", "G_sec", "G_ratio", "damping", "loop_area", "tau_c", "gamma_amplitude",
-                 "G_max", "cycles", "cycles_done", "G_change", "damping_change", "stable", "steps", "iterations",
-                 "cut_steps", "reason")
+                 "G_max", "cycles", "cycles_done", "G_change", "damping_change", "stable", "G_ratio_mean",
+                 "G_ratio_std", "damping_mean", "damping_std", "steps", "iterations", "cut_steps", "reason")
 
 Amplitudes = log_range_values(gt=0.0, le=0.01, unit="γ_c, dimensionless", max_len=200,
                               what="visited in this order on one specimen")
@@ -134,6 +140,10 @@ def _amplitude_row(gc, cycles, Gmax, cyc, status, reason, steps, iterations, cut
                tau_c=last["amplitude"] if last else nan, gamma_amplitude=last["gamma_amplitude"] if last else nan,
                G_change=None, damping_change=None, stable=None, loops=cyc)
     row["G_change"], row["damping_change"], row["stable"] = _changes(cyc, stable_tol)
+    for k, key in (("G_ratio", "G_ratio"), ("damping", "damping")):
+        v = [c[key] for c in cyc[1:] if c[key] is not None]
+        row[k + "_mean"] = float(np.mean(v)) if len(v) >= 2 else None
+        row[k + "_std"] = float(np.std(v, ddof=1)) if len(v) >= 2 else None
     return row
 
 
