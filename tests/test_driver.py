@@ -305,13 +305,13 @@ def test_singular_tangent_is_a_newton_failure():
     assert issubclass(SingularTangent, RuntimeError) and not issubclass(SingularTangent, NewtonFailure)
 
 
-def test_a_tangent_singular_to_rounding_is_caught_by_the_solve():
+def test_a_tangent_singular_to_rounding_is_counted_by_the_solve():
     """A mechanism whose pivot rounds to ~1e-16 instead of exactly 0 (as a
     boundary node of elements that all slide in its direction does in a
-    random 32 × 32 medium): the factorisation succeeds, and the raw solution
-    is of size ~1/rounding with an O(1) relative residual.  The solve checks
-    its residual and raises SingularTangent instead (counted); a regular
-    tangent passes the check."""
+    random 32 × 32 medium): the factorisation succeeds, and the solution has
+    an O(1) relative residual.  The solve measures its residual and counts
+    it in stats["singular_solves"] (one per solve, any column); a regular
+    tangent is not counted."""
     from skfem_granular.fe.linear_solve import DIRECT_RTOL, SingularTangent
     xy = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
     b = np.array([1.0, 0.5, 1.0])
@@ -324,13 +324,10 @@ def test_a_tangent_singular_to_rounding_is_caught_by_the_solve():
                 ls.factor(A)
             except SingularTangent:                 # exactly singular in this pivot order
                 continue
-            raw = ls.direct.solve(b)
-            assert np.linalg.norm(A @ raw - b) > DIRECT_RTOL * np.linalg.norm(b)    # the case exists
-            with pytest.raises(SingularTangent, match="singular to rounding"):
-                ls.solve(b)
-            with pytest.raises(SingularTangent):
-                ls.solve(np.column_stack([b, 2 * b]))      # the bordered system's two columns
-            assert ls.stats["singular_solves"] == 2
+            x = ls.solve(b)
+            assert np.linalg.norm(A @ x - b) > DIRECT_RTOL * np.linalg.norm(b)      # the case exists
+            ls.solve(np.column_stack([b, 2 * b]))                                   # the bordered system's
+            assert ls.stats["singular_solves"] == 2 and ls.stats["solves"] == 2     # two columns: one solve
             found += 1
         assert found, name
         ls = linear_solve.LinearSolver(name, coords=xy)

@@ -20,13 +20,12 @@ from skfem_granular.key_types import LINEAR_SOLVERS  # noqa: F401  (the names an
 
 #: A direct solve whose relative residual ‖A x − b‖/‖b‖ exceeds this met a
 #: tangent singular to rounding (a backward-stable LU leaves ~ε·cond(A):
-#: 1e-6 is cond ≈ 1e10; docs/linear_solve.md has the measured residuals).
+#: 1e-6 is cond ≈ 1e10); counted, not raised (LinearSolver._checked).
 DIRECT_RTOL = 1e-6
 
 
 class SingularTangent(RuntimeError):
-    """The factorisation met a zero pivot (or PARDISO had to perturb one), or
-    a direct solve's residual shows a pivot zero to rounding (DIRECT_RTOL)."""
+    """The factorisation met a zero pivot (or PARDISO had to perturb one)."""
 
 
 # --------------------------------------------------------------------------- #
@@ -453,22 +452,21 @@ class LinearSolver:
         return xs[0] if b.ndim == 1 else np.column_stack(xs)
 
     def _checked(self, x, b):
-        """x of a direct solve, after the check ‖A x − b‖ ≤ DIRECT_RTOL ‖b‖
-        (per column; one product with A).  A factorisation with a pivot
-        that is zero to rounding but not exactly 0 (a mechanism of the
-        tangent: e.g. a boundary node whose elements all slide in its
-        direction) returns a solution of size ~1/rounding with no error:
-        that tangent is singular, and raises :class:`SingularTangent` as an
-        exactly singular one does (``stats["singular_solves"]``)."""
+        """x of a direct solve, its residual measured: one product with A;
+        a relative residual ‖A x − b‖/‖b‖ above DIRECT_RTOL (any column) is
+        counted in ``stats["singular_solves"]``.  A factorisation whose pivot is
+        zero to rounding but not exactly 0 (a mechanism of the tangent: a
+        node whose elements all slide in its direction, a homogeneous box
+        in gross slip) returns such a solution without an error.  It is an
+        error indicator, not a failure: the Newton loops of homogeneous boxes
+        and single arrays, whose tangents are singular in gross slip, reach
+        their equilibria through such increments (raising here moved their
+        limit loads down by 3–90 % in the tests; docs/linear_solve.md)."""
         A = self._A
         X, B = x.reshape(x.shape[0], -1), b.reshape(b.shape[0], -1)
-        res = np.linalg.norm(A @ X - B, axis=0)
-        ok = np.all(np.isfinite(X)) and np.all(res <= DIRECT_RTOL * np.linalg.norm(B, axis=0))
-        if not ok:
+        rel = np.linalg.norm(A @ X - B, axis=0) / np.maximum(np.linalg.norm(B, axis=0), 1e-300)
+        if not np.all(rel <= DIRECT_RTOL):                # NaN counts too
             self.stats["singular_solves"] += 1
-            worst = float(np.max(res / np.maximum(np.linalg.norm(B, axis=0), 1e-300)))
-            raise SingularTangent(f"{self.name}: the solution's relative residual is {worst:.2e} "
-                                  f"(> {DIRECT_RTOL:g}): the tangent is singular to rounding")
         return x
 
     def factor_of_current(self):
