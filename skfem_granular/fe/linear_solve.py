@@ -461,7 +461,7 @@ class LinearSolver:
         error indicator, not a failure: the Newton loops of homogeneous boxes
         and single arrays, whose tangents are singular in gross slip, reach
         their equilibria through such increments (raising here moved their
-        limit loads down by 3–90 % in the tests; docs/linear_solve.md)."""
+        limit loads of 8 tests down by 3–90 %; docs/linear_solve.md)."""
         A = self._A
         X, B = x.reshape(x.shape[0], -1), b.reshape(b.shape[0], -1)
         rel = np.linalg.norm(A @ X - B, axis=0) / np.maximum(np.linalg.norm(B, axis=0), 1e-300)
