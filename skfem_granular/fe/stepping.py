@@ -470,10 +470,9 @@ class StrainControl:
     def next_step(self, d, rec, ctl):
         if self.graded is not None:
             if d >= self.graded * (1.0 - 1e-12):     # a graded step, not cut: the next one as planned
-                self.graded = min(d * self.grow, self.dmax)
-                if self.graded >= self.dmax:
-                    self.graded = None
-                return min(d * self.grow, self.dmax)
+                nxt = min(d * self.grow, self.dmax)
+                self.graded = nxt if nxt < self.dmax else None
+                return nxt
             self.graded = None                       # cut: adaptive from here on
         return min(d * self.grow, self.dmax) if rec["iterations"] <= ctl.easy_iterations else d
 

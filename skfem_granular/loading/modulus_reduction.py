@@ -21,8 +21,7 @@ after a reversal, whose trapezoids would otherwise cut the loop's corners
 once the nominal step exceeds the elastic range of the reversal.
 
 Continuing on the specimen rather than restarting from the consolidated
-state: a contact of
-the element is a Mindlin–Deresiewicz contact, whose memory of smaller loops
+state: a contact of the element is a Mindlin–Deresiewicz contact, whose memory of smaller loops
 is erased by a larger one (Masing's rules, as the contact algorithm of the
 report's Appendix C keeps them); the loop at
 γ_c after the smaller amplitudes is the loop at γ_c from the virgin state,
@@ -140,10 +139,10 @@ def _amplitude_row(gc, cycles, Gmax, cyc, status, reason, steps, iterations, cut
                tau_c=last["amplitude"] if last else nan, gamma_amplitude=last["gamma_amplitude"] if last else nan,
                G_change=None, damping_change=None, stable=None, loops=cyc)
     row["G_change"], row["damping_change"], row["stable"] = _changes(cyc, stable_tol)
-    for k, key in (("G_ratio", "G_ratio"), ("damping", "damping")):
+    for key in ("G_ratio", "damping"):
         v = [c[key] for c in cyc[1:] if c[key] is not None]
-        row[k + "_mean"] = float(np.mean(v)) if len(v) >= 2 else None
-        row[k + "_std"] = float(np.std(v, ddof=1)) if len(v) >= 2 else None
+        row[key + "_mean"] = float(np.mean(v)) if len(v) >= 2 else None
+        row[key + "_std"] = float(np.std(v, ddof=1)) if len(v) >= 2 else None
     return row
 
 
